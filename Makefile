@@ -1,0 +1,35 @@
+# Two entry points for a fresh machine (see README):
+#   make demo   set everything up, then run the main job on built-in defaults
+#   make test   set everything up, then run the full test suite
+# Both create .venv in the repository root and install only what is missing.
+
+VENV   := .venv
+PY     := $(VENV)/bin/python
+PIP    := $(PY) -m pip
+STAMP  := $(VENV)/.egoman-installed
+OUT    := out
+
+.PHONY: setup demo test bench clean
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml Makefile
+	@bash .ci/system-packages.sh
+	@test -x $(PY) || python3 -m venv $(VENV)
+	$(PIP) install --quiet --upgrade pip
+	$(PIP) install --quiet -e ".[test]"
+	# robosuite's metadata pins an old mink (and numpy<2); we only use its MJCF assets.
+	$(PIP) install --quiet --no-deps "robosuite==1.5.2"
+	@touch $(STAMP)
+
+demo: setup
+	$(VENV)/bin/egoman-robot retarget --intent "open cabinet" --out $(OUT)/open_cabinet --rerun $(OUT)/open_cabinet.rrd
+
+test: setup
+	$(PY) -m pytest -q
+
+bench: setup
+	$(PY) sim_eval/benchmarks/bench_retarget.py
+
+clean:
+	rm -rf $(OUT) .pytest_cache

@@ -1,0 +1,122 @@
+"""Aria FISHEYE624 camera of the raw RGB sensor (egoman-format.md §1.2).
+
+EgoMAN's 3D points live in the raw (unrotated) camera frame, while its JPGs are the
+raw image rotated 90° clockwise; project_upright gives pixels in those JPGs.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from egoman_robot.errors import EgomanError
+
+_NUM_PARAMS = 15  # f, cu, cv, k0..k5, p0, p1, s0..s3
+_ON_AXIS = 1e-9  # below this radius the ray direction is undefined; official code uses (1, 0)
+
+
+@dataclass(frozen=True, eq=False)  # eq=False: comparing ndarray fields has no single truth value
+class Fisheye624:
+    params: np.ndarray  # (15,) [f, cu, cv, k0..k5, p0, p1, s0..s3]
+    width: int  # raw image size in pixels
+    height: int
+
+    def __post_init__(self) -> None:
+        params = np.array(self.params, dtype=np.float64).reshape(-1)
+        if params.shape != (_NUM_PARAMS,):
+            raise ValueError(f"FISHEYE624 needs {_NUM_PARAMS} parameters, got {params.size}")
+        params.setflags(write=False)  # frozen means frozen, numbers included
+        object.__setattr__(self, "params", params)
+
+    @classmethod
+    def fallback(cls) -> Fisheye624:
+        """What the official visualiser uses without a JSON: f=500, c=(704,704), no distortion."""
+        return cls(np.array([500.0, 704.0, 704.0] + [0.0] * 12), 1408, 1408)
+
+    @property
+    def f(self) -> float:
+        return float(self.params[0])
+
+    @property
+    def cu(self) -> float:
+        return float(self.params[1])
+
+    @property
+    def cv(self) -> float:
+        return float(self.params[2])
+
+    def project_raw(self, points_raw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(..., 3) raw-frame points -> raw-image pixels (..., 2) and validity (...,).
+
+        Invalid: z <= 0 (uv is NaN there) or outside the raw image (uv kept, for drawing).
+        """
+        p = np.asarray(points_raw, dtype=np.float64)
+        f, cu, cv = self.params[:3]
+        k = self.params[3:9]
+        p0, p1 = self.params[9:11]
+        s0, s1, s2, s3 = self.params[11:15]
+
+        x, y, z = p[..., 0], p[..., 1], p[..., 2]
+        in_front = z > 0
+        z_safe = np.where(in_front, z, 1.0)
+        a, b = x / z_safe, y / z_safe
+        r = np.hypot(a, b)
+        theta = np.arctan(r)
+        # θd = θ + k0 θ³ + ... + k5 θ¹³, evaluated by Horner in θ².
+        t2 = theta * theta
+        poly = np.zeros_like(theta)
+        for ki in k[::-1]:
+            poly = (poly + ki) * t2
+        theta_d = theta * (1.0 + poly)
+        on_axis = r < _ON_AXIS
+        r_safe = np.where(on_axis, 1.0, r)
+        xr = theta_d * np.where(on_axis, 1.0, a / r_safe)
+        yr = theta_d * np.where(on_axis, 0.0, b / r_safe)
+
+        rd2 = xr * xr + yr * yr
+        rd4 = rd2 * rd2
+        tu = p0 * (2 * xr * xr + rd2) + 2 * p1 * xr * yr
+        tv = p1 * (2 * yr * yr + rd2) + 2 * p0 * xr * yr
+        u = f * (xr + tu + s0 * rd2 + s1 * rd4) + cu
+        v = f * (yr + tv + s2 * rd2 + s3 * rd4) + cv
+
+        uv = np.stack([u, v], axis=-1)
+        uv[~in_front] = np.nan
+        valid = in_front & (u >= 0) & (u < self.width) & (v >= 0) & (v < self.height)
+        return uv, valid
+
+    def project_upright(self, points_raw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Like project_raw, but in pixels of the upright JPG: (u', v') = (H-1-v, u)."""
+        uv, valid = self.project_raw(points_raw)
+        return np.stack([self.height - 1 - uv[..., 1], uv[..., 0]], axis=-1), valid
+
+
+def read_intrinsics(path: str | Path) -> Fisheye624:
+    """Read an EgoMAN `+cam_intri.json`: [[15 numbers], [W, H]]."""
+    try:
+        with open(path, encoding="utf-8") as fh:
+            data = json.load(fh)
+    except OSError as e:
+        raise EgomanError(f"cannot open {path}: {e.strerror or e}") from None
+    except (ValueError, UnicodeDecodeError) as e:
+        raise EgomanError(f"cannot read {path}: not valid JSON ({e})") from None
+
+    expected = "expected [[f, cu, cv, k0..k5, p0, p1, s0..s3], [W, H]]"
+    if not (isinstance(data, list) and len(data) == 2 and all(isinstance(d, list) for d in data)):
+        raise EgomanError(f"{path}: {expected}")
+    params, size = data
+    if len(params) != _NUM_PARAMS or not all(_is_finite_number(x) for x in params):
+        raise EgomanError(f"{path}: the first entry must be {_NUM_PARAMS} finite numbers; {expected}")
+    if len(size) != 2 or not all(isinstance(s, int) and not isinstance(s, bool) and s > 0 for s in size):
+        raise EgomanError(f"{path}: the image size must be two positive integers [W, H], got {size}")
+    if params[0] <= 0:
+        raise EgomanError(f"{path}: focal length must be positive, got {params[0]}")
+    return Fisheye624(np.array(params, dtype=np.float64), size[0], size[1])
+
+
+def _is_finite_number(x: object) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)

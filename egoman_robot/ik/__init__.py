@@ -1,0 +1,1 @@
+"""Differential IK (mink): tool trajectories -> geometric joint paths with per-step errors."""

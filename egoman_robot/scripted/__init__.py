@@ -1,0 +1,1 @@
+"""Scripted human demonstrations in the EgoMAN format (stand-ins until the predictor exists)."""
