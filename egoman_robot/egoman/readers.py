@@ -231,38 +231,46 @@ def read_past_motion(path: str | Path) -> PastMotion:
         raise EgomanError(f"{path}: contains NaN or inf")
     norms = np.linalg.norm(raw[..., 3:], axis=-1)
     if np.any(np.abs(norms - 1.0) > _QUAT_NORM_TOL):
-        raise EgomanError(f"{path}: quaternions must have unit norm, got norms {norms.min():.3g}..{norms.max():.3g}")
+        raise EgomanError(
+            f"{path}: quaternions must have unit norm, got norms {norms.min():.3g}..{norms.max():.3g}"
+        )
     return PastMotion(PAST_TIMES_S.copy(), raw[..., :3], quat_xyzw_to_matrix(raw[..., 3:]))
 
 
 # ---------------------------------------------------------------- writing
 
 
-def _waypoint_vec(wp: Waypoint, tau: float) -> list[float]:
+def _join_waypoint(tau: float, wp: Waypoint) -> list[float]:
+    """Inverse of _split_waypoint_vec, as plain floats like the official lists."""
     six = matrix_to_rot6d_rows(wp.rot_cam)
-    return [tau, *wp.pos_cam.reshape(6), *six.reshape(12)]
+    return [float(x) for x in (tau, *wp.pos_cam.reshape(6), *six.reshape(12))]
+
+
+def _join_trajectory(pos: np.ndarray, rot: np.ndarray) -> np.ndarray:
+    """Inverse of _split_trajectory: (..., 2, 3) + (..., 2, 3, 3) -> (..., 18)."""
+    per_hand = np.concatenate([pos, matrix_to_rot6d_rows(rot)], axis=-1)
+    return per_hand.reshape(pos.shape[:-2] + (18,))
+
+
+def _join_past(pos: np.ndarray, rot: np.ndarray) -> np.ndarray:
+    """Inverse of _split_past: (..., 2, 3) + (..., 2, 3, 3) -> (..., 18)."""
+    lead = pos.shape[:-2]
+    six = matrix_to_rot6d_rows(rot)
+    return np.concatenate([pos.reshape(lead + (6,)), six.reshape(lead + (12,))], axis=-1)
 
 
 def _record_of(pred: Prediction) -> dict:
-    traj = pred.trajectory
-    six = matrix_to_rot6d_rows(traj.rot_cam)  # (K, T, 2, 6)
-    per_step = np.concatenate([traj.pos_cam, six], axis=-1).reshape(traj.num_samples, traj.num_steps, 18)
-    pad = np.repeat(per_step[:, -1:], NUM_FUTURE_STEPS - traj.num_steps, axis=1)  # tail: hold last step
-
+    traj = _join_trajectory(pred.trajectory.pos_cam, pred.trajectory.rot_cam)  # (K, T, 18)
+    pad = np.repeat(traj[:, -1:], NUM_FUTURE_STEPS - traj.shape[1], axis=1)  # tail: hold the last step
+    question = f"Where will the hands move to {pred.intent}?<HOI_QUERY>"  # the demo's wording
     if pred.past_motion is None:
-        past = np.zeros((NUM_PAST_FRAMES, 18))
-        question = f"Where will the hands move to {pred.intent}?<HOI_QUERY>"
+        past = np.zeros((NUM_PAST_FRAMES, 18))  # what the demo writes without past motion
     else:
-        pm = pred.past_motion
-        past = np.concatenate(
-            [pm.pos_cam.reshape(NUM_PAST_FRAMES, 6), matrix_to_rot6d_rows(pm.rot_cam).reshape(NUM_PAST_FRAMES, 12)],
-            axis=1,
-        )
+        past = _join_past(pred.past_motion.pos_cam, pred.past_motion.rot_cam)
         tokens = "<past_motion>" * NUM_PAST_FRAMES
-        question = f"Given the past wrist motion: {tokens}. Where will the hands move to {pred.intent}?<HOI_QUERY>"
-
-    wps = pred.waypoints
+        question = f"Given the past wrist motion: {tokens}. {question}"
     emb = np.zeros(EMBEDDING_DIM) if pred.action_embedding is None else pred.action_embedding
+    wps = pred.waypoints
     return {
         "intention": pred.intent,
         "question": pred.meta.get("question", question),
@@ -271,11 +279,11 @@ def _record_of(pred: Prediction) -> dict:
         "wrist_pose": np.full((3, 23), -1000.0),  # GT placeholder, as at inference
         "prediction": "<ACT><START><CONTACT><END><|im_end|>",
         # tau = step / 45 reads back to exactly the same step; START's tau is unused.
-        "pred_start": _waypoint_vec(wps["start"], 0.0),
-        "pred_contact": _waypoint_vec(wps["contact"], wps["contact"].step / STEPS_PER_TAU),
-        "pred_end": _waypoint_vec(wps["end"], wps["end"].step / STEPS_PER_TAU),
+        "pred_start": _join_waypoint(0.0, wps["start"]),
+        "pred_contact": _join_waypoint(wps["contact"].step / STEPS_PER_TAU, wps["contact"]),
+        "pred_end": _join_waypoint(wps["end"].step / STEPS_PER_TAU, wps["end"]),
         "pred_act_emb": [float(x) for x in emb],
-        "ori_pred_wrist_pose": np.concatenate([per_step, pad], axis=1).astype(np.float32),
+        "ori_pred_wrist_pose": np.concatenate([traj, pad], axis=1).astype(np.float32),
     }
 
 
@@ -287,8 +295,9 @@ def write_predictions(predictions: list[Prediction], path: str | Path) -> None:
         # The official layout has no horizon field: the END step is what marks it.
         if pred.trajectory.num_steps != pred.end_step + 1 or pred.end_step > LAST_TRUSTED_STEP:
             raise EgomanError(
-                f"cannot write {pred.source or pred.intent!r}: trajectory has {pred.trajectory.num_steps} "
-                f"steps, but it must run from step 0 to the END step {pred.end_step} (at most {LAST_TRUSTED_STEP})"
+                f"cannot write {pred.source or pred.intent!r}: its trajectory has "
+                f"{pred.trajectory.num_steps} steps, but must run from step 0 to the END step "
+                f"{pred.end_step} (at most {LAST_TRUSTED_STEP})"
             )
     records = [_record_of(pred) for pred in predictions]
     try:

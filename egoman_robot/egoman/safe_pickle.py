@@ -30,6 +30,9 @@ _ALLOWED_GLOBALS = {
     ("numpy", "ndarray"): np.ndarray,
     ("numpy", "dtype"): np.dtype,
     ("_codecs", "encode"): codecs.encode,  # protocol 2 stores bytes as encode(str, "latin1")
+    # ...and empty bytes (e.g. the data of an empty array) as bytes(); nothing else may call it.
+    ("__builtin__", "bytes"): lambda: b"",
+    ("builtins", "bytes"): lambda: b"",
 }
 
 

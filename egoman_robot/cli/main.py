@@ -1,0 +1,36 @@
+"""`egoman-robot`: one sub-command per job. Errors the user can fix print one line, exit 2."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from egoman_robot.cli import retarget_cmd, robots_cmd
+from egoman_robot.errors import EgomanError
+
+COMMANDS = {"retarget": retarget_cmd, "robots": robots_cmd}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="egoman-robot", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name, module in COMMANDS.items():
+        module.add_arguments(sub.add_parser(name, help=module.HELP, description=module.HELP))
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return COMMANDS[args.command].run(args) or 0
+    except EgomanError as exc:
+        print(f"egoman-robot {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"egoman-robot {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,161 @@
+"""`egoman-robot retarget`: EgoMAN prediction -> timed, limit-respecting robot plan file(s)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from egoman_robot.egoman.readers import read_predictions
+from egoman_robot.errors import EgomanError
+from egoman_robot.ik.tracker import IKConfig
+from egoman_robot.pipeline import PlanningConfig, plan_prediction
+from egoman_robot.plan.plan_file import write_plan
+from egoman_robot.retarget.calibration import DEFAULT_CALIBRATION, load_calibration
+from egoman_robot.retarget.gripper import STAGE_EVENTS, GripperSchedule
+from egoman_robot.retarget.retarget import Anchor, RetargetConfig
+from egoman_robot.robots.registry import load_robot
+from egoman_robot.scripted.human_demo import scripted_prediction
+
+HELP = "retarget an EgoMAN prediction into robot plan files"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    src = p.add_argument_group("prediction")
+    src.add_argument("--prediction", type=Path, help="official EgoMAN prediction pickle (*_result.pkl or a batch file)")
+    src.add_argument("--example", type=int, default=None, help="record index in a batch file (default: 0, or the one matching --intent)")
+    src.add_argument("--intent", help="intent text; without --prediction, a built-in scripted demonstration of it is used")
+    src.add_argument("--samples", type=int, default=10, help="K for the built-in demonstration (default 10)")
+    src.add_argument("--seed", type=int, default=0, help="seed for the built-in demonstration and IK start seeds")
+    rob = p.add_argument_group("robot and frames")
+    rob.add_argument("--robot", default="panda", help="robot spec name or YAML path (see `egoman-robot robots`)")
+    rob.add_argument("--calib", default=DEFAULT_CALIBRATION, help=f"calibration preset or YAML file (default {DEFAULT_CALIBRATION})")
+    rob.add_argument("--hand", choices=["left", "right", "both"], help="acting hand (default: from the intent text, else right)")
+    ret = p.add_argument_group("retargeting")
+    ret.add_argument("--mode", default="rigid", choices=["rigid", "anchored"])
+    ret.add_argument("--anchor", help="anchored mode: X,Y,Z target in the robot base frame (metres) for the acting hand's CONTACT")
+    ret.add_argument("--fit-workspace", action="store_true", help="shift the trajectory into the robot's reachable space if needed")
+    ret.add_argument("--close-at", default="contact", choices=STAGE_EVENTS, help="stage at which the gripper closes")
+    ret.add_argument("--open-at", default="end", choices=STAGE_EVENTS, help="stage at which the gripper opens")
+    ret.add_argument("--flip", default="auto", choices=["auto", "none", "flip"], help="gripper turned 180 deg about its axis")
+    tim = p.add_argument_group("planning")
+    tim.add_argument("--sample", default="best", help="best | medoid | all | N (default best: plan all K, keep the most feasible)")
+    tim.add_argument("--timing", default="optimal", choices=["optimal", "human"], help="TOPPRA time-optimal, or human pace slowed only where needed")
+    tim.add_argument("--torque-limits", action="store_true", help="add Pinocchio RNEA torque limits to TOPPRA")
+    tim.add_argument("--rate", type=float, default=100.0, help="control rate in Hz (default 100)")
+    out = p.add_argument_group("output")
+    out.add_argument("--out", type=Path, default=Path("out/plan"), help="plan file (.npz); with --sample all, a prefix")
+    out.add_argument("--rerun", type=Path, help="write a rerun recording (.rrd) of the best plan")
+
+
+def _parse_anchor(text: str | None) -> np.ndarray | None:
+    if text is None:
+        return None
+    try:
+        values = np.array([float(v) for v in text.split(",")])
+    except ValueError:
+        raise EgomanError(f"--anchor must be X,Y,Z in metres, not {text!r}") from None
+    if values.shape != (3,) or not np.all(np.isfinite(values)):
+        raise EgomanError(f"--anchor must be three finite numbers X,Y,Z, not {text!r}")
+    return values
+
+
+def _load_prediction(args: argparse.Namespace, calibration):
+    if args.prediction is None:
+        if not args.intent:
+            raise EgomanError("give --prediction FILE or --intent TEXT")
+        return scripted_prediction(args.intent, calibration, samples=args.samples, seed=args.seed)
+    predictions = read_predictions(args.prediction)
+    if args.example is not None:
+        if not 0 <= args.example < len(predictions):
+            raise EgomanError(f"--example {args.example} out of range: {args.prediction} holds {len(predictions)} prediction(s)")
+        return predictions[args.example]
+    if args.intent:
+        matches = [p for p in predictions if args.intent.lower() in p.intent.lower()]
+        if not matches:
+            raise EgomanError(f"no prediction in {args.prediction} has an intent containing {args.intent!r}")
+        return matches[0]
+    return predictions[0]
+
+
+def _failure_runs(failures: list[dict]) -> list[str]:
+    """Group consecutive failing steps with the same arm and reason: 'steps 40-62 arm: joint limit'."""
+    runs: list[list] = []
+    for f in failures:
+        if runs and runs[-1][2] == f["arm"] and runs[-1][3] == f["reason"] and f["step"] <= runs[-1][1] + 1:
+            runs[-1][1] = f["step"]
+        else:
+            runs.append([f["step"], f["step"], f["arm"], f["reason"]])
+    return [f"steps {a}-{b} {arm}: {reason}" if a != b else f"step {a} {arm}: {reason}" for a, b, arm, reason in runs]
+
+
+def print_summary(path: Path, planned, rank: int, total: int) -> None:
+    f = planned.plan.feasibility
+    h = planned.plan.header
+    print(f"plan {path}  sample {planned.sample} (rank {rank}/{total}, score {planned.score:.2f})  "
+          f"robot {h['robot']}  mode {h['retarget_mode']}  timing {h['timing_mode']}")
+    print(f"  duration {f['duration_s']:.2f} s (motion {f['motion_duration_s']:.2f} s = {f['slowdown']:.2f}x the human "
+          f"{f['human_duration_s']:.2f} s)  peaks of limits: vel {f['peak_velocity_fraction']:.2f} "
+          f"acc {f['peak_acceleration_fraction']:.2f} jerk {f['peak_jerk_fraction']:.2f}  "
+          f"joint margin {f['min_joint_limit_margin_rad']:.3f} rad  collision samples {f['collision_samples']}")
+    print(f"  IK: {100 * f['ik_within_tolerance_fraction']:.0f}% of steps within 1 cm / 5 deg; "
+          f"mean {1000 * f['ik_position_error_mean_m']:.1f} mm / {f['ik_rotation_error_mean_deg']:.1f} deg, "
+          f"max {1000 * f['ik_position_error_max_m']:.1f} mm / {f['ik_rotation_error_max_deg']:.1f} deg; "
+          f"{f['ik_failing_steps']} infeasible step(s); workspace {100 * h['workspace']['inside_fraction']:.0f}% inside")
+    runs = _failure_runs(h["failures"])
+    for line in runs[:6]:
+        print(f"    infeasible: {line}")
+    if len(runs) > 6:
+        print(f"    ... {len(runs) - 6} more runs (all listed in the plan file header)")
+
+
+def run(args: argparse.Namespace) -> int:
+    t0 = time.perf_counter()
+    robot = load_robot(args.robot)
+    calibration = load_calibration(args.calib)
+    prediction = _load_prediction(args, calibration)
+    read_s = time.perf_counter() - t0
+    anchor = _parse_anchor(args.anchor)
+    if args.mode == "anchored" and anchor is None:
+        raise EgomanError("--mode anchored needs --anchor X,Y,Z")
+    from egoman_robot.retarget.retarget import resolve_acting_hands
+    hands = resolve_acting_hands(prediction, args.hand)
+    config = PlanningConfig(
+        retarget=RetargetConfig(mode=args.mode, anchors={hands[0]: Anchor(anchor)} if anchor is not None else {},
+                                fit_workspace=args.fit_workspace, hand=args.hand,
+                                gripper=GripperSchedule(close_at=args.close_at, open_at=args.open_at)),
+        ik=IKConfig(rate_hz=args.rate, flip=args.flip, seed=args.seed),
+        timing=args.timing, torque_limits=args.torque_limits,
+    )
+    k = prediction.trajectory.num_samples
+    print(f"prediction {prediction.source}: '{prediction.intent}', acting {'+'.join(hands)}, K={k}, "
+          f"{prediction.trajectory.num_steps} steps ({prediction.trajectory.times_s[-1]:.1f} s)", file=sys.stderr)
+
+    def progress(done: int, total: int, planned) -> None:
+        print(f"  [{done}/{total}] sample {planned.sample}: score {planned.score:.2f}, "
+              f"{sum(planned.stage_seconds.values()):.2f} s", file=sys.stderr, flush=True)
+
+    ranked = plan_prediction(prediction, robot, calibration, config, selection=args.sample, progress=progress)
+    kept = ranked[:1] if args.sample == "best" else ranked
+    out = args.out
+    written = []
+    for rank, planned in enumerate(kept, 1):
+        path = out.with_name(f"{out.stem}_s{planned.sample}.npz") if args.sample == "all" else out.with_suffix(".npz")
+        written.append(write_plan(planned.plan, path))
+        print_summary(written[-1], planned, rank, len(ranked))
+    if args.rerun:
+        from egoman_robot.robots.model import build_robot_model
+        from egoman_robot.viz.rerun_log import write_recording
+        rrd = write_recording(args.rerun, prediction, ranked[0].plan, build_robot_model(robot), calibration)
+        print(f"rerun recording: {rrd}")
+    stages = {"read": read_s}
+    for planned in ranked:
+        for name, seconds in planned.stage_seconds.items():
+            stages[name] = stages.get(name, 0.0) + seconds
+    print("stage times: " + ", ".join(f"{name} {s:.2f} s" for name, s in stages.items())
+          + f"; total {time.perf_counter() - t0:.2f} s")
+    print(f"wrote {len(written)} plan file(s): {', '.join(str(p) for p in written)}")
+    return 0

@@ -1,0 +1,167 @@
+"""A joint trajectory sampled in time: what every timing function returns.
+
+Every producer in this package samples at the control period `dt` with the final time on the
+grid (durations are rounded *up* to a whole number of cycles by slowing down uniformly, which
+can only lower velocity, acceleration and, for torque, move it toward the static torque).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+from scipy.interpolate import BPoly
+
+from egoman_robot.timing.limits import JointLimits
+
+
+def control_times(duration: float, dt: float) -> np.ndarray:
+    """0, dt, 2 dt, ..., K dt with K dt >= duration (K >= 1): the control-rate grid."""
+    if dt <= 0.0 or not math.isfinite(dt):
+        raise ValueError(f"dt must be > 0, got {dt}")
+    # 1e-9 of slack: a duration that is a multiple of dt up to rounding is not bumped a cycle.
+    cycles = max(1, math.ceil(duration / dt - 1e-9))
+    return np.arange(cycles + 1) * dt
+
+
+@dataclass(frozen=True)
+class LimitUsage:
+    """Peak |value| / limit over all samples and joints (1.0 = exactly at the limit)."""
+
+    velocity: float
+    acceleration: float
+    jerk: float  # from the finite difference of qdd, see TimedPath.jerk()
+
+    def within(self, tol: float = 1e-6, jerk: bool = False) -> bool:
+        peaks = (self.velocity, self.acceleration) + ((self.jerk,) if jerk else ())
+        return max(peaks) <= 1.0 + tol
+
+
+@dataclass(frozen=True)
+class TimedPath:
+    """t (M,) seconds, strictly increasing; q, qd, qdd (M, n) rad, rad/s, rad/s^2."""
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+
+    def __post_init__(self) -> None:
+        t = np.array(self.t, dtype=float)
+        if t.ndim != 1 or t.size < 1:
+            raise ValueError(f"t must be 1-D and non-empty, got shape {t.shape}")
+        if t.size > 1 and np.any(np.diff(t) <= 0.0):
+            raise ValueError("t must be strictly increasing")
+        object.__setattr__(self, "t", t)
+        for name in ("q", "qd", "qdd"):
+            arr = np.array(getattr(self, name), dtype=float)
+            if arr.ndim != 2 or arr.shape[0] != t.size:
+                raise ValueError(f"{name} must have shape ({t.size}, n), got {arr.shape}")
+            if arr.shape[1] != np.shape(self.q)[1]:
+                raise ValueError(f"{name} has {arr.shape[1]} joints, q has {np.shape(self.q)[1]}")
+            object.__setattr__(self, name, arr)
+        for arr in (self.t, self.q, self.qd, self.qdd):
+            arr.setflags(write=False)
+
+    # ---- basic properties -------------------------------------------------------------
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1] - self.t[0])
+
+    @property
+    def num_samples(self) -> int:
+        return int(self.t.size)
+
+    @property
+    def num_joints(self) -> int:
+        return int(self.q.shape[1])
+
+    def jerk(self) -> np.ndarray:
+        """(M-1, n) forward difference of qdd: the mean jerk over each sample interval.
+
+        For a piecewise-linear acceleration (Ruckig) this is bounded by the true jerk limit;
+        for TOPP-RA output (piecewise-constant path acceleration) it shows the jumps as spikes."""
+        if self.num_samples < 2:
+            return np.zeros((0, self.num_joints))
+        return np.diff(self.qdd, axis=0) / np.diff(self.t)[:, None]
+
+    def limit_usage(self, limits: JointLimits) -> LimitUsage:
+        jerk = self.jerk()
+        return LimitUsage(
+            velocity=float(np.max(np.abs(self.qd) / limits.qd_max)),
+            acceleration=float(np.max(np.abs(self.qdd) / limits.qdd_max)),
+            jerk=float(np.max(np.abs(jerk) / limits.qddd_max)) if jerk.size else 0.0,
+        )
+
+    # ---- interpolation ----------------------------------------------------------------
+    @cached_property
+    def _hermite(self) -> BPoly | None:
+        # Quintic Hermite through (q, qd, qdd) at every sample: exact at the samples and
+        # consistent between value and derivatives. (cached_property works on frozen
+        # dataclasses: it writes the instance __dict__ directly.)
+        if self.num_samples < 2:
+            return None
+        return BPoly.from_derivatives(self.t, np.stack([self.q, self.qd, self.qdd], axis=1))
+
+    def state_at(self, time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q, qd, qdd) at `time`, clamped to [t[0], t[-1]] (the path holds its end states)."""
+        if self._hermite is None or time <= self.t[0]:
+            return self.q[0].copy(), self.qd[0].copy(), self.qdd[0].copy()
+        if time >= self.t[-1]:
+            return self.q[-1].copy(), self.qd[-1].copy(), self.qdd[-1].copy()
+        p = self._hermite
+        return p(time), p(time, nu=1), p(time, nu=2)
+
+    def sample(self, dt: float) -> TimedPath:
+        """Resampled at `dt` from t[0]. The final time is kept only if it lies on the new grid;
+        otherwise the last sample is the path's end state at the next grid time (a hold)."""
+        times = self.t[0] + control_times(self.duration, dt)
+        if self._hermite is None:
+            m = times.size
+            return TimedPath(times, np.repeat(self.q, m, 0), np.repeat(self.qd, m, 0), np.repeat(self.qdd, m, 0))
+        inside = np.minimum(times, self.t[-1])
+        p = self._hermite
+        q, qd, qdd = p(inside), p(inside, nu=1), p(inside, nu=2)
+        past = times > self.t[-1]
+        if np.any(past):  # hold: position of the end, its velocity/acceleration (normally 0)
+            q[past] = self.q[-1]
+            qd[past], qdd[past] = self.qd[-1], self.qdd[-1]
+        return TimedPath(times, q, qd, qdd)
+
+    # ---- construction -----------------------------------------------------------------
+    @classmethod
+    def hold(cls, q: np.ndarray, duration: float, dt: float) -> TimedPath:
+        """Stand still at q for `duration` (rounded up to whole cycles, at least one)."""
+        q = np.asarray(q, dtype=float).reshape(1, -1)
+        times = control_times(duration, dt)
+        m = times.size
+        zeros = np.zeros((m, q.shape[1]))
+        return cls(times, np.repeat(q, m, axis=0), zeros, zeros.copy())
+
+    @classmethod
+    def concatenate(cls, *paths: TimedPath, atol: float = 1e-6) -> TimedPath:
+        """Paths one after the other; each starts when the previous ends (times continue).
+
+        The shared junction sample is kept once. Each path must start where the previous one
+        ended (|dq| <= atol): a jump in a joint plan is a bug upstream, so it raises."""
+        if not paths:
+            raise ValueError("concatenate needs at least one path")
+        t_parts, q_parts, qd_parts, qdd_parts = [paths[0].t - paths[0].t[0]], [paths[0].q], [paths[0].qd], [paths[0].qdd]
+        end = t_parts[0][-1]
+        for prev, path in zip(paths[:-1], paths[1:]):
+            if path.num_joints != prev.num_joints:
+                raise ValueError(f"cannot join {prev.num_joints}-joint and {path.num_joints}-joint paths")
+            jump = float(np.max(np.abs(path.q[0] - prev.q[-1])))
+            if jump > atol:
+                raise ValueError(f"paths do not join: position jump of {jump:.3g} rad at t={end:.3f} s")
+            t_parts.append(path.t[1:] - path.t[0] + end)
+            q_parts.append(path.q[1:])
+            qd_parts.append(path.qd[1:])
+            qdd_parts.append(path.qdd[1:])
+            end = end + path.duration
+        return cls(np.concatenate(t_parts), np.concatenate(q_parts), np.concatenate(qd_parts), np.concatenate(qdd_parts))
+
+
+concatenate = TimedPath.concatenate

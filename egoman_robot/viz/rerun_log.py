@@ -1,0 +1,110 @@
+"""Write a rerun recording of one retargeting run.
+
+Entities:
+  image/                 the upright egocentric image with every sample's projected wrist paths
+  camera_frame/          wrist trajectories (all samples) in the upright camera frame
+  base_frame/wrists      the chosen sample's wrists in the robot base frame
+  base_frame/plan/...    the planned tool path, and the robot's links and tool frames over plan time
+  plots/q/<joint>        joint positions over plan time
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import rerun as rr
+from PIL import Image
+
+from egoman_robot.egoman.camera import Fisheye624
+from egoman_robot.egoman.rotations import raw_to_upright_points
+from egoman_robot.egoman.types import HANDS, Prediction
+from egoman_robot.plan.plan_file import SEGMENT_MOTION, Plan
+from egoman_robot.retarget.calibration import Calibration
+from egoman_robot.robots.model import RobotModel
+
+HAND_COLORS = {"left": (60, 120, 255), "right": (255, 70, 60)}
+STAGE_COLORS = {"start": (255, 255, 255), "contact": (255, 230, 0), "end": (0, 220, 90)}
+FRAME_STRIDE = 2  # log every 2nd control step of the robot motion (50 Hz is plenty to watch)
+
+
+def _log_image(rec: rr.RecordingStream, prediction: Prediction) -> None:
+    if prediction.image_path is None or not Path(prediction.image_path).is_file():
+        return
+    image = np.asarray(Image.open(prediction.image_path).convert("RGB"))
+    rec.log("image", rr.Image(image), static=True)
+    camera = prediction.intrinsics or Fisheye624.fallback()
+    for h, hand in enumerate(HANDS):
+        strips = []
+        for k in range(prediction.trajectory.num_samples):
+            uv, valid = camera.project_upright(prediction.trajectory.pos_cam[k, :, h])
+            if valid.sum() >= 2:
+                strips.append(uv[valid])
+        if strips:
+            rec.log(f"image/{hand}", rr.LineStrips2D(strips, colors=HAND_COLORS[hand], radii=2.0), static=True)
+        for stage, wp in prediction.waypoints.items():
+            uv, valid = camera.project_upright(wp.pos_cam[h][None])
+            if valid[0]:
+                rec.log(f"image/{hand}/{stage}", rr.Points2D(uv, colors=STAGE_COLORS[stage], radii=8.0,
+                                                            labels=f"{hand} {stage}"), static=True)
+
+
+def _log_camera_frame(rec: rr.RecordingStream, prediction: Prediction) -> None:
+    for h, hand in enumerate(HANDS):
+        strips = [raw_to_upright_points(prediction.trajectory.pos_cam[k, :, h]) for k in range(prediction.trajectory.num_samples)]
+        rec.log(f"camera_frame/{hand}", rr.LineStrips3D(strips, colors=HAND_COLORS[hand], radii=0.003), static=True)
+
+
+def _arm_bodies(robot: RobotModel) -> list[list[int]]:
+    """Per arm: the chain of body ids from the base to the tool site's body."""
+    chains = []
+    for arm, site in zip(robot.spec.arms, robot.tool_site_ids):
+        body, chain = int(robot.model.site_bodyid[site]), []
+        while body > 0:
+            chain.append(body)
+            body = int(robot.model.body_parentid[body])
+        chains.append(chain[::-1])
+    return chains
+
+
+def write_recording(path: str | Path, prediction: Prediction, plan: Plan, robot: RobotModel, calibration: Calibration) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rec = rr.RecordingStream("egoman-robot")
+    rec.save(str(path))
+    rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    _log_image(rec, prediction)
+    _log_camera_frame(rec, prediction)
+
+    T = calibration.T_base_cam_upright
+    rec.log("base_frame/camera", rr.Transform3D(translation=T[:3, 3], mat3x3=T[:3, :3]), static=True)
+    rec.log("base_frame/camera/pinhole", rr.Pinhole(focal_length=300.0, width=600, height=600, image_plane_distance=0.1), static=True)
+    sample = int(plan.header["provenance"]["sample"])
+    R_raw = calibration.T_base_cam_raw
+    for h, hand in enumerate(HANDS):
+        pos = prediction.trajectory.pos_cam[sample, :, h] @ R_raw[:3, :3].T + R_raw[:3, 3]
+        rec.log(f"base_frame/wrists/{hand}", rr.LineStrips3D([pos], colors=HAND_COLORS[hand], radii=0.004), static=True)
+    motion = plan.segment == SEGMENT_MOTION
+    for a, arm in enumerate(robot.spec.arms):
+        rec.log(f"base_frame/plan/{arm.name}/target", rr.LineStrips3D([plan.tool_pos_planned[motion, a]], colors=(255, 200, 0), radii=0.002), static=True)
+        rec.log(f"base_frame/plan/{arm.name}/achieved", rr.LineStrips3D([plan.tool_pos_achieved[:, a]], colors=(0, 200, 255), radii=0.002), static=True)
+
+    data = mujoco.MjData(robot.model)
+    chains = _arm_bodies(robot)
+    joint_names = plan.header["joint_names"]
+    for i in range(0, len(plan.t), FRAME_STRIDE):
+        rec.set_time("plan_time", duration=float(plan.t[i]))
+        data.qpos[:] = plan.q[i]
+        mujoco.mj_kinematics(robot.model, data)
+        for a, (arm, chain) in enumerate(zip(robot.spec.arms, chains)):
+            points = np.vstack([data.xpos[chain], data.site_xpos[robot.tool_site_ids[a]]])
+            rec.log(f"base_frame/plan/{arm.name}/links", rr.LineStrips3D([points], colors=(200, 200, 200), radii=0.02))
+            R = data.site_xmat[robot.tool_site_ids[a]].reshape(3, 3)
+            rec.log(f"base_frame/plan/{arm.name}/tool", rr.Arrows3D(origins=np.repeat(points[-1:], 3, 0), vectors=0.08 * R.T,
+                                                              colors=[(255, 0, 0), (0, 255, 0), (0, 0, 255)]))
+            rec.log(f"plots/gripper/{arm.name}", rr.Scalars(float(plan.gripper[i, a])))
+        for j, name in enumerate(joint_names):
+            rec.log(f"plots/q/{name}", rr.Scalars(float(plan.q[i, j])))
+    rec.flush()
+    return path
