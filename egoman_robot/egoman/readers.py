@@ -1,6 +1,6 @@
 """Read (and write) the official EgoMAN prediction files (egoman-format.md §1.1, §1.6).
 
-Three different 18/19-vector layouts meet here, so each has exactly one splitter:
+Three different 18/19-vector layouts meet here, so each has exactly one splitter (and joiner):
   pred_start/contact/end (19): [tau, L_xyz, R_xyz, L_6d, R_6d]
   ori_pred_wrist_pose   (18): [L_xyz, L_6d, R_xyz, R_6d]   (motion-expert layout)
   pre_wrist_pose        (18): [L_xyz, R_xyz, L_6d, R_6d]   (reasoning-module layout)
@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from egoman_robot.egoman.camera import Fisheye624, read_intrinsics
+from egoman_robot.egoman.camera import read_intrinsics
 from egoman_robot.egoman.rotations import (
     matrix_to_rot6d_rows,
     quat_xyzw_to_matrix,

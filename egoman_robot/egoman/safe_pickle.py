@@ -17,6 +17,12 @@ from numpy._core import numeric as _numeric
 
 from egoman_robot.errors import EgomanError
 
+
+def _empty_bytes() -> bytes:
+    """Protocol 2 writes b"" (e.g. an empty array's data) as bytes(); allow only that call."""
+    return b""
+
+
 # (module, name) as written in the pickle -> the object we hand back. Resolving to
 # numpy 2 objects ourselves also avoids importing the deprecated numpy.core shim.
 _ALLOWED_GLOBALS = {
@@ -30,9 +36,8 @@ _ALLOWED_GLOBALS = {
     ("numpy", "ndarray"): np.ndarray,
     ("numpy", "dtype"): np.dtype,
     ("_codecs", "encode"): codecs.encode,  # protocol 2 stores bytes as encode(str, "latin1")
-    # ...and empty bytes (e.g. the data of an empty array) as bytes(); nothing else may call it.
-    ("__builtin__", "bytes"): lambda: b"",
-    ("builtins", "bytes"): lambda: b"",
+    ("__builtin__", "bytes"): _empty_bytes,
+    ("builtins", "bytes"): _empty_bytes,
 }
 
 

@@ -78,7 +78,7 @@ def robosuite_assets() -> Path:
     """robosuite's MJCF asset folder (robosuite itself is never imported)."""
     found = importlib.util.find_spec("robosuite")
     if found is None or not found.submodule_search_locations:
-        raise EgomanError("robosuite is not installed: its MJCF assets are needed (pip install --no-deps robosuite==1.5.2)")
+        raise EgomanError("robosuite's MJCF assets are needed: pip install --no-deps robosuite==1.5.2")
     return Path(found.submodule_search_locations[0]) / "models" / "assets"
 
 
@@ -134,13 +134,13 @@ class RobotModel:
 
     def fk(self, q: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
         """Per arm: the tool site's (position (3,), rotation (3, 3)) in the base frame."""
-        d = self._kinematics(q)
+        d = self.kinematics(q)
         return [(d.site_xpos[i].copy(), d.site_xmat[i].reshape(3, 3).copy()) for i in self.tool_site_ids]
 
     def check_collisions(self, q: np.ndarray, tolerance: float = 0.0) -> list[str]:
-        """Penetrating robot-table and robot-robot geom pairs ("geom vs geom: depth"), deepest
-        first; the base links standing on the table are never reported."""
-        d = self._kinematics(q)
+        """Robot-table and robot-robot geom pairs penetrating deeper than tolerance (m), as
+        "geom vs geom: depth", deepest first; the base links standing on the table are ignored."""
+        d = self.kinematics(q)
         fromto = np.empty(6)
         hits = []
         for g1, g2 in self.check_pairs:
@@ -149,7 +149,8 @@ class RobotModel:
                 hits.append((dist, f"{self.model.geom(g1).name} vs {self.model.geom(g2).name}: {-dist * 1e3:.1f} mm"))
         return [text for _, text in sorted(hits)]
 
-    def _kinematics(self, q: np.ndarray) -> mujoco.MjData:
+    def kinematics(self, q: np.ndarray) -> mujoco.MjData:
+        """This model's scratch MjData after mj_kinematics at q (overwritten by the next call)."""
         q = np.asarray(q, dtype=float)
         if q.shape != (self.model.nq,):
             raise ValueError(f"{self.spec.name}: q must have shape ({self.model.nq},), got {q.shape}")
@@ -190,12 +191,12 @@ def _build(spec: RobotSpec) -> RobotModel:
     try:
         model = world.compile()
     except ValueError as e:
-        raise EgomanError(f"robot {spec.name}: the MuJoCo model does not compile: {e}") from None
+        raise EgomanError(f"robot {spec.name}: the MuJoCo model does not compile: {' '.join(str(e).split())}") from None
 
     joint_ids = [np.array([_joint(model, spec, n).id for n in arm.joint_names]) for arm in spec.arms]
     qpos_index = tuple(model.jnt_qposadr[ids] for ids in joint_ids)
     if model.nq != model.nv or not np.array_equal(np.concatenate(qpos_index), np.arange(model.nq)):
-        raise EgomanError(f"robot {spec.name}: model qpos {_joint_names(model)} is not the spec's joints {spec.joint_names}")
+        raise EgomanError(f"robot {spec.name}: model qpos {_joint_names(model)} != spec joints {list(spec.joint_names)}")
     for arm, ids in zip(spec.arms, joint_ids):
         model.jnt_range[ids] = np.column_stack([arm.q_min, arm.q_max])  # the spec's limits rule
     tool_site_ids = tuple(_site(model, spec, arm.tool_site) for arm in spec.arms)
@@ -232,7 +233,7 @@ def _collision_groups(spec: RobotSpec, prefixes: list[str]):
         if arm.robosuite_robot not in ARM_GEOMS or arm.robosuite_gripper not in GRIPPER_GEOMS:
             raise EgomanError(
                 f"robot {spec.name}: no collision geoms known for {arm.robosuite_robot} / {arm.robosuite_gripper}; "
-                f"known arms: {', '.join(ARM_GEOMS)}; grippers: {', '.join(GRIPPER_GEOMS)} (egoman_robot/robots/model.py)"
+                f"add them to ARM_GEOMS / GRIPPER_GEOMS in egoman_robot/robots/model.py"
             )
         geoms = ARM_GEOMS[arm.robosuite_robot]
         links = [prefix + name for name in geoms.links]
@@ -265,7 +266,7 @@ def _joint(model: mujoco.MjModel, spec: RobotSpec, name: str):
     try:
         return model.joint(name)
     except KeyError:
-        raise EgomanError(f"robot {spec.name}: no joint {name!r} in the model; its joints: {_joint_names(model)}") from None
+        raise EgomanError(f"robot {spec.name}: no joint {name!r} in the model: {_joint_names(model)}") from None
 
 
 def _site(model: mujoco.MjModel, spec: RobotSpec, name: str) -> int:

@@ -33,7 +33,8 @@ def load_robot(name_or_path: str | Path) -> RobotSpec:
     if path.suffix not in (".yaml", ".yml"):
         path = ROBOTS_DIR / f"{name_or_path}.yaml"
         if not path.is_file():
-            raise EgomanError(f"unknown robot {str(name_or_path)!r}; known robots: {', '.join(list_robots())}")
+            known = ", ".join(list_robots()) or f"none in {ROBOTS_DIR}"
+            raise EgomanError(f"unknown robot {str(name_or_path)!r}; known robots: {known}")
     if not path.is_file():
         raise EgomanError(f"robot file {path} not found")
     try:

@@ -81,46 +81,51 @@ def track(reference: TimedPath, limits: JointLimits, dt: float = 0.01, max_settl
     Each cycle the target is the reference state (q, qd, qdd) at the next control time, with
     `minimum_duration = dt`: a target reachable within one cycle is reached exactly on time
     (no lag where the reference is jerk-feasible); otherwise Ruckig catches up jerk-limited.
-    After the reference ends the target stays at its final state until the robot has settled
-    there (within SETTLE_TOL_RAD, at rest); giving up after `max_settle_s` raises TimingError.
-    The output starts at the reference's initial state and is sampled at dt."""
+    From the reference's end the target is its final position at rest (qd = qdd = 0), until
+    the robot has settled there (within SETTLE_TOL_RAD, |qd|, |qdd| <= REST_TOL); giving up
+    after `max_settle_s` raises TimingError. The output starts at the reference's initial
+    state, at t = 0, sampled every dt."""
     n = limits.num_joints
     if reference.num_joints != n:
         raise ValueError(f"reference has {reference.num_joints} joints, limits have {n}")
     otg, inp, out = Ruckig(n, dt), _input(limits), OutputParameter(n)
-    q0, qd0, qdd0 = reference.state_at(reference.t[0])
+    t0, t_end = reference.t[0], reference.t[-1]
+    # The reference at every control time it covers, in one vectorised evaluation.
+    ref_times = t0 + dt * np.arange(1, max(1, int(np.ceil(reference.duration / dt - 1e-9))) + 1)
+    ref_times = ref_times[ref_times < t_end - 1e-9]
+    ref_q, ref_qd, ref_qdd = reference.states_at(ref_times)
+    ref_qd = np.clip(ref_qd, -limits.qd_max, limits.qd_max)
+    ref_qdd = np.clip(ref_qdd, -limits.qdd_max, limits.qdd_max)
+    q_end, zeros = reference.q[-1], [0.0] * n  # settle at rest (toppra ends with qdd != 0)
+
+    q0, qd0, qdd0 = reference.state_at(t0)
     inp.current_position = q0.tolist()
     inp.current_velocity, inp.current_acceleration = _clip_state(qd0, qdd0, limits)
     inp.minimum_duration = dt
-    q_end, qd_end, qdd_end = reference.state_at(reference.t[-1])
-    qd_end, qdd_end = _clip_state(qd_end, qdd_end, limits)
-
     qs, qds, qdds = [q0], [np.array(inp.current_velocity)], [np.array(inp.current_acceleration)]
-    max_cycles = int(np.ceil((reference.duration + max_settle_s) / dt))
-    for cycle in range(1, max_cycles + 1):
-        t_next = reference.t[0] + cycle * dt
-        if t_next < reference.t[-1]:
-            q_ref, qd_ref, qdd_ref = reference.state_at(t_next)
-            inp.target_position = q_ref.tolist()
-            inp.target_velocity, inp.target_acceleration = _clip_state(qd_ref, qdd_ref, limits)
-        else:
-            inp.target_position, inp.target_velocity, inp.target_acceleration = q_end.tolist(), qd_end, qdd_end
+    max_cycles = len(ref_times) + int(np.ceil(max_settle_s / dt))
+    for cycle in range(max_cycles):
+        if cycle < len(ref_times):
+            inp.target_position = ref_q[cycle].tolist()
+            inp.target_velocity = ref_qd[cycle].tolist()
+            inp.target_acceleration = ref_qdd[cycle].tolist()
+        elif cycle == len(ref_times):
+            inp.target_position, inp.target_velocity, inp.target_acceleration = q_end.tolist(), zeros, zeros
         try:
             result = otg.update(inp, out)
         except RuntimeError as exc:
-            raise TimingError(f"Ruckig failed at t={t_next:.3f} s: {exc}") from exc
+            raise TimingError(f"Ruckig failed at t={t0 + (cycle + 1) * dt:.3f} s: {exc}") from exc
         if result not in _OK:
-            raise TimingError(f"Ruckig failed at t={t_next:.3f} s: {result}")
+            raise TimingError(f"Ruckig failed at t={t0 + (cycle + 1) * dt:.3f} s: {result}")
         qs.append(np.array(out.new_position))
         qds.append(np.array(out.new_velocity))
         qdds.append(np.array(out.new_acceleration))
         out.pass_to_input(inp)
         if (
-            t_next >= reference.t[-1] - 1e-9
+            cycle >= len(ref_times)
             and np.max(np.abs(qs[-1] - q_end)) <= SETTLE_TOL_RAD
-            and np.max(np.abs(qds[-1] - qd_end)) <= REST_TOL
-            and np.max(np.abs(qdds[-1] - qdd_end)) <= REST_TOL
+            and np.max(np.abs(qds[-1])) <= REST_TOL
+            and np.max(np.abs(qdds[-1])) <= REST_TOL
         ):
-            times = reference.t[0] + np.arange(len(qs)) * dt
-            return TimedPath(times - times[0], np.array(qs), np.array(qds), np.array(qdds))
+            return TimedPath(np.arange(len(qs)) * dt, np.array(qs), np.array(qds), np.array(qdds))
     raise TimingError(f"Ruckig tracking did not settle within {max_settle_s} s after the reference ended")

@@ -105,30 +105,31 @@ class TimedPath:
             return None
         return BPoly.from_derivatives(self.t, np.stack([self.q, self.qd, self.qdd], axis=1))
 
-    def state_at(self, time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(q, qd, qdd) at `time`, clamped to [t[0], t[-1]] (the path holds its end states)."""
-        if self._hermite is None or time <= self.t[0]:
-            return self.q[0].copy(), self.qd[0].copy(), self.qdd[0].copy()
-        if time >= self.t[-1]:
-            return self.q[-1].copy(), self.qd[-1].copy(), self.qdd[-1].copy()
-        p = self._hermite
-        return p(time), p(time, nu=1), p(time, nu=2)
-
-    def sample(self, dt: float) -> TimedPath:
-        """Resampled at `dt` from t[0]. The final time is kept only if it lies on the new grid;
-        otherwise the last sample is the path's end state at the next grid time (a hold)."""
-        times = self.t[0] + control_times(self.duration, dt)
+    def states_at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q, qd, qdd), each (len(times), n), at `times`, clamped to [t[0], t[-1]]: before
+        and after the path it holds its first and last states."""
+        times = np.atleast_1d(np.asarray(times, dtype=float))
         if self._hermite is None:
             m = times.size
-            return TimedPath(times, np.repeat(self.q, m, 0), np.repeat(self.qd, m, 0), np.repeat(self.qdd, m, 0))
-        inside = np.minimum(times, self.t[-1])
+            return np.repeat(self.q, m, 0), np.repeat(self.qd, m, 0), np.repeat(self.qdd, m, 0)
+        inside = np.clip(times, self.t[0], self.t[-1])
         p = self._hermite
         q, qd, qdd = p(inside), p(inside, nu=1), p(inside, nu=2)
-        past = times > self.t[-1]
-        if np.any(past):  # hold: position of the end, its velocity/acceleration (normally 0)
-            q[past] = self.q[-1]
-            qd[past], qdd[past] = self.qd[-1], self.qdd[-1]
-        return TimedPath(times, q, qd, qdd)
+        for mask, row in ((times <= self.t[0], 0), (times >= self.t[-1], -1)):
+            # Exact sample values at and beyond the ends (no interpolation round-off).
+            q[mask], qd[mask], qdd[mask] = self.q[row], self.qd[row], self.qdd[row]
+        return q, qd, qdd
+
+    def state_at(self, time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q, qd, qdd), each (n,), at one time (see states_at)."""
+        q, qd, qdd = self.states_at(np.array([time]))
+        return q[0], qd[0], qdd[0]
+
+    def sample(self, dt: float) -> TimedPath:
+        """Resampled at `dt` from t[0] (quintic Hermite through q, qd, qdd). If the duration is
+        not a multiple of dt, the last sample is the end state one partial cycle later (a hold)."""
+        times = self.t[0] + control_times(self.duration, dt)
+        return TimedPath(times, *self.states_at(times))
 
     # ---- construction -----------------------------------------------------------------
     @classmethod
