@@ -25,7 +25,8 @@ from egoman_robot.timing.dynamics import ArmDynamics
 from egoman_robot.timing.errors import TimingError
 from egoman_robot.timing.limits import JointLimits
 from egoman_robot.timing.timed_path import TimedPath
-from egoman_robot.timing.toppra_timing import human_paced, time_optimal
+from egoman_robot.timing.human_pacing import human_paced
+from egoman_robot.timing.toppra_timing import time_optimal
 
 TIMING_MODES = ("optimal", "human")
 

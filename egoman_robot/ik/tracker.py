@@ -36,6 +36,7 @@ class IKConfig:
     converged_rotation_deg: float = 0.5
     position_tolerance_m: float = 0.01  # a step beyond this (or the rotation one) is reported
     rotation_tolerance_deg: float = 5.0
+    joint_limit_margin_rad: float = 0.01  # keep this far inside the position limits (room for tracking)
     collision_margin_m: float = 0.01
     collision_detection_m: float = 0.08
     start_seeds: int = 4  # start configurations tried for the first target (home + random)
@@ -95,7 +96,8 @@ class _Solver:
         self.home = spec.stacked("home_q")
         self.posture.set_target(self.home)
         velocities = dict(zip(spec.joint_names, spec.stacked("qd_max")))
-        self.limits = [mink.ConfigurationLimit(robot.model), mink.VelocityLimit(robot.model, velocities)]
+        self.limits = [mink.ConfigurationLimit(robot.model, min_distance_from_limits=config.joint_limit_margin_rad),
+                       mink.VelocityLimit(robot.model, velocities)]
         if robot.collision_pairs:
             self.limits.append(mink.CollisionAvoidanceLimit(
                 robot.model, robot.collision_pairs,
@@ -148,12 +150,16 @@ def _failure_reason(solver: _Solver, q: np.ndarray, q_prev: np.ndarray, arm_inde
         return f"out of reach ({distance:.2f} m from the shoulder)"
     if target_pos[2] < solver.robot.spec.table_height:
         return "target below the table"
-    near = np.flatnonzero((q[idx] - solver.q_min[idx] < 0.02) | (solver.q_max[idx] - q[idx] < 0.02))
+    near_limit = solver.config.joint_limit_margin_rad + 0.01
+    near = np.flatnonzero((q[idx] - solver.q_min[idx] < near_limit) | (solver.q_max[idx] - q[idx] < near_limit))
     if near.size:
         return "joint limit (" + ", ".join(arm.joint_names[j] for j in near) + ")"
     if np.any(np.abs(q[idx] - q_prev[idx]) > 0.95 * solver.step_limit[idx] * solver.config.iterations_per_step):
         return "velocity limit (lagging behind the target)"
-    return "collision constraint or local minimum"
+    close = solver.robot.check_collisions(q, tolerance=-(solver.config.collision_margin_m + 0.005))
+    if close:
+        return "collision avoidance (" + close[0].split(":")[0] + ")"
+    return "local minimum of the IK"
 
 
 def _track_once(solver: _Solver, times: np.ndarray, pos: np.ndarray, rot: np.ndarray, q_start: np.ndarray, gripper: np.ndarray, flipped: tuple[bool, ...]) -> JointPath:

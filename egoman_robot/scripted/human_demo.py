@@ -37,9 +37,9 @@ class ScriptedTask:
 SCRIPTED_TASKS = {
     "open cabinet": ScriptedTask(
         intent="open cabinet with right hand", hand="right",
-        grasp_pos=np.array([0.60, -0.05, 0.30]), palm_normal=np.array([1.0, 0.0, 0.0]),
-        fingers=np.array([0.0, 0.0, 1.0]), motion="arc", motion_axis=np.array([0.60, 0.20, 0.30]),
-        amount=np.radians(-50.0)),
+        grasp_pos=np.array([0.65, -0.05, 0.35]), palm_normal=np.array([1.0, 0.0, 0.0]),
+        fingers=np.array([0.0, 0.0, 1.0]), motion="arc", motion_axis=np.array([0.65, 0.20, 0.35]),
+        amount=np.radians(-40.0)),  # a door hinged on its left, 25 cm wide, opened 40 degrees
 }
 
 REST_POS = {"left": np.array([0.25, 0.30, 0.20]), "right": np.array([0.25, -0.30, 0.20])}
@@ -60,7 +60,7 @@ def _wrist_rotation(palm_normal: np.ndarray, fingers: np.ndarray) -> np.ndarray:
 def _acting_path(task: ScriptedTask, grasp: np.ndarray, times: np.ndarray, t_contact: float, t_end: float) -> tuple[np.ndarray, np.ndarray]:
     """(T,3) positions and (T,3,3) R_base_wrist of the acting hand."""
     R_contact = _wrist_rotation(task.palm_normal, task.fingers)
-    start = REST_POS[task.hand] + np.array([0.0, 0.0, 0.05])
+    start = grasp + np.array([-0.22, -0.08, 0.08])  # the hand arrives from the front-right, 25 cm away
     R_start = Rotation.from_rotvec([0.0, 0.5, 0.0]).as_matrix() @ R_contact
     reach = _min_jerk(times / t_contact)
     manip = _min_jerk((times - t_contact) / (t_end - t_contact))

@@ -8,7 +8,7 @@ used anywhere: in the Community version they are sent to a cloud API, which fail
 from __future__ import annotations
 
 import numpy as np
-from ruckig import DurationDiscretization, InputParameter, OutputParameter, Result, Ruckig, Trajectory
+from ruckig import DurationDiscretization, InputParameter, OutputParameter, Result, Ruckig, RuckigError, Trajectory
 
 from egoman_robot.timing.errors import TimingError
 from egoman_robot.timing.limits import JointLimits
@@ -27,10 +27,13 @@ def _input(limits: JointLimits) -> InputParameter:
     return inp
 
 
-def _clip_state(qd: np.ndarray, qdd: np.ndarray, limits: JointLimits) -> tuple[list[float], list[float]]:
-    # Ruckig rejects (or cannot reach) states outside its limits; reference states can sit a
-    # hair outside from interpolation, so clip them onto the box.
-    return (np.clip(qd, -limits.qd_max, limits.qd_max).tolist(), np.clip(qdd, -limits.qdd_max, limits.qdd_max).tolist())
+def _feasible_targets(qd: np.ndarray, qdd: np.ndarray, limits: JointLimits) -> tuple[np.ndarray, np.ndarray]:
+    """Clip reference (qd, qdd) into a state Ruckig accepts as a target: |qd|, |qdd| within
+    limits and |qd| + qdd^2 / (2 jerk) <= qd_max (otherwise the velocity limit is inevitably
+    crossed next to that state and Ruckig raises)."""
+    qd = np.clip(qd, -limits.qd_max, limits.qd_max)
+    a_room = np.sqrt(2.0 * limits.qddd_max * np.maximum(limits.qd_max - np.abs(qd), 0.0))
+    return qd, np.clip(qdd, -np.minimum(limits.qdd_max, a_room), np.minimum(limits.qdd_max, a_room))
 
 
 def _vector(name: str, value: np.ndarray | float, n: int) -> np.ndarray:
@@ -56,7 +59,8 @@ def move(
     q0, q1 = _vector("q_start", q_start, n), _vector("q_goal", q_goal, n)
     inp = _input(limits)
     inp.current_position = q0.tolist()
-    inp.current_velocity, inp.current_acceleration = _clip_state(_vector("v_start", v_start, n), _vector("a_start", a_start, n), limits)
+    v0, a0 = _feasible_targets(_vector("v_start", v_start, n), _vector("a_start", a_start, n), limits)
+    inp.current_velocity, inp.current_acceleration = v0.tolist(), a0.tolist()
     inp.target_position = q1.tolist()
     inp.target_velocity = [0.0] * n
     inp.target_acceleration = [0.0] * n
@@ -64,7 +68,7 @@ def move(
     otg, trajectory = Ruckig(n, dt), Trajectory(n)
     try:
         result = otg.calculate(inp, trajectory)
-    except RuntimeError as exc:  # ruckig raises RuckigError (a RuntimeError) on invalid input
+    except RuckigError as exc:  # raised on invalid input
         raise TimingError(f"Ruckig could not plan the move: {exc}") from exc
     if result not in _OK:
         raise TimingError(f"Ruckig could not plan the move: {result}")
@@ -75,12 +79,22 @@ def move(
     return TimedPath(times, q, qd, qdd)
 
 
-def track(reference: TimedPath, limits: JointLimits, dt: float = 0.01, max_settle_s: float = 10.0) -> TimedPath:
-    """Follow `reference` online, one Ruckig update per control cycle.
+# Leads (in control cycles) tried for the rendezvous with the reference, shortest first.
+_LEADS = (1, 2, 3, 4, 6, 8, 11, 16, 23, 32, 45, 64, 90, 128)
 
-    Each cycle the target is the reference state (q, qd, qdd) at the next control time, with
-    `minimum_duration = dt`: a target reachable within one cycle is reached exactly on time
-    (no lag where the reference is jerk-feasible); otherwise Ruckig catches up jerk-limited.
+
+def track(reference: TimedPath, limits: JointLimits, dt: float = 0.01, max_settle_s: float = 10.0) -> TimedPath:
+    """Follow `reference` online, one Ruckig update (and pass_to_input) per control cycle.
+
+    Each cycle the target is the reference state (q, qd, qdd) at the next control time,
+    reached exactly then (`minimum_duration = dt`): where the reference is jerk-feasible the
+    output equals it. Where it is not (TOPP-RA's acceleration jumps), a state one cycle ahead
+    may be unreachable in one cycle, and chasing that frozen snapshot makes Ruckig plan to it
+    as if it stood still (measured: 0.1 rad off a TOPP-RA reference under Panda limits). So
+    the target is moved to the reference state L cycles ahead, with L the smallest of _LEADS
+    for which Ruckig meets the reference exactly on time (an intercept), L = 1 whenever
+    possible. Targets are clipped into Ruckig-valid states (_feasible_targets).
+
     From the reference's end the target is its final position at rest (qd = qdd = 0), until
     the robot has settled there (within SETTLE_TOL_RAD, |qd|, |qdd| <= REST_TOL); giving up
     after `max_settle_s` raises TimingError. The output starts at the reference's initial
@@ -88,35 +102,30 @@ def track(reference: TimedPath, limits: JointLimits, dt: float = 0.01, max_settl
     n = limits.num_joints
     if reference.num_joints != n:
         raise ValueError(f"reference has {reference.num_joints} joints, limits have {n}")
-    otg, inp, out = Ruckig(n, dt), _input(limits), OutputParameter(n)
-    t0, t_end = reference.t[0], reference.t[-1]
-    # The reference at every control time it covers, in one vectorised evaluation.
-    ref_times = t0 + dt * np.arange(1, max(1, int(np.ceil(reference.duration / dt - 1e-9))) + 1)
-    ref_times = ref_times[ref_times < t_end - 1e-9]
+    # The reference at every control time strictly inside it, in one vectorised evaluation.
+    cycles = max(1, int(np.ceil(reference.duration / dt - 1e-9)))
+    ref_times = reference.t[0] + dt * np.arange(1, cycles + 1)
+    ref_times = ref_times[ref_times < reference.t[-1] - 1e-9]
     ref_q, ref_qd, ref_qdd = reference.states_at(ref_times)
-    ref_qd = np.clip(ref_qd, -limits.qd_max, limits.qd_max)
-    ref_qdd = np.clip(ref_qdd, -limits.qdd_max, limits.qdd_max)
+    ref_qd, ref_qdd = _feasible_targets(ref_qd, ref_qdd, limits)
     q_end, zeros = reference.q[-1], [0.0] * n  # settle at rest (toppra ends with qdd != 0)
 
-    q0, qd0, qdd0 = reference.state_at(t0)
-    inp.current_position = q0.tolist()
-    inp.current_velocity, inp.current_acceleration = _clip_state(qd0, qdd0, limits)
-    inp.minimum_duration = dt
-    qs, qds, qdds = [q0], [np.array(inp.current_velocity)], [np.array(inp.current_acceleration)]
+    otg, inp, out, trial = Ruckig(n, dt), _input(limits), OutputParameter(n), Trajectory(n)
+    q0, qd0, qdd0 = reference.state_at(reference.t[0])
+    qd0, qdd0 = _feasible_targets(qd0, qdd0, limits)
+    inp.current_position, inp.current_velocity, inp.current_acceleration = q0.tolist(), qd0.tolist(), qdd0.tolist()
+    qs, qds, qdds = [q0], [qd0], [qdd0]
     max_cycles = len(ref_times) + int(np.ceil(max_settle_s / dt))
     for cycle in range(max_cycles):
-        if cycle < len(ref_times):
-            inp.target_position = ref_q[cycle].tolist()
-            inp.target_velocity = ref_qd[cycle].tolist()
-            inp.target_acceleration = ref_qdd[cycle].tolist()
-        elif cycle == len(ref_times):
+        if not _aim_at_reference(otg, inp, trial, cycle, ref_q, ref_qd, ref_qdd, dt):
             inp.target_position, inp.target_velocity, inp.target_acceleration = q_end.tolist(), zeros, zeros
+            inp.minimum_duration = None
         try:
             result = otg.update(inp, out)
-        except RuntimeError as exc:
-            raise TimingError(f"Ruckig failed at t={t0 + (cycle + 1) * dt:.3f} s: {exc}") from exc
+        except RuckigError as exc:
+            raise TimingError(f"Ruckig failed at t={(cycle + 1) * dt:.3f} s: {exc}") from exc
         if result not in _OK:
-            raise TimingError(f"Ruckig failed at t={t0 + (cycle + 1) * dt:.3f} s: {result}")
+            raise TimingError(f"Ruckig failed at t={(cycle + 1) * dt:.3f} s: {result}")
         qs.append(np.array(out.new_position))
         qds.append(np.array(out.new_velocity))
         qdds.append(np.array(out.new_acceleration))
@@ -129,3 +138,24 @@ def track(reference: TimedPath, limits: JointLimits, dt: float = 0.01, max_settl
         ):
             return TimedPath(np.arange(len(qs)) * dt, np.array(qs), np.array(qds), np.array(qdds))
     raise TimingError(f"Ruckig tracking did not settle within {max_settle_s} s after the reference ended")
+
+
+def _aim_at_reference(otg: Ruckig, inp: InputParameter, trial: Trajectory, cycle: int,
+                      ref_q: np.ndarray, ref_qd: np.ndarray, ref_qdd: np.ndarray, dt: float) -> bool:
+    """Set inp's target to the nearest reference state Ruckig can meet exactly on time.
+    False when none lies before the reference's end (then: go to the end, at rest)."""
+    for lead in _LEADS:
+        index = cycle + lead - 1  # ref_* row of control time (cycle + lead) * dt
+        if index >= len(ref_q):
+            return False
+        inp.target_position = ref_q[index].tolist()
+        inp.target_velocity = ref_qd[index].tolist()
+        inp.target_acceleration = ref_qdd[index].tolist()
+        inp.minimum_duration = lead * dt
+        try:
+            result = otg.calculate(inp, trial)
+        except RuckigError:  # e.g. no profile of exactly that duration: try a longer lead
+            continue
+        if result in _OK and trial.duration <= lead * dt * (1.0 + 1e-9):
+            return True
+    return False
