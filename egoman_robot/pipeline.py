@@ -233,4 +233,8 @@ def plan_prediction(prediction: Prediction, robot: RobotSpec, calibration: Calib
         if progress:
             progress(i + 1, len(samples), planned[-1])
     planned.sort(key=lambda p: p.score)
+    if all(p.plan.feasibility["ik_within_tolerance_fraction"] == 0.0 for p in planned):
+        reasons = sorted({f["reason"] for p in planned for f in p.plan.header["failures"]})
+        raise EgomanError(f"nothing reachable: no step of any sample is within tolerance ({'; '.join(reasons[:3])}); "
+                          "try --fit-workspace or another --calib")
     return planned
