@@ -7,6 +7,7 @@ another stage's neighbours.
 from __future__ import annotations
 
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -53,20 +54,18 @@ class PlannedSample:
 
 
 class _Stopwatch:
+    """Seconds per stage, summed over repeated laps: `with watch("ik"): ...`."""
+
     def __init__(self) -> None:
         self.seconds: dict[str, float] = {}
 
+    @contextmanager
     def __call__(self, stage: str):
-        watch = self
-
-        class _Lap:
-            def __enter__(self):
-                self.start = time.perf_counter()
-
-            def __exit__(self, *exc):
-                watch.seconds[stage] = watch.seconds.get(stage, 0.0) + time.perf_counter() - self.start
-
-        return _Lap()
+        start = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds[stage] = self.seconds.get(stage, 0.0) + time.perf_counter() - start
 
 
 def medoid_sample(prediction: Prediction, hands: tuple[str, ...]) -> int:

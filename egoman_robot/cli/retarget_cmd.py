@@ -16,9 +16,11 @@ from egoman_robot.pipeline import PlanningConfig, plan_prediction
 from egoman_robot.plan.plan_file import write_plan
 from egoman_robot.retarget.calibration import DEFAULT_CALIBRATION, load_calibration
 from egoman_robot.retarget.gripper import STAGE_EVENTS, GripperSchedule
-from egoman_robot.retarget.retarget import Anchor, RetargetConfig
+from egoman_robot.retarget.retarget import Anchor, RetargetConfig, resolve_acting_hands
 from egoman_robot.robots.registry import load_robot
+from egoman_robot.robots.model import build_robot_model
 from egoman_robot.scripted.human_demo import scripted_prediction
+from egoman_robot.viz.rerun_log import write_recording
 
 HELP = "retarget an EgoMAN prediction into robot plan files"
 
@@ -121,7 +123,6 @@ def run(args: argparse.Namespace) -> int:
     anchor = _parse_anchor(args.anchor)
     if args.mode == "anchored" and anchor is None:
         raise EgomanError("--mode anchored needs --anchor X,Y,Z")
-    from egoman_robot.retarget.retarget import resolve_acting_hands
     hands = resolve_acting_hands(prediction, args.hand)
     config = PlanningConfig(
         retarget=RetargetConfig(mode=args.mode, anchors={hands[0]: Anchor(anchor)} if anchor is not None else {},
@@ -147,8 +148,6 @@ def run(args: argparse.Namespace) -> int:
         written.append(write_plan(planned.plan, path))
         print_summary(written[-1], planned, rank, len(ranked))
     if args.rerun:
-        from egoman_robot.robots.model import build_robot_model
-        from egoman_robot.viz.rerun_log import write_recording
         rrd = write_recording(args.rerun, prediction, ranked[0].plan, build_robot_model(robot), calibration)
         print(f"rerun recording: {rrd}")
     stages = {"read": read_s}

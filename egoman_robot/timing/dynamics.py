@@ -59,7 +59,8 @@ class ArmDynamics:
 
     def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """(n,) joint torques in N m. Matches toppra's JointTorqueConstraint callback."""
-        return pin.rnea(self.model, self.data, np.asarray(q, float), np.asarray(qd, float), np.asarray(qdd, float)).copy()
+        q, qd, qdd = (np.asarray(x, dtype=float) for x in (q, qd, qdd))
+        return pin.rnea(self.model, self.data, q, qd, qdd).copy()
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         zeros = np.zeros(self.num_joints)

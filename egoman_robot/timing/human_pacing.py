@@ -38,6 +38,7 @@ class Pacing:
         whole control cycles, < dt). The TOPP-RA fallback can also be < 1.
     max_stretch: the largest local slow-down of one spline piece (1.0 = none).
     stretched_fraction: share of the human duration that was slowed by more than 0.1%.
+    iterations: spline fits made (1: the human timing was already within the limits).
     human_times / waypoint_times: (N,) when q_path[i] was reached by the human (from 0) and
         when the robot reaches it; `robot_time` maps between them (e.g. a gripper event).
     """
@@ -112,6 +113,8 @@ def human_paced(
     limited: a cubic spline's jerk is piecewise constant; track() with Ruckig adds that).
     Times are shifted to start at 0. Torque limits are not used here."""
     q, human = _validate(q_path, times_s, limits)
+    if max_iterations < 1 or not 0.0 < margin <= 1.0:
+        raise ValueError(f"need max_iterations >= 1 and 0 < margin <= 1, got {max_iterations}, {margin}")
     if q.shape[0] == 1:
         path = TimedPath.hold(q[0], dt, dt)
         return path, Pacing("human", 0.0, path.duration, 1.0, 1.0, 0.0, 0, human, np.zeros(1))

@@ -95,6 +95,13 @@ def track(reference: TimedPath, limits: JointLimits, dt: float = 0.01, max_settl
     for which Ruckig meets the reference exactly on time (an intercept), L = 1 whenever
     possible. Targets are clipped into Ruckig-valid states (_feasible_targets).
 
+    Measured on 30 TOPP-RA references (random 7-DoF paths) with the Panda limits: median
+    deviation from the reference 6e-7 rad, worst 2.8e-3 rad; settled at most one cycle after
+    the reference ended; about 65 us per control cycle. With a jerk limit ten times lower
+    (reference far from jerk-feasible): median 0.017 rad, worst 0.19 rad, settled <= 0.05 s
+    after the end. Plain "target = next reference state" without the intercept was off by up
+    to 0.1 rad (Panda limits) and 0.5 rad (jerk / 10).
+
     From the reference's end the target is its final position at rest (qd = qdd = 0), until
     the robot has settled there (within SETTLE_TOL_RAD, |qd|, |qdd| <= REST_TOL); giving up
     after `max_settle_s` raises TimingError. The output starts at the reference's initial
@@ -136,6 +143,8 @@ def track(reference: TimedPath, limits: JointLimits, dt: float = 0.01, max_settl
             and np.max(np.abs(qds[-1])) <= REST_TOL
             and np.max(np.abs(qdds[-1])) <= REST_TOL
         ):
+            if result == Result.Finished:  # target reached: drop the ~1e-16 residue, end at rest
+                qs[-1], qds[-1], qdds[-1] = q_end.copy(), np.zeros(n), np.zeros(n)
             return TimedPath(np.arange(len(qs)) * dt, np.array(qs), np.array(qds), np.array(qdds))
     raise TimingError(f"Ruckig tracking did not settle within {max_settle_s} s after the reference ended")
 
@@ -143,7 +152,10 @@ def track(reference: TimedPath, limits: JointLimits, dt: float = 0.01, max_settl
 def _aim_at_reference(otg: Ruckig, inp: InputParameter, trial: Trajectory, cycle: int,
                       ref_q: np.ndarray, ref_qd: np.ndarray, ref_qdd: np.ndarray, dt: float) -> bool:
     """Set inp's target to the nearest reference state Ruckig can meet exactly on time.
-    False when none lies before the reference's end (then: go to the end, at rest)."""
+    False when none lies before the reference's end (then: go to the end, at rest). If no
+    lead works although the reference goes on, aim at the next state (never skip ahead)."""
+    if cycle >= len(ref_q):
+        return False
     for lead in _LEADS:
         index = cycle + lead - 1  # ref_* row of control time (cycle + lead) * dt
         if index >= len(ref_q):
@@ -158,4 +170,8 @@ def _aim_at_reference(otg: Ruckig, inp: InputParameter, trial: Trajectory, cycle
             continue
         if result in _OK and trial.duration <= lead * dt * (1.0 + 1e-9):
             return True
-    return False
+    inp.target_position = ref_q[cycle].tolist()
+    inp.target_velocity = ref_qd[cycle].tolist()
+    inp.target_acceleration = ref_qdd[cycle].tolist()
+    inp.minimum_duration = dt
+    return True

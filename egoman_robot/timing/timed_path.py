@@ -149,20 +149,18 @@ class TimedPath:
         ended (|dq| <= atol): a jump in a joint plan is a bug upstream, so it raises."""
         if not paths:
             raise ValueError("concatenate needs at least one path")
-        t_parts, q_parts, qd_parts, qdd_parts = [paths[0].t - paths[0].t[0]], [paths[0].q], [paths[0].qd], [paths[0].qdd]
-        end = t_parts[0][-1]
+        first = paths[0]
+        parts = [(first.t - first.t[0], first.q, first.qd, first.qdd)]
+        end = parts[0][0][-1]
         for prev, path in zip(paths[:-1], paths[1:]):
             if path.num_joints != prev.num_joints:
                 raise ValueError(f"cannot join {prev.num_joints}-joint and {path.num_joints}-joint paths")
             jump = float(np.max(np.abs(path.q[0] - prev.q[-1])))
             if jump > atol:
                 raise ValueError(f"paths do not join: position jump of {jump:.3g} rad at t={end:.3f} s")
-            t_parts.append(path.t[1:] - path.t[0] + end)
-            q_parts.append(path.q[1:])
-            qd_parts.append(path.qd[1:])
-            qdd_parts.append(path.qdd[1:])
+            parts.append((path.t[1:] - path.t[0] + end, path.q[1:], path.qd[1:], path.qdd[1:]))
             end = end + path.duration
-        return cls(np.concatenate(t_parts), np.concatenate(q_parts), np.concatenate(qd_parts), np.concatenate(qdd_parts))
+        return cls(*(np.concatenate(column) for column in zip(*parts)))
 
 
 concatenate = TimedPath.concatenate

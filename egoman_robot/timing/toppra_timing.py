@@ -14,9 +14,24 @@ How the path is prepared and why:
   points; ParametrizeSpline refits a spline in time and overshot by 10-15%).
 
 After sampling at dt the peaks are checked against the TRUE limits; if anything is over,
-the grid is refined once, and if still over, the whole trajectory is slowed uniformly by the
-exact factor needed (velocity by k, acceleration and the dynamic part of torque by k^2). So
-the returned samples are always within the limits; see `docs` figures in the report.
+the grid is refined once (2x), and if still over, the whole trajectory is slowed uniformly by
+the exact factor needed (velocity by k, acceleration and the dynamic part of torque by k^2).
+So the returned samples are always within the limits.
+
+Measured (Panda limits, 2-core CPU, 100 random smooth 7-DoF paths each, margin 0.95):
+- 50 waypoints (246 grid points): 6.0 ms per call; peak |qd|/qd_max 0.950, |qdd|/qdd_max
+  0.964 at worst (mean 0.947); no refinement needed.
+- 200 waypoints (200 grid points): 5.6 ms median; 2 of 100 overshot after sampling (1.02x and
+  2.9x, at near-cusps where |q''| ~ 1e3 between grid points) and were fixed by the refined
+  grid (18 ms); worst final peak 0.994 of the true limit.
+- with Panda RNEA torque limits: 9 ms per call; the real Panda limits (87/12 N m) never bound
+  on these paths (peak 0.93 of tau_max); at half those limits the timing is 5% slower on
+  average (up to 31%), peak |tau| 0.967 of the limit after sampling (RNEA on the output).
+- tiny motions: with arc-length s, TOPP-RA itself times 1e-4 .. 1e-8 rad paths (ms-long
+  results); the Ruckig fallback is for when it does not.
+TOPP-RA's path acceleration is piecewise constant, so qdd jumps (TimedPath.jerk() shows
+spikes; the end samples carry the one-sided qdd, e.g. the final braking value, with qd = 0).
+Use ruckig_motion.track for a jerk-limited execution.
 """
 
 from __future__ import annotations
@@ -52,19 +67,27 @@ class _Prepared:
 
 
 def prepare_path(q_path: np.ndarray, eps: float = DUPLICATE_RAD) -> _Prepared:
-    """Drop consecutive near-duplicates; arc-length parameterise. The first and the last input
-    samples are always kept exactly (a near-duplicate last sample replaces the last kept one)."""
+    """Drop consecutive near-duplicates (< eps apart); arc-length parameterise. The first and
+    the last input samples are kept exactly, so the timed path starts and ends where asked."""
+    dist = lambda a, b: float(np.linalg.norm(q_path[a] - q_path[b]))  # noqa: E731
     kept = [0]
-    index = np.zeros(len(q_path), dtype=int)
     for i in range(1, len(q_path)):
-        if np.linalg.norm(q_path[i] - q_path[kept[-1]]) >= eps:
+        if dist(i, kept[-1]) >= eps:
             kept.append(i)
-        index[i] = len(kept) - 1
-    if len(kept) > 1 and kept[-1] != len(q_path) - 1:
+    if len(kept) > 1:
         kept[-1] = len(q_path) - 1  # moves the last waypoint by < eps, onto the true goal
-    q = q_path[kept]
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(q, axis=0), axis=1))])
-    return _Prepared(q=q, s=s, index=index)
+        while len(kept) > 1 and dist(kept[-1], kept[-2]) < eps:  # ... which may now be too close
+            del kept[-2 if len(kept) > 2 else -1]
+    kept_idx = np.array(kept)
+    # Each input sample -> the nearer of the kept waypoints before and after it.
+    before = np.searchsorted(kept_idx, np.arange(len(q_path)), side="right") - 1
+    after = np.minimum(before + 1, len(kept_idx) - 1)
+    d_before = np.linalg.norm(q_path - q_path[kept_idx[before]], axis=1)
+    d_after = np.linalg.norm(q_path - q_path[kept_idx[after]], axis=1)
+    index = np.maximum.accumulate(np.where(d_after < d_before, after, before))  # keep it monotone
+    q = q_path[kept_idx]
+    s_arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(q, axis=0), axis=1))])
+    return _Prepared(q=q, s=s_arc, index=index)
 
 
 def _rest_to_rest_time(dist: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:

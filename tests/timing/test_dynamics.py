@@ -21,14 +21,17 @@ def test_robosuite_arms_load(robot, nq):
 def test_inverse_dynamics_matches_mujoco_on_the_same_file(robot):
     dyn = ArmDynamics.from_robosuite(robot)
     model = mujoco.MjModel.from_xml_path(str(robosuite_robots_dir() / robot / "robot.xml"))
+    # Switch off what Pinocchio does not model: joint-limit and friction-loss constraints,
+    # joint damping and springs (0.1 N m s/rad damping on the Panda, friction loss on UR5e).
+    off = mujoco.mjtDisableBit
+    model.opt.disableflags |= off.mjDSBL_CONSTRAINT | off.mjDSBL_DAMPER | off.mjDSBL_SPRING
     data = mujoco.MjData(model)
     rng = np.random.default_rng(1)
-    q, qdd = rng.uniform(-1, 1, dyn.num_joints), rng.uniform(-2, 2, dyn.num_joints)
-    # At zero velocity MuJoCo's inverse dynamics is M qdd + g (no armature in these files;
-    # damping and friction loss, which Pinocchio does not model, need velocity).
-    data.qpos[:], data.qvel[:], data.qacc[:] = q, 0.0, qdd
+    q, qd, qdd = (rng.uniform(-1, 1, dyn.num_joints) for _ in range(3))
+    data.qpos[:], data.qvel[:], data.qacc[:] = q, qd, qdd
     mujoco.mj_inverse(model, data)
-    assert np.allclose(dyn.inverse_dynamics(q, np.zeros_like(q), qdd), data.qfrc_inverse, atol=1e-6)
+    assert np.max(np.abs(data.qfrc_inverse)) > 1.0
+    assert np.allclose(dyn.inverse_dynamics(q, qd, qdd), data.qfrc_inverse, atol=1e-6)
 
 
 def test_rnea_equals_mass_matrix_form():

@@ -76,4 +76,5 @@ def test_bad_timestamps_are_reported(panda):
 def test_a_standing_human_gives_a_hold_of_the_human_duration(panda):
     q_path = np.tile(panda.home, (31, 1))
     path, pacing = human_paced(q_path, np.linspace(0, 1.0, 31), panda.limits)
-    assert path.duration == pytest.approx(1.0) and np.allclose(path.q, panda.home) and pacing.slowdown == pytest.approx(1.0)
+    assert path.duration == pytest.approx(1.0) and np.allclose(path.q, panda.home)
+    assert pacing.slowdown == pytest.approx(1.0)

@@ -111,3 +111,52 @@ def test_statically_infeasible_torque_limits_raise(panda, smooth_path, panda_dyn
         time_optimal(smooth_path(20, 0), weak, inverse_dynamics=panda_dynamics.inverse_dynamics)
     with pytest.raises(ValueError, match="tau_max"):
         time_optimal(smooth_path(20, 0), panda.limits, inverse_dynamics=panda_dynamics.inverse_dynamics)
+
+
+def test_out_and_back_path_stops_at_the_turn(panda, check):
+    out = panda.home + np.linspace(0, 1, 25)[:, None] * np.array([0.8, -0.4, 0.5, 0.3, -0.6, 0.4, 0.9])
+    q_path = np.concatenate([out, out[-2::-1]])  # a cusp: straight out, straight back
+    path, times = time_optimal_with_waypoint_times(q_path, panda.limits)
+    check.within(path, panda.limits)
+    q_turn, qd_turn, _ = path.state_at(times[24])
+    assert np.allclose(q_turn, out[-1], atol=2e-3) and np.max(np.abs(qd_turn)) < 0.1
+    assert np.allclose(path.q[-1], panda.home)
+
+
+def test_uniform_slowdown_brings_an_over_limit_trajectory_inside(panda):
+    """The last-resort step: q(t) = p(t / k) with the exact k for velocity, acceleration and
+    torque (tau(k) = g + (tau - g) / k^2)."""
+
+    def p(ts, order=0):  # q = 0.5 sin(8 t) on every joint: 4 rad/s, 32 rad/s^2 peaks
+        ts = np.asarray(ts)[:, None] * np.ones(7)
+        return [0.5 * np.sin(8 * ts), 4 * np.cos(8 * ts), -32 * np.sin(8 * ts)][order]
+
+    raw = toppra_timing._sample(p, 1.0, 1.0, 0.001)
+    k = toppra_timing._needed_slowdown(raw, panda.limits, None)
+    assert k == pytest.approx(np.sqrt(32 / 7.5), rel=1e-6)  # joint 1's acceleration binds
+    slowed = toppra_timing._sample(p, 1.0, 1.0 * k, 0.001)
+    usage = slowed.limit_usage(panda.limits)
+    assert usage.acceleration <= 1.0 + 1e-6 and usage.acceleration > 0.99
+
+    gravity = np.full(7, 5.0)
+    limits = JointLimits(panda.qd, panda.qdd * 100, panda.qddd, np.full(7, 10.0))
+
+    def inverse_dynamics(q, qd, qdd):  # unit inertia plus constant "gravity"
+        return qdd + gravity
+
+    k_tau = toppra_timing._needed_slowdown(raw, limits, inverse_dynamics)
+    assert k_tau == pytest.approx(np.sqrt(32 / 5), rel=1e-3)  # |g + qdd / k^2| <= 10
+    slowed = toppra_timing._sample(p, 1.0, k_tau, 0.001)
+    tau = np.array([inverse_dynamics(*state) for state in zip(slowed.q, slowed.qd, slowed.qdd)])
+    assert np.max(np.abs(tau)) <= 10.0 * (1 + 1e-6)
+
+
+def test_prepare_path_keeps_the_exact_ends_and_no_near_duplicates():
+    rng = np.random.default_rng(3)
+    base = np.repeat(np.cumsum(rng.normal(0, 1e-6, (40, 7)), axis=0), 2, axis=0)  # steps ~ eps
+    base += rng.normal(0, 1e-8, base.shape)
+    prep = toppra_timing.prepare_path(base)
+    assert np.array_equal(prep.q[0], base[0]) and np.array_equal(prep.q[-1], base[-1])
+    assert np.all(np.diff(prep.s) >= toppra_timing.DUPLICATE_RAD)
+    assert prep.index.shape == (80,) and prep.index[0] == 0 and prep.index[-1] == len(prep.q) - 1
+    assert np.all(np.diff(prep.index) >= 0)

@@ -1,0 +1,83 @@
+"""The seam between the simulators and everything that drives them (rollouts, gymnasium
+environments, scripted demonstrations, evaluations). Our own MuJoCo tasks and the robosuite
+adapters implement `SimTask`; nothing above this file knows which simulator runs.
+
+All poses are in the robot base frame (metres, rotation matrices), the frame plans use.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from egoman_robot.retarget.calibration import Calibration
+
+
+@dataclass(frozen=True)
+class Interaction:
+    """What a task asks of the acting hand, from the scene's known geometry.
+
+    The scripted demonstrator turns it into human wrist trajectories; `anchored` retargeting
+    uses grasp_pos as the CONTACT target.
+    """
+
+    hand: str  # acting human hand: "left" | "right"
+    grasp_pos: np.ndarray  # (3,) where the tool centre point must be at CONTACT (the target site)
+    approach_dir: np.ndarray  # (3,) unit: the direction the gripper points when it arrives (tool approach axis)
+    closing_dir: np.ndarray  # (3,) unit, perpendicular to approach_dir: the direction the fingers close along
+    motion: str  # "arc" (about a hinge) | "line" (slide) | "lift" | "push" (no grasp: press along approach_dir)
+    amount: float  # arc: radians about hinge_axis (right-hand rule); line/lift/push: metres
+    hinge_pos: np.ndarray | None = None  # (3,) a point on the hinge axis (arc)
+    hinge_axis: np.ndarray | None = None  # (3,) unit hinge axis (arc)
+    direction: np.ndarray | None = None  # (3,) unit slide direction (line), up for lift
+    grip: bool = True  # whether the gripper closes at CONTACT (False for push)
+
+
+@dataclass(frozen=True)
+class TaskInfo:
+    name: str  # e.g. "open-cabinet"
+    intents: tuple[str, ...]  # intent texts, e.g. ("open cabinet with right hand", ...)
+    success_rule: str  # one line, with the threshold, e.g. "door angle > 30 deg"
+    robot: str  # robot spec name the task is built for, e.g. "panda"
+    simulator: str  # "mujoco" | "robosuite"
+
+
+class SimTask(Protocol):
+    """One simulated task instance. Control happens at `control_dt`; physics substeps inside."""
+
+    info: TaskInfo
+    control_dt: float
+    camera_names: tuple[str, ...]  # at least ("ego", "front", "wrist")
+
+    def reset(self, seed: int | None = None) -> None:
+        """Randomize object poses/sizes from the seed and put the robot at its home pose."""
+
+    def step(self, joint_targets: np.ndarray, gripper: np.ndarray) -> None:
+        """Advance one control step towards absolute joint targets (n,) rad and gripper commands (A,) in [0,1] (1 = closed)."""
+
+    def joint_positions(self) -> np.ndarray: ...  # (n,) the arm joints, in the robot spec's order
+
+    def joint_velocities(self) -> np.ndarray: ...  # (n,)
+
+    def gripper_state(self) -> np.ndarray: ...  # (A,) 0 open .. 1 closed, measured from the fingers
+
+    def tool_poses(self) -> list[tuple[np.ndarray, np.ndarray]]: ...  # per arm (pos (3,), R (3,3)), base frame
+
+    def interaction(self) -> Interaction: ...  # the acting hand's job in the current scene
+
+    def ego_calibration(self) -> Calibration: ...  # T_base_cam of the egocentric camera
+
+    def success(self) -> bool: ...
+
+    def progress(self) -> float: ...  # task variable: door/lid angle (rad), drawer travel or lift height (m)
+
+    def peak_contact_force(self) -> float: ...  # N, largest contact normal force on the robot since reset
+
+    def render(self, camera: str, width: int, height: int) -> np.ndarray: ...  # (H, W, 3) uint8
+
+    @property
+    def sim_time(self) -> float: ...
+
+    def close(self) -> None: ...
