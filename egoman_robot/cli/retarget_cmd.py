@@ -132,6 +132,8 @@ def run(args: argparse.Namespace) -> int:
         timing=args.timing, torque_limits=args.torque_limits,
     )
     k = prediction.trajectory.num_samples
+    if prediction.meta.get("scripted"):
+        print("no --prediction given: using the built-in scripted demonstration of this intent", file=sys.stderr)
     print(f"prediction {prediction.source}: '{prediction.intent}', acting {'+'.join(hands)}, K={k}, "
           f"{prediction.trajectory.num_steps} steps ({prediction.trajectory.times_s[-1]:.1f} s)", file=sys.stderr)
 

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import rerun as rr
 
 from egoman_robot.cli.main import main
 from egoman_robot.plan.plan_file import read_plan
@@ -43,7 +44,13 @@ def test_official_prediction_all_samples_and_rerun(capsys, tmp_path, egoman_exam
     files = sorted(tmp_path.glob("laptop_s*.npz"))
     assert len(files) == 10
     assert out.count("plan ") >= 10
-    assert rrd.is_file() and rrd.stat().st_size > 100_000  # image, trajectories and robot motion
+    recording = rr.dataframe.load_recording(str(rrd))
+    paths = {c.entity_path for c in recording.schema().component_columns()}
+    for entity in ("/image", "/image/right", "/camera_frame/right", "/base_frame/wrists/right",
+                   "/base_frame/plan/arm/links", "/base_frame/plan/arm/tool", "/plots/q/joint1"):
+        assert entity in paths, entity
+    motion = recording.view(index="plan_time", contents="/base_frame/plan/arm/links").select().read_all()
+    assert motion.num_rows > 100  # the robot's planned motion over time
 
 
 @pytest.mark.parametrize("robot, joints", [("ur5e", 6), ("panda_bimanual", 14)])

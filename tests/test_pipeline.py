@@ -1,0 +1,89 @@
+"""The composed pipeline on the built-in scripted demonstration (runs without ../shared)."""
+
+import numpy as np
+import pytest
+
+from egoman_robot.pipeline import PlanningConfig, medoid_sample, plan_prediction, plan_sample, select_samples
+from egoman_robot.errors import EgomanError
+from egoman_robot.plan.plan_file import SEGMENT_APPROACH, SEGMENT_MOTION, SEGMENT_RETURN
+from egoman_robot.retarget.calibration import load_calibration
+from egoman_robot.robots.model import build_robot_model
+from egoman_robot.robots.registry import load_robot
+from egoman_robot.scripted.human_demo import scripted_prediction
+
+
+@pytest.fixture(scope="module")
+def demo():
+    calib = load_calibration()
+    return scripted_prediction("open cabinet", calib, samples=3, seed=2), calib
+
+
+def _within_limits(plan, robot):
+    assert np.all(np.abs(plan.qd) <= robot.stacked("qd_max") + 1e-6)
+    assert np.all(np.abs(plan.qdd) <= robot.stacked("qdd_max") + 1e-6)
+    assert np.all(plan.q >= robot.stacked("q_min")) and np.all(plan.q <= robot.stacked("q_max"))
+
+
+def test_plan_segments_start_and_end_at_home(demo):
+    prediction, calib = demo
+    robot = build_robot_model(load_robot("panda"))
+    plan = plan_sample(prediction, 0, robot, calib).plan
+    home = robot.spec.stacked("home_q")
+    np.testing.assert_allclose(plan.q[0], home, atol=1e-9)
+    np.testing.assert_allclose(plan.q[-1], home, atol=1e-6)
+    assert list(np.unique(plan.segment)) == [SEGMENT_APPROACH, SEGMENT_MOTION, SEGMENT_RETURN]
+    assert np.all(np.diff(plan.segment) >= 0)
+    np.testing.assert_allclose(np.diff(plan.t), 0.01, atol=1e-12)
+    _within_limits(plan, robot.spec)
+    # Jerk-limited: Ruckig bounds the jerk of the executed motion.
+    assert plan.feasibility["peak_jerk_fraction"] <= 1.0 + 1e-6
+
+
+def test_human_timing_keeps_the_pace_where_it_can(demo):
+    prediction, calib = demo
+    robot = build_robot_model(load_robot("panda"))
+    optimal = plan_sample(prediction, 0, robot, calib, PlanningConfig(timing="optimal")).plan
+    human = plan_sample(prediction, 0, robot, calib, PlanningConfig(timing="human")).plan
+    _within_limits(human, robot.spec)
+    assert human.feasibility["slowdown"] >= 1.0
+    assert human.header["timing_mode"] == "human"
+    # Slowed only where needed: never faster than the limits allow, not absurdly slower than optimal.
+    assert human.feasibility["motion_duration_s"] < 3.0 * optimal.feasibility["motion_duration_s"]
+
+
+def test_torque_limits_never_speed_a_plan_up(demo):
+    prediction, calib = demo
+    robot = build_robot_model(load_robot("panda"))
+    plain = plan_sample(prediction, 0, robot, calib).plan
+    torque = plan_sample(prediction, 0, robot, calib, PlanningConfig(torque_limits=True)).plan
+    assert torque.feasibility["motion_duration_s"] >= plain.feasibility["motion_duration_s"] - 0.02
+    assert torque.header["torque_limits"] is True
+
+
+@pytest.mark.parametrize("name", ["ur5e", "panda_bimanual"])
+def test_other_robots_plan_the_demonstration(demo, name):
+    prediction, calib = demo
+    robot = load_robot(name)
+    (best, *_) = plan_prediction(prediction, robot, calib, selection="medoid")
+    _within_limits(best.plan, robot)
+    assert best.plan.feasibility["ik_within_tolerance_fraction"] > 0.9
+
+
+def test_sample_selection(demo):
+    prediction, _ = demo
+    assert select_samples(prediction, "all", ("right",)) == [0, 1, 2]
+    assert select_samples(prediction, "medoid", ("right",)) == [medoid_sample(prediction, ("right",))]
+    assert select_samples(prediction, "2", ("right",)) == [2]
+    for bad in ("7", "-1", "worst"):
+        with pytest.raises(EgomanError):
+            select_samples(prediction, bad, ("right",))
+
+
+def test_medoid_is_the_sample_nearest_the_others():
+    calib = load_calibration()
+    prediction = scripted_prediction("open cabinet", calib, samples=3, seed=0)
+    pos = prediction.trajectory.pos_cam.copy()
+    pos[1] += 0.5  # sample 1 is an outlier
+    far = type(prediction.trajectory)(prediction.trajectory.times_s, pos, prediction.trajectory.rot_cam)
+    outlier = type(prediction)(**{**prediction.__dict__, "trajectory": far})
+    assert medoid_sample(outlier, ("right",)) != 1
