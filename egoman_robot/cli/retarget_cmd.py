@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from egoman_robot.egoman.readers import read_predictions
+from egoman_robot.episodes import EpisodeConfig, plan_for_task
 from egoman_robot.errors import EgomanError
 from egoman_robot.ik.tracker import IKConfig
 from egoman_robot.pipeline import PlanningConfig, plan_prediction
@@ -20,6 +21,7 @@ from egoman_robot.retarget.retarget import Anchor, RetargetConfig, resolve_actin
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.robots.model import build_robot_model
 from egoman_robot.scripted.human_demo import scripted_prediction
+from egoman_robot.sim.registry import make_task
 from egoman_robot.viz.rerun_log import write_recording
 
 HELP = "retarget an EgoMAN prediction into robot plan files"
@@ -33,7 +35,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     src.add_argument("--samples", type=int, default=10, help="K for the built-in demonstration (default 10)")
     src.add_argument("--seed", type=int, default=0, help="seed for the built-in demonstration and IK start seeds")
     rob = p.add_argument_group("robot and frames")
-    rob.add_argument("--robot", default="panda", help="robot spec name or YAML path (see `egoman-robot robots`)")
+    rob.add_argument("--robot", default=None, help="robot spec name or YAML path (see `egoman-robot robots`; default panda)")
+    rob.add_argument("--task", help="plan for a simulated task's scene (see `egoman-robot tasks`): its ego camera is the "
+                                    "calibration, its grasp site the anchor, its scripted demonstration the default prediction")
     rob.add_argument("--calib", default=DEFAULT_CALIBRATION, help=f"calibration preset or YAML file (default {DEFAULT_CALIBRATION})")
     rob.add_argument("--hand", choices=["left", "right", "both"], help="acting hand (default: from the intent text, else right)")
     ret = p.add_argument_group("retargeting")
@@ -94,6 +98,11 @@ def _failure_runs(failures: list[dict]) -> list[str]:
     return [f"steps {a}-{b} {arm}: {reason}" if a != b else f"step {a} {arm}: {reason}" for a, b, arm, reason in runs]
 
 
+def _progress(done: int, total: int, planned) -> None:
+    print(f"  [{done}/{total}] sample {planned.sample}: score {planned.score:.2f}, "
+          f"{sum(planned.stage_seconds.values()):.2f} s", file=sys.stderr, flush=True)
+
+
 def print_summary(path: Path, planned, rank: int, total: int) -> None:
     f = planned.plan.feasibility
     h = planned.plan.header
@@ -114,34 +123,53 @@ def print_summary(path: Path, planned, rank: int, total: int) -> None:
         print(f"    ... {len(runs) - 6} more runs (all listed in the plan file header)")
 
 
+def _plan_for_task(args: argparse.Namespace, ik: IKConfig):
+    """--task: the scene supplies calibration, anchor, gripper schedule and (by default) the prediction."""
+    task = make_task(args.task)
+    if args.robot not in (None, task.info.robot):
+        raise EgomanError(f"task {args.task} runs robot {task.info.robot!r}, not {args.robot!r}")
+    prediction = _load_prediction(args, None) if args.prediction else None
+    config = EpisodeConfig(mode=args.mode, samples=args.samples, selection=args.sample,
+                           planning=PlanningConfig(ik=ik, timing=args.timing, torque_limits=args.torque_limits))
+    if prediction is None:
+        print(f"no --prediction given: using the scripted demonstration of {args.task} (seed {args.seed})", file=sys.stderr)
+    prediction, ranked = plan_for_task(task, args.seed, config, prediction)
+    calibration = task.ego_calibration()
+    task.close()
+    for planned in ranked:
+        planned.plan.header["task"] = {"name": args.task, "seed": args.seed}
+    return prediction, ranked, calibration, load_robot(task.info.robot)
+
+
 def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
-    robot = load_robot(args.robot)
-    calibration = load_calibration(args.calib)
-    prediction = _load_prediction(args, calibration)
-    read_s = time.perf_counter() - t0
-    anchor = _parse_anchor(args.anchor)
-    if args.mode == "anchored" and anchor is None:
-        raise EgomanError("--mode anchored needs --anchor X,Y,Z")
-    hands = resolve_acting_hands(prediction, args.hand)
-    config = PlanningConfig(
-        retarget=RetargetConfig(mode=args.mode, anchors={hands[0]: Anchor(anchor)} if anchor is not None else {},
-                                fit_workspace=args.fit_workspace, hand=args.hand,
-                                gripper=GripperSchedule(close_at=args.close_at, open_at=args.open_at)),
-        ik=IKConfig(rate_hz=args.rate, flip=args.flip, seed=args.seed),
-        timing=args.timing, torque_limits=args.torque_limits,
-    )
+    ik = IKConfig(rate_hz=args.rate, flip=args.flip, seed=args.seed)
+    if args.task:
+        if args.anchor:
+            raise EgomanError("--anchor and --task exclude each other: the task's grasp site is the anchor")
+        prediction, ranked, calibration, robot = _plan_for_task(args, ik)
+        read_s = 0.0
+    else:
+        robot = load_robot(args.robot or "panda")
+        calibration = load_calibration(args.calib)
+        prediction = _load_prediction(args, calibration)
+        read_s = time.perf_counter() - t0
+        anchor = _parse_anchor(args.anchor)
+        if args.mode == "anchored" and anchor is None:
+            raise EgomanError("--mode anchored needs --anchor X,Y,Z (or --task)")
+        hands = resolve_acting_hands(prediction, args.hand)
+        config = PlanningConfig(
+            retarget=RetargetConfig(mode=args.mode, anchors={hands[0]: Anchor(anchor)} if anchor is not None else {},
+                                    fit_workspace=args.fit_workspace, hand=args.hand,
+                                    gripper=GripperSchedule(close_at=args.close_at, open_at=args.open_at)),
+            ik=ik, timing=args.timing, torque_limits=args.torque_limits,
+        )
+        if prediction.meta.get("scripted"):
+            print("no --prediction given: using the built-in scripted demonstration of this intent", file=sys.stderr)
+        ranked = plan_prediction(prediction, robot, calibration, config, selection=args.sample, progress=_progress)
     k = prediction.trajectory.num_samples
-    if prediction.meta.get("scripted"):
-        print("no --prediction given: using the built-in scripted demonstration of this intent", file=sys.stderr)
-    print(f"prediction {prediction.source}: '{prediction.intent}', acting {'+'.join(hands)}, K={k}, "
+    print(f"prediction {prediction.source}: '{prediction.intent}', K={k}, "
           f"{prediction.trajectory.num_steps} steps ({prediction.trajectory.times_s[-1]:.1f} s)", file=sys.stderr)
-
-    def progress(done: int, total: int, planned) -> None:
-        print(f"  [{done}/{total}] sample {planned.sample}: score {planned.score:.2f}, "
-              f"{sum(planned.stage_seconds.values()):.2f} s", file=sys.stderr, flush=True)
-
-    ranked = plan_prediction(prediction, robot, calibration, config, selection=args.sample, progress=progress)
     kept = ranked[:1] if args.sample == "best" else ranked
     out = args.out
     written = []

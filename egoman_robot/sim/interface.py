@@ -42,6 +42,8 @@ class TaskInfo:
     success_rule: str  # one line, with the threshold, e.g. "door angle > 30 deg"
     robot: str  # robot spec name the task is built for, e.g. "panda"
     simulator: str  # "mujoco" | "robosuite"
+    open_gripper_at: str = "end"  # plan's gripper schedule: "end", or "never" to keep holding (a pick)
+    return_home: bool = True  # False: the plan ends where the manipulation ends (hold the lifted object)
 
 
 class SimTask(Protocol):

@@ -108,3 +108,30 @@ def write_recording(path: str | Path, prediction: Prediction, plan: Plan, robot:
             rec.log(f"plots/q/{name}", rr.Scalars(float(plan.q[i, j])))
     rec.flush()
     return path
+
+
+def write_rollout_recording(path: str | Path, rollout: "Rollout", joint_names: list[str]) -> Path:  # noqa: F821
+    """Camera images, the simulated vs planned tool paths, joints and gripper over simulated time."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rec = rr.RecordingStream("egoman-robot-rollout")
+    rec.save(str(path))
+    rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    arms = rollout.tool_pos.shape[1]
+    for a in range(arms):
+        rec.log(f"world/arm{a}/planned", rr.LineStrips3D([rollout.tool_pos_plan[:, a]], colors=(255, 200, 0), radii=0.002), static=True)
+    frame_at = {int(step): i for i, step in enumerate(rollout.image_steps)}
+    for k in range(len(rollout.t)):
+        rec.set_time("sim_time", duration=float(rollout.t[k]))
+        if k in frame_at:
+            for camera, frames in rollout.images.items():
+                rec.log(f"cameras/{camera}", rr.Image(frames[frame_at[k]]))
+        if k % FRAME_STRIDE == 0:
+            for a in range(arms):
+                rec.log(f"world/arm{a}/tool", rr.Points3D(rollout.tool_pos[k, a][None], colors=(0, 200, 255), radii=0.01))
+                rec.log(f"plots/gripper/arm{a}", rr.Scalars(float(rollout.gripper_state[k, a])))
+            for j, name in enumerate(joint_names):
+                rec.log(f"plots/q/{name}", rr.Scalars(float(rollout.q[k, j])))
+                rec.log(f"plots/q_target/{name}", rr.Scalars(float(rollout.action_q[k, j])))
+    rec.flush()
+    return path

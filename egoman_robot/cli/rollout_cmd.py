@@ -1,0 +1,87 @@
+"""`egoman-robot rollout`: execute a plan file in a simulated task and report what happened."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from egoman_robot.errors import EgomanError
+from egoman_robot.plan.plan_file import read_plan
+from egoman_robot.robots.registry import load_robot
+from egoman_robot.sim.registry import make_task
+from egoman_robot.sim.rollout import RolloutConfig, rollout
+from egoman_robot.timing.limits import JointLimits
+from egoman_robot.viz.rerun_log import write_rollout_recording
+from egoman_robot.viz.video import write_video
+
+HELP = "execute a plan in a simulated task (success, tracking error, contact forces, video)"
+VIDEO_FPS = 25.0
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--task", required=True, help="task name (see `egoman-robot tasks`)")
+    p.add_argument("--plan", type=Path, required=True, help="plan file from `egoman-robot retarget`")
+    p.add_argument("--seed", type=int, default=None, help="scene seed (default: the seed the plan was made for)")
+    p.add_argument("--video", type=Path, help="write an mp4 of the --video-camera view")
+    p.add_argument("--video-camera", default="front", help="ego | front | wrist (default front)")
+    p.add_argument("--video-size", default="360x480", help="HxW of the video (default 360x480)")
+    p.add_argument("--rerun", type=Path, help="write a rerun recording (.rrd) with all three cameras")
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        h, w = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise EgomanError(f"--video-size must be HxW, e.g. 360x480, not {text!r}") from None
+    if not (16 <= h <= 2160 and 16 <= w <= 3840):
+        raise EgomanError(f"--video-size {text} out of range")
+    return h, w
+
+
+def run(args: argparse.Namespace) -> int:
+    t0 = time.perf_counter()
+    plan = read_plan(args.plan)
+    task = make_task(args.task)
+    seed = args.seed if args.seed is not None else plan.header.get("task", {}).get("seed")
+    robot = load_robot(task.info.robot)
+    if plan.header.get("robot") != robot.name:
+        raise EgomanError(f"plan {args.plan} is for robot {plan.header.get('robot')!r}; task {args.task} runs {robot.name!r}")
+    limits = JointLimits(robot.stacked("qd_max"), robot.stacked("qdd_max"), robot.stacked("qddd_max"))
+    cameras: tuple[str, ...] = ()
+    size = (128, 128)
+    every = max(1, int(round(1.0 / (VIDEO_FPS * task.control_dt))))
+    if args.rerun:
+        cameras = tuple(task.camera_names)
+    if args.video:
+        if args.video_camera not in task.camera_names:
+            raise EgomanError(f"--video-camera must be one of {', '.join(task.camera_names)}")
+        size = _size(args.video_size)
+        cameras = tuple(dict.fromkeys(cameras + (args.video_camera,)))
+
+    def progress(step: int, total: int) -> None:
+        if step % 100 == 0 or step == total:
+            print(f"\r  simulating {step}/{total} steps", end="" if step < total else "\n", file=sys.stderr, flush=True)
+
+    load_s = time.perf_counter() - t0
+    result = rollout(task, plan, limits, seed=seed,
+                     config=RolloutConfig(cameras=cameras, image_size=size, image_every=every, progress=progress))
+    task.close()
+    error = result.tracking_error()
+    print(f"task {args.task} seed {seed}: {'SUCCESS' if result.success else 'FAILURE'} ({task.info.success_rule}; "
+          f"final value {result.progress:.3f})")
+    print(f"  tool tracking error planned vs simulated: mean {1000 * error['mean_m']:.1f} mm, max {1000 * error['max_m']:.1f} mm; "
+          f"peak contact force {result.peak_contact_force:.1f} N")
+    print(f"  simulated {result.sim_s:.2f} s in {result.wall_s:.2f} s wall ({result.sim_s / max(result.wall_s, 1e-9):.1f}x real time)")
+    stages = {"load": load_s, "rollout": result.wall_s}
+    if args.video:
+        t = time.perf_counter()
+        print(f"video: {write_video(args.video, result.images[args.video_camera], fps=1.0 / (every * task.control_dt))}")
+        stages["video"] = time.perf_counter() - t
+    if args.rerun:
+        t = time.perf_counter()
+        print(f"rerun recording: {write_rollout_recording(args.rerun, result, plan.header['joint_names'])}")
+        stages["rerun"] = time.perf_counter() - t
+    print("stage times: " + ", ".join(f"{k} {v:.2f} s" for k, v in stages.items()))
+    return 0 if result.success else 1

@@ -1,0 +1,95 @@
+"""A gymnasium environment around any SimTask.
+
+Observation (a Dict): "qpos" and "qvel" of the arm joints, "gripper" state (0 open .. 1 closed
+per arm), and "images": one uint8 (H, W, 3) image per requested camera (ego, front, wrist).
+Action: absolute joint targets (within the joint limits) followed by one gripper command per
+arm in [0, 1]. The intent text is in `info["intent"]`. `terminated` when the task succeeds,
+`truncated` at the time limit. `render()` returns the `render_camera` image.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from egoman_robot.robots.registry import load_robot
+from egoman_robot.sim.interface import SimTask
+from egoman_robot.sim.registry import make_task
+
+CAMERAS = ("ego", "front", "wrist")
+
+
+class EgomanTaskEnv(gym.Env):
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
+
+    def __init__(self, task: str | SimTask, cameras: tuple[str, ...] = CAMERAS, image_size: tuple[int, int] = (128, 128),
+                 max_episode_s: float = 12.0, render_mode: str | None = "rgb_array", render_camera: str = "front",
+                 render_size: tuple[int, int] | None = None):
+        self.task = make_task(task) if isinstance(task, str) else task
+        self.cameras, self.image_size = tuple(cameras), tuple(image_size)
+        self.render_mode, self.render_camera = render_mode, render_camera
+        self.render_size = tuple(render_size or image_size)
+        self.max_steps = int(round(max_episode_s / self.task.control_dt))
+        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.task.control_dt))}
+        robot = load_robot(self.task.info.robot)
+        self.robot = robot
+        n, arms = len(robot.joint_names), len(robot.arms)
+        h, w = self.image_size
+        self.observation_space = spaces.Dict({
+            "qpos": spaces.Box(robot.stacked("q_min"), robot.stacked("q_max"), dtype=np.float64),
+            "qvel": spaces.Box(-4.0 * robot.stacked("qd_max"), 4.0 * robot.stacked("qd_max"), dtype=np.float64),
+            "gripper": spaces.Box(0.0, 1.0, (arms,), dtype=np.float64),
+            "images": spaces.Dict({c: spaces.Box(0, 255, (h, w, 3), dtype=np.uint8) for c in self.cameras}),
+        })
+        self.action_space = spaces.Box(np.concatenate([robot.stacked("q_min"), np.zeros(arms)]),
+                                       np.concatenate([robot.stacked("q_max"), np.ones(arms)]), dtype=np.float64)
+        self._steps = 0
+
+    @property
+    def intent(self) -> str:
+        return self.task.info.intents[0]
+
+    def _observation(self) -> dict[str, Any]:
+        low, high = self.observation_space["qpos"].low, self.observation_space["qpos"].high
+        vlim = self.observation_space["qvel"].high
+        h, w = self.image_size
+        return {
+            # Clipped into the declared space: physics may sit a hair outside a joint limit.
+            "qpos": np.clip(self.task.joint_positions(), low, high),
+            "qvel": np.clip(self.task.joint_velocities(), -vlim, vlim),
+            "gripper": np.clip(self.task.gripper_state(), 0.0, 1.0).astype(np.float64),
+            "images": {c: self.task.render(c, w, h) for c in self.cameras},
+        }
+
+    def _info(self) -> dict[str, Any]:
+        return {"intent": self.intent, "task": self.task.info.name, "success": bool(self.task.success()),
+                "progress": float(self.task.progress()), "sim_time": float(self.task.sim_time)}
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        task_seed = int(self.np_random.integers(2**31 - 1)) if seed is None else seed
+        self.task.reset(task_seed)
+        self._steps = 0
+        return self._observation(), self._info()
+
+    def step(self, action):
+        action = np.clip(np.asarray(action, dtype=np.float64), self.action_space.low, self.action_space.high)
+        n = len(self.robot.joint_names)
+        self.task.step(action[:n], action[n:])
+        self._steps += 1
+        info = self._info()
+        terminated = info["success"]
+        truncated = self._steps >= self.max_steps and not terminated
+        return self._observation(), float(terminated), terminated, truncated, info
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        h, w = self.render_size
+        return self.task.render(self.render_camera, w, h)
+
+    def close(self):
+        self.task.close()

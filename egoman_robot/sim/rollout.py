@@ -1,0 +1,115 @@
+"""Execute a plan in a simulated task and record what happened.
+
+The plan's joint reference is re-tracked with Ruckig at the task's control period (the same
+online algorithm the planner uses, so a 100 Hz plan on a 100 Hz task is followed as is, and a
+20 Hz robosuite controller gets a jerk-limited resampling); each control step sends absolute
+joint targets and the plan's gripper command to the task. After the plan ends the last target
+is held for `settle_s` so the objects come to rest before success is judged.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from egoman_robot.errors import EgomanError
+from egoman_robot.plan.plan_file import SEGMENT_MOTION, Plan
+from egoman_robot.sim.interface import SimTask
+from egoman_robot.timing.limits import JointLimits
+from egoman_robot.timing.ruckig_motion import track
+from egoman_robot.timing.timed_path import TimedPath
+
+
+@dataclass(frozen=True)
+class RolloutConfig:
+    cameras: tuple[str, ...] = ()  # cameras recorded every `image_every` steps (none: fastest)
+    image_size: tuple[int, int] = (128, 128)  # (height, width)
+    image_every: int = 1
+    settle_s: float = 1.0
+    progress: object = None  # optional callable(step, total) for long rollouts
+
+
+@dataclass(frozen=True)
+class Rollout:
+    task: str
+    seed: int | None
+    success: bool
+    progress: float  # the task's own variable at the end (door angle, drawer travel, ...)
+    t: np.ndarray  # (M,) simulated seconds
+    q: np.ndarray  # (M, n) measured joint positions
+    qd: np.ndarray  # (M, n)
+    gripper_state: np.ndarray  # (M, A) measured, 0 open .. 1 closed
+    action_q: np.ndarray  # (M, n) absolute joint targets sent
+    action_gripper: np.ndarray  # (M, A) gripper commands sent
+    tool_pos: np.ndarray  # (M, A, 3) simulated tool centre points
+    tool_pos_plan: np.ndarray  # (M, A, 3) the plan's forward-kinematics tool path at the same times
+    segment: np.ndarray  # (M,) plan segment of each step (motion = 1); settle steps repeat the last
+    images: dict[str, np.ndarray] = field(default_factory=dict)  # camera -> (F, H, W, 3) uint8
+    image_steps: np.ndarray = field(default_factory=lambda: np.zeros(0, int))  # (F,) step index of each frame
+    peak_contact_force: float = 0.0
+    wall_s: float = 0.0
+
+    @property
+    def sim_s(self) -> float:
+        return float(self.t[-1]) if len(self.t) else 0.0
+
+    def tracking_error(self) -> dict[str, float]:
+        """Distance between the planned and the simulated tool path during the motion (m)."""
+        motion = self.segment == SEGMENT_MOTION
+        gap = np.linalg.norm(self.tool_pos[motion] - self.tool_pos_plan[motion], axis=-1)
+        return {"mean_m": float(gap.mean()) if gap.size else 0.0, "max_m": float(gap.max()) if gap.size else 0.0}
+
+    def summary(self) -> dict:
+        return {"task": self.task, "seed": self.seed, "success": bool(self.success), "progress": self.progress,
+                "tracking_error": self.tracking_error(), "peak_contact_force_n": self.peak_contact_force,
+                "sim_s": self.sim_s, "wall_s": self.wall_s}
+
+
+def reference_for_task(plan: Plan, control_dt: float, limits: JointLimits) -> tuple[TimedPath, np.ndarray, np.ndarray]:
+    """The joint reference, gripper commands and segments at the task's control period."""
+    reference = TimedPath(plan.t, plan.q, plan.qd, plan.qdd)
+    tracked = track(reference, limits, dt=control_dt) if abs(control_dt - (plan.t[1] - plan.t[0])) > 1e-9 else reference
+    index = np.clip(np.searchsorted(plan.t, tracked.t + 1e-9, side="right") - 1, 0, len(plan.t) - 1)
+    return tracked, plan.gripper[index], plan.segment[index]
+
+
+def rollout(task: SimTask, plan: Plan, limits: JointLimits, seed: int | None = None,
+            config: RolloutConfig = RolloutConfig()) -> Rollout:
+    """Reset the task (seed) and execute the plan in it."""
+    joints = len(task.joint_positions())
+    if plan.q.shape[1] != joints:
+        raise EgomanError(f"plan is for {plan.header.get('robot')} with {plan.q.shape[1]} joints; "
+                          f"task {task.info.name} drives {joints}")
+    start = time.perf_counter()
+    task.reset(seed)
+    reference, gripper, segment = reference_for_task(plan, task.control_dt, limits)
+    settle = int(round(config.settle_s / task.control_dt))
+    targets = np.vstack([reference.q, np.repeat(reference.q[-1:], settle, axis=0)])
+    gripper = np.vstack([gripper, np.repeat(gripper[-1:], settle, axis=0)])
+    segment = np.concatenate([segment, np.repeat(segment[-1:], settle)])
+    plan_tool = np.concatenate([plan.tool_pos_achieved[np.clip(np.searchsorted(plan.t, reference.t + 1e-9, side="right") - 1, 0, len(plan.t) - 1)],
+                                np.repeat(plan.tool_pos_achieved[-1:], settle, axis=0)])
+
+    steps = len(targets)
+    q, qd, g_state, tool = (np.empty((steps,) + shape) for shape in ((joints,), (joints,), (gripper.shape[1],), (gripper.shape[1], 3)))
+    frames: dict[str, list[np.ndarray]] = {c: [] for c in config.cameras}
+    frame_steps = []
+    for k in range(steps):
+        task.step(targets[k], gripper[k])
+        q[k], qd[k], g_state[k] = task.joint_positions(), task.joint_velocities(), task.gripper_state()
+        tool[k] = np.array([p for p, _ in task.tool_poses()])
+        if config.cameras and k % config.image_every == 0:
+            for camera in config.cameras:
+                frames[camera].append(task.render(camera, config.image_size[1], config.image_size[0]))
+            frame_steps.append(k)
+        if config.progress:
+            config.progress(k + 1, steps)
+    return Rollout(
+        task=task.info.name, seed=seed, success=bool(task.success()), progress=float(task.progress()),
+        t=(np.arange(steps) + 1) * task.control_dt, q=q, qd=qd, gripper_state=g_state, action_q=targets,
+        action_gripper=gripper, tool_pos=tool, tool_pos_plan=plan_tool, segment=segment,
+        images={c: np.array(f) for c, f in frames.items()}, image_steps=np.array(frame_steps, dtype=int),
+        peak_contact_force=float(task.peak_contact_force()), wall_s=time.perf_counter() - start,
+    )
