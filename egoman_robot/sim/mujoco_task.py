@@ -1,0 +1,185 @@
+"""The SimTask protocol over our MuJoCo scenes; each task adds its objects and its readouts.
+
+reset(seed) rebuilds the whole model (about 40 ms): the task draws its sizes and poses from
+the seed while it adds its objects to a fresh scene, so nothing is patched into a compiled
+model. The arm starts at the spec's home_q, at rest, with the gripper open. A new task has
+seed 0's layout (reproducible by default); reset(None) draws a fresh random one.
+
+`model` and `data` are public: tests and tools may set states and call mj_forward.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import mujoco
+import numpy as np
+
+from egoman_robot.errors import EgomanError
+from egoman_robot.retarget.calibration import DEFAULT_CALIBRATION, Calibration, load_calibration
+from egoman_robot.robots.model import GRIPPER_PREFIX
+from egoman_robot.robots.registry import load_robot
+from egoman_robot.sim.interface import Interaction, TaskInfo
+from egoman_robot.sim.render import RenderOptions, SceneRenderer
+from egoman_robot.sim.scene import CAMERAS, CONTROL_DT, FINGER_OPEN, build_scene, ego_rotation_mujoco
+
+FINGER_JOINTS = (GRIPPER_PREFIX + "finger_joint1", GRIPPER_PREFIX + "finger_joint2")  # + and - when opening
+
+
+class MujocoTask:
+    """Base class: a subclass sets `info`, adds its objects in `build_objects` and implements
+    interaction, success and progress from the physics state."""
+
+    info: ClassVar[TaskInfo]
+    object_body: ClassVar[str]  # the root body of the task's object (its geoms: subtree_geoms)
+    control_dt: float = CONTROL_DT
+    camera_names: tuple[str, ...] = CAMERAS
+
+    def __init__(self, seed: int | None = 0, calibration: Calibration | str = DEFAULT_CALIBRATION,
+                 render_options: RenderOptions = RenderOptions()) -> None:
+        self.robot = load_robot(self.info.robot)
+        self.calibration = calibration if isinstance(calibration, Calibration) else load_calibration(calibration)
+        self._renderer = SceneRenderer(render_options)
+        self.reset(seed)
+
+    # -- what a task provides ---------------------------------------------------------------
+    def build_objects(self, world: mujoco.MjSpec, rng: np.random.Generator) -> None:
+        """Add the task's bodies to the scene, sizes and poses drawn from rng."""
+        raise NotImplementedError
+
+    def set_initial_state(self) -> None:
+        """Set the objects' starting joint values in data.qpos (default: the model's qpos0)."""
+
+    def interaction(self) -> Interaction:
+        raise NotImplementedError
+
+    def success(self) -> bool:
+        raise NotImplementedError
+
+    def progress(self) -> float:
+        raise NotImplementedError
+
+    # -- SimTask ----------------------------------------------------------------------------
+    @property
+    def grasp_site(self) -> str:
+        """The target site, "<task>_grasp" (e.g. "open_cabinet_grasp")."""
+        return self.info.name.replace("-", "_") + "_grasp"
+
+    def reset(self, seed: int | None = None) -> None:
+        world = build_scene(self.robot, self.calibration)
+        self.build_objects(world, np.random.default_rng(seed))
+        self.model = world.compile()
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        joints = [m.joint(name) for name in self.robot.joint_names]
+        self._qpos = np.array([j.qposadr[0] for j in joints])
+        self._dof = np.array([j.dofadr[0] for j in joints])
+        self._servos = np.array([m.actuator(f"servo_{name}").id for name in self.robot.joint_names])
+        self._fingers = np.array([m.joint(name).qposadr[0] for name in FINGER_JOINTS])
+        by_joint = {m.actuator_trnid[a, 0]: a for a in range(m.nu)}
+        self._finger_servos = np.array([by_joint[m.joint(name).id] for name in FINGER_JOINTS])
+        self._robot_geom = self.subtree_geoms("base")  # robosuite's root body of the arm
+        home = self.robot.stacked("home_q")
+        self.data.qpos[self._qpos] = home
+        self.data.qpos[self._fingers] = FINGER_OPEN * np.array([1.0, -1.0])
+        self.data.ctrl[self._servos] = home
+        self.data.ctrl[self._finger_servos] = FINGER_OPEN * np.array([1.0, -1.0])
+        self.set_initial_state()
+        mujoco.mj_forward(m, self.data)
+        self._peak_force = 0.0
+
+    def step(self, joint_targets: np.ndarray, gripper: np.ndarray) -> None:
+        targets = np.asarray(joint_targets, dtype=float)
+        command = np.asarray(gripper, dtype=float).reshape(-1)
+        if targets.shape != (len(self._servos),) or command.shape != (1,):
+            raise EgomanError(f"step wants ({len(self._servos)},) joint targets and (1,) gripper, got "
+                              f"{targets.shape} and {command.shape}")
+        self.data.ctrl[self._servos] = targets
+        opening = FINGER_OPEN * (1.0 - np.clip(command[0], 0.0, 1.0))  # 1 = closed -> fingers at 0
+        self.data.ctrl[self._finger_servos] = opening * np.array([1.0, -1.0])
+        for _ in range(round(self.control_dt / self.model.opt.timestep)):
+            mujoco.mj_step(self.model, self.data)
+            self._record_contact_forces()
+        mujoco.mj_kinematics(self.model, self.data)  # poses of the state after the last step
+
+    def joint_positions(self) -> np.ndarray:
+        return self.data.qpos[self._qpos].copy()
+
+    def joint_velocities(self) -> np.ndarray:
+        return self.data.qvel[self._dof].copy()
+
+    def gripper_state(self) -> np.ndarray:
+        q1, q2 = self.data.qpos[self._fingers]
+        return np.array([np.clip(1.0 - (q1 - q2) / (2 * FINGER_OPEN), 0.0, 1.0)])
+
+    def tool_poses(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        return [self.site_pose(self.robot.arms[0].tool_site)]
+
+    def ego_calibration(self) -> Calibration:
+        """The ego camera's pose as rendered, in the upright OpenCV convention."""
+        camera = self.model.camera("ego").id
+        T = np.eye(4)
+        T[:3, :3] = ego_rotation_mujoco(self.data.cam_xmat[camera].reshape(3, 3))  # the map is its own inverse
+        T[:3, 3] = self.data.cam_xpos[camera]
+        return Calibration(self.calibration.name, f"{self.calibration.description} (simulated ego camera)", T)
+
+    def peak_contact_force(self) -> float:
+        return self._peak_force
+
+    def render(self, camera: str, width: int, height: int) -> np.ndarray:
+        if camera not in self.camera_names:
+            raise EgomanError(f"unknown camera {camera!r}; cameras: {', '.join(self.camera_names)}")
+        return self._renderer.rgb(self.model, self.data, camera, width, height)
+
+    def segmentation(self, camera: str, width: int, height: int) -> np.ndarray:
+        """(H, W) int32 geom id seen at each pixel (-1: none), with the same view as render()."""
+        if camera not in self.camera_names:
+            raise EgomanError(f"unknown camera {camera!r}; cameras: {', '.join(self.camera_names)}")
+        return self._renderer.geom_ids(self.model, self.data, camera, width, height)
+
+    @property
+    def sim_time(self) -> float:
+        return float(self.data.time)
+
+    def close(self) -> None:
+        self._renderer.close()
+
+    # -- helpers for tasks ------------------------------------------------------------------
+    def site_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        site = self.model.site(name).id
+        return self.data.site_xpos[site].copy(), self.data.site_xmat[site].reshape(3, 3).copy()
+
+    def joint_value(self, name: str) -> float:
+        return float(self.data.qpos[self.model.joint(name).qposadr[0]])
+
+    def joint_frame(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """(a point on the axis, unit axis) of a hinge or slide joint, world frame."""
+        joint = self.model.joint(name).id
+        return self.data.xanchor[joint].copy(), self.data.xaxis[joint].copy()
+
+    def subtree_geoms(self, body: str) -> np.ndarray:
+        """(ngeom,) bool: the geoms of a body and of everything attached below it."""
+        m = self.model
+        inside = np.zeros(m.nbody, dtype=bool)
+        inside[m.body(body).id] = True
+        for b in range(1, m.nbody):  # parents come before their children
+            inside[b] |= inside[m.body_parentid[b]]
+        return inside[m.geom_bodyid]
+
+    def touching(self, geoms_a: np.ndarray, geoms_b: np.ndarray) -> bool:
+        """Whether a geom of mask geoms_a is in contact with one of mask geoms_b."""
+        pairs = self.data.contact.geom[: self.data.ncon]
+        return bool(np.any((geoms_a[pairs[:, 0]] & geoms_b[pairs[:, 1]]) | (geoms_a[pairs[:, 1]] & geoms_b[pairs[:, 0]])))
+
+    def _record_contact_forces(self) -> None:
+        """Largest normal force between a robot geom and anything else (self-contacts of the
+        gripper's own pads, when closing on nothing, are no collisions)."""
+        d = self.data
+        if d.ncon == 0:
+            return
+        pairs = d.contact.geom[: d.ncon]
+        robot = self._robot_geom[pairs]
+        force = np.zeros(6)
+        for i in np.flatnonzero(robot[:, 0] != robot[:, 1]):
+            mujoco.mj_contactForce(self.model, d, int(i), force)
+            self._peak_force = max(self._peak_force, force[0])

@@ -1,0 +1,30 @@
+"""Simulated tasks by name: TASKS maps a name to a class whose constructor builds an instance.
+
+Another simulator's tasks join by adding their classes (each with a class attribute `info`):
+    TASKS["lift"] = RobosuiteLift
+"""
+
+from __future__ import annotations
+
+from egoman_robot.errors import EgomanError
+from egoman_robot.sim.interface import SimTask, TaskInfo
+from egoman_robot.sim.tasks.close_laptop import CloseLaptop
+from egoman_robot.sim.tasks.open_cabinet import OpenCabinet
+from egoman_robot.sim.tasks.open_drawer import OpenDrawer
+from egoman_robot.sim.tasks.open_fridge import OpenFridge
+from egoman_robot.sim.tasks.pick_bottle import PickBottle
+
+TASKS: dict[str, type] = {
+    task.info.name: task for task in (OpenCabinet, OpenDrawer, CloseLaptop, OpenFridge, PickBottle)
+}
+
+
+def list_tasks() -> list[TaskInfo]:
+    return [task.info for task in TASKS.values()]
+
+
+def make_task(name: str, **kwargs) -> SimTask:
+    """A task instance, e.g. make_task("open-drawer", seed=3); kwargs go to the task's constructor."""
+    if name not in TASKS:
+        raise EgomanError(f"unknown task {name!r}; known tasks: {', '.join(TASKS)}")
+    return TASKS[name](**kwargs)

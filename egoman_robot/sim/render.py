@@ -1,0 +1,133 @@
+"""Offscreen rendering of a scene's cameras, cheap by default (no shadows, no reflections).
+
+One GL context per renderer serves every image size up to the model's offscreen buffer (the
+image is a viewport of it) and survives model rebuilds; only the MuJoCo render context is
+remade when a task recompiles its model at reset.
+
+MuJoCo chooses its GL backend when first imported (MUJOCO_GL). Without the variable, on a
+Linux machine without a display, its default (GLFW) cannot open a context; we pick EGL there
+ourselves, so rendering works headless without setting anything.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import weakref
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from egoman_robot.errors import EgomanError
+from egoman_robot.sim.scene import COLLISION_GROUP
+
+ROBOT_VISUAL_GROUP = 1  # robosuite puts the arm's and gripper's visual meshes in group 1
+
+
+@dataclass(frozen=True)
+class RenderOptions:
+    shadows: bool = False  # ~10x the cost of a frame with software rendering
+    reflections: bool = False
+    # Cameras whose images leave the robot out (its visual meshes, geom group 1), e.g. ("ego",)
+    # for what the person would see: the arm at home hides much of the table from behind.
+    hide_robot_in: tuple[str, ...] = ()
+    # "visual": robosuite's detailed meshes (135k triangles, ~13 ms a 128x128 frame in software);
+    # "collision": the robot's collision meshes (15k triangles, plain grey, ~2.5 ms).
+    robot_meshes: str = "visual"
+
+    def __post_init__(self) -> None:
+        if self.robot_meshes not in ("visual", "collision"):
+            raise EgomanError(f"robot_meshes must be 'visual' or 'collision', not {self.robot_meshes!r}")
+
+
+def _gl_context_class() -> type:
+    headless = sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    if headless and not os.environ.get("MUJOCO_GL"):
+        from mujoco.egl import GLContext
+
+        return GLContext
+    return mujoco.GLContext
+
+
+class SceneRenderer:
+    """RGB and segmentation images of a model's fixed cameras."""
+
+    def __init__(self, options: RenderOptions = RenderOptions()) -> None:
+        self.options = options
+        self._gl = None
+        self._model: mujoco.MjModel | None = None
+        self._context: mujoco.MjrContext | None = None
+        self._scene: mujoco.MjvScene | None = None
+        self._camera = mujoco.MjvCamera()
+        self._camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        self._option = mujoco.MjvOption()
+        self._option.sitegroup[:] = 0  # sites are markers for code (robosuite's include a 20 m line)
+        if options.robot_meshes == "collision":
+            self._option.geomgroup[ROBOT_VISUAL_GROUP], self._option.geomgroup[COLLISION_GROUP] = 0, 1
+        self._option_no_robot = mujoco.MjvOption()
+        self._option_no_robot.sitegroup[:] = 0
+        self._option_no_robot.geomgroup[ROBOT_VISUAL_GROUP] = 0
+        self._gl_resources: list = []  # [GL context, MuJoCo render context], freed in that order's reverse
+        weakref.finalize(self, _free, self._gl_resources)  # also at exit, before OpenGL is torn down
+
+    def rgb(self, model: mujoco.MjModel, data: mujoco.MjData, camera: str, width: int, height: int) -> np.ndarray:
+        """(height, width, 3) uint8 image of a named camera."""
+        return self._render(model, data, camera, width, height, segment=False)
+
+    def geom_ids(self, model: mujoco.MjModel, data: mujoco.MjData, camera: str, width: int, height: int) -> np.ndarray:
+        """(height, width) int32: the geom id seen at each pixel, -1 where none."""
+        image = self._render(model, data, camera, width, height, segment=True).astype(np.int64)
+        segid = image[..., 0] + (image[..., 1] << 8) + (image[..., 2] << 16)  # 0 = nothing, else index + 1
+        geoms = self._scene.geoms[: self._scene.ngeom]
+        lookup = np.full(len(geoms) + 1, -1, dtype=np.int32)
+        for index, geom in enumerate(geoms):
+            if geom.objtype == mujoco.mjtObj.mjOBJ_GEOM:
+                lookup[index + 1] = geom.objid
+        return lookup[np.clip(segid, 0, len(geoms))]
+
+    def close(self) -> None:
+        _free(self._gl_resources)
+        self._gl = self._context = self._scene = self._model = None
+
+    def _render(self, model, data, camera: str, width: int, height: int, segment: bool) -> np.ndarray:
+        max_w, max_h = model.vis.global_.offwidth, model.vis.global_.offheight
+        if not (0 < width <= max_w and 0 < height <= max_h):
+            raise EgomanError(f"image size {width}x{height} outside 1x1 .. {max_w}x{max_h} (the offscreen buffer)")
+        if model is not self._model:
+            self._bind(model)
+        self._gl.make_current()
+        self._camera.fixedcamid = model.camera(camera).id
+        option = self._option_no_robot if camera in self.options.hide_robot_in else self._option
+        mujoco.mjv_updateScene(model, data, option, None, self._camera, mujoco.mjtCatBit.mjCAT_ALL, self._scene)
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = segment
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = segment
+        rect = mujoco.MjrRect(0, 0, width, height)
+        mujoco.mjr_render(rect, self._scene, self._context)
+        image = np.empty((height, width, 3), dtype=np.uint8)
+        mujoco.mjr_readPixels(image, None, rect, self._context)
+        return image[::-1].copy()  # OpenGL's rows run bottom-up; contiguous for video and torch
+
+    def _bind(self, model: mujoco.MjModel) -> None:
+        if self._gl is None:
+            self._gl = _gl_context_class()(model.vis.global_.offwidth, model.vis.global_.offheight)
+            self._gl_resources[:] = [self._gl]
+        self._gl.make_current()
+        if self._context is not None:
+            self._context.free()
+        self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
+        self._gl_resources[1:] = [self._context]
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
+        self._scene = mujoco.MjvScene(model, maxgeom=2000)
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self.options.shadows
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = self.options.reflections
+        self._model = model
+
+
+def _free(resources: list) -> None:
+    """Free the MuJoCo render context while its GL context is current, then the GL context."""
+    if resources:
+        resources[0].make_current()
+        for resource in reversed(resources):
+            resource.free()
+        resources.clear()

@@ -1,0 +1,1 @@
+"""Our MuJoCo tasks, one per file, each a MujocoTask subclass modelled on an EgoMAN intent."""

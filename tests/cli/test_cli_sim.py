@@ -1,0 +1,42 @@
+import imageio.v3 as iio
+import rerun as rr
+
+from egoman_robot.cli.main import main
+from egoman_robot.plan.plan_file import read_plan
+
+
+def test_retarget_for_a_task_then_rollout_with_video_and_rerun(capsys, tmp_path):
+    plan_path = tmp_path / "cab"
+    assert main(["retarget", "--task", "open-cabinet", "--seed", "2", "--mode", "anchored", "--samples", "3",
+                 "--out", str(plan_path)]) == 0
+    plan = read_plan(plan_path.with_suffix(".npz"))
+    assert plan.header["task"] == {"name": "open-cabinet", "seed": 2}
+    assert plan.header["retarget_mode"] == "anchored"
+    capsys.readouterr()
+    video, rrd = tmp_path / "cab.mp4", tmp_path / "cab.rrd"
+    code = main(["rollout", "--task", "open-cabinet", "--plan", str(plan_path.with_suffix(".npz")),
+                 "--video", str(video), "--video-size", "96x128", "--rerun", str(rrd)])
+    out = capsys.readouterr().out
+    assert code == 0 and "SUCCESS" in out, out
+    frames = iio.imread(video)
+    assert frames.ndim == 4 and frames.shape[1:] == (96, 128, 3) and len(frames) > 50
+    recording = rr.dataframe.load_recording(str(rrd))
+    paths = {c.entity_path for c in recording.schema().component_columns()}
+    assert {"/cameras/ego", "/cameras/front", "/cameras/wrist", "/world/arm0/tool"} <= paths
+
+
+def test_tasks_lists_the_suite(capsys):
+    assert main(["tasks"]) == 0
+    out = capsys.readouterr().out
+    for name in ("open-cabinet", "open-drawer", "close-laptop", "open-fridge", "pick-bottle"):
+        assert name in out
+    assert "success:" in out and "intents:" in out
+
+
+def test_rollout_refuses_a_plan_for_another_robot(capsys, tmp_path, egoman_examples_dir):
+    assert main(["retarget", "--prediction", str(egoman_examples_dir / "close_the_laptop_with_right_hand_result.pkl"),
+                 "--robot", "ur5e", "--sample", "0", "--out", str(tmp_path / "ur")]) == 0
+    capsys.readouterr()
+    code = main(["rollout", "--task", "open-cabinet", "--plan", str(tmp_path / "ur.npz")])
+    err = capsys.readouterr().err
+    assert code == 2 and "ur5e" in err and "Traceback" not in err

@@ -1,0 +1,50 @@
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import egoman_robot.envs  # noqa: F401
+from egoman_robot.envs import ENV_IDS, PlanFollowingWrapper
+from policies.plan_following import PlanFollowingPolicy
+
+
+@pytest.mark.parametrize("env_id", sorted(ENV_IDS.values()))
+def test_check_env_passes(env_id):
+    env = gym.make(env_id, image_size=(32, 40))
+    check_env(env.unwrapped, skip_render_check=False)
+    env.close()
+
+
+def test_random_actions_render_frames_of_the_requested_size():
+    env = gym.make(ENV_IDS["open-drawer"], cameras=("ego", "front", "wrist"), image_size=(48, 64), render_size=(60, 80))
+    obs, info = env.reset(seed=4)
+    assert "intent" in info and "drawer" in info["intent"]
+    for _ in range(5):
+        obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    assert {k: v.shape for k, v in obs["images"].items()} == {c: (48, 64, 3) for c in ("ego", "front", "wrist")}
+    frame = env.render()
+    assert frame.shape == (60, 80, 3) and frame.dtype == np.uint8 and frame.std() > 0
+    env.close()
+
+
+def test_reset_seed_randomizes_and_repeats():
+    env = gym.make(ENV_IDS["open-cabinet"], cameras=("front",), image_size=(32, 32))
+    a, _ = env.reset(seed=1)
+    b, _ = env.reset(seed=2)
+    c, _ = env.reset(seed=1)
+    assert not np.array_equal(a["images"]["front"], b["images"]["front"])
+    np.testing.assert_array_equal(a["images"]["front"], c["images"]["front"])
+    env.close()
+
+
+def test_plan_following_policy_succeeds_and_terminates():
+    env = PlanFollowingWrapper(gym.make(ENV_IDS["open-cabinet"], cameras=()))
+    policy = PlanFollowingPolicy(env)
+    obs, info = env.reset(seed=5)
+    steps, terminated, truncated = 0, False, False
+    while not (terminated or truncated):
+        obs, reward, terminated, truncated, info = env.step(policy(obs))
+        steps += 1
+    assert terminated and info["success"] and reward == 1.0
+    assert steps * env.unwrapped.task.control_dt <= info["plan_duration_s"] + 1.0
+    env.close()
