@@ -168,8 +168,8 @@ class MujocoTask:
 
     def touching(self, geoms_a: np.ndarray, geoms_b: np.ndarray) -> bool:
         """Whether a geom of mask geoms_a is in contact with one of mask geoms_b."""
-        pairs = self.data.contact.geom[: self.data.ncon]
-        return bool(np.any((geoms_a[pairs[:, 0]] & geoms_b[pairs[:, 1]]) | (geoms_a[pairs[:, 1]] & geoms_b[pairs[:, 0]])))
+        first, second = self.data.contact.geom[: self.data.ncon].T
+        return bool(np.any((geoms_a[first] & geoms_b[second]) | (geoms_a[second] & geoms_b[first])))
 
     def _record_contact_forces(self) -> None:
         """Largest normal force between a robot geom and anything else (self-contacts of the

@@ -11,6 +11,7 @@ ourselves, so rendering works headless without setting anything.
 
 from __future__ import annotations
 
+import atexit
 import os
 import sys
 import weakref
@@ -69,7 +70,8 @@ class SceneRenderer:
         self._option_no_robot.sitegroup[:] = 0
         self._option_no_robot.geomgroup[ROBOT_VISUAL_GROUP] = 0
         self._gl_resources: list = []  # [GL context, MuJoCo render context], freed in that order's reverse
-        weakref.finalize(self, _free, self._gl_resources)  # also at exit, before OpenGL is torn down
+        weakref.finalize(self, _free, self._gl_resources).atexit = False  # at exit: _close_all
+        _LIVE.add(self)
 
     def rgb(self, model: mujoco.MjModel, data: mujoco.MjData, camera: str, width: int, height: int) -> np.ndarray:
         """(height, width, 3) uint8 image of a named camera."""
@@ -112,6 +114,7 @@ class SceneRenderer:
         if self._gl is None:
             self._gl = _gl_context_class()(model.vis.global_.offwidth, model.vis.global_.offheight)
             self._gl_resources[:] = [self._gl]
+            _register_exit_cleanup()
         self._gl.make_current()
         if self._context is not None:
             self._context.free()
@@ -122,6 +125,24 @@ class SceneRenderer:
         self._scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self.options.shadows
         self._scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = self.options.reflections
         self._model = model
+
+
+_LIVE: weakref.WeakSet = weakref.WeakSet()  # renderers not yet garbage-collected
+_exit_registered = False
+
+
+def _register_exit_cleanup() -> None:
+    """Close the live renderers at exit before MuJoCo's EGL module terminates its display: it
+    registers that when its first context is made, and exit handlers run last-first."""
+    global _exit_registered
+    if not _exit_registered:
+        atexit.register(_close_all)
+        _exit_registered = True
+
+
+def _close_all() -> None:
+    for renderer in list(_LIVE):
+        renderer.close()
 
 
 def _free(resources: list) -> None:

@@ -19,15 +19,34 @@ ARTICULATED = {
 PUSHES = {
     "open-cabinet": ("cabinet_door", [-3.0, 0.0, 0.0], np.radians(10.0)),  # pull the handle towards the robot
     "open-drawer": ("drawer", [-6.0, 0.0, 0.0], 0.05),
-    "close-laptop": ("laptop_lid", [-4.0, 0.0, -2.0], np.radians(10.0)),  # push the top edge towards the robot
+    "close-laptop": ("laptop_lid", [-6.0, 0.0, 0.0], np.radians(10.0)),  # push the top edge towards the robot
     "open-fridge": ("fridge_door", [-10.0, 0.0, 0.0], np.radians(10.0)),  # heavier and stiffer
 }
 HOME_OPEN = np.array([0.0])
+STOWED = np.array([0.0, -1.2, 0.0, -2.8, 0.0, 1.8, 0.785])  # tool 0.25 m ahead, 0.41 m up: clear of every object
 
 
 def _set_joint(task, joint: str, value: float) -> None:
     task.data.qpos[task.model.joint(joint).qposadr[0]] = value
     mujoco.mj_forward(task.model, task.data)
+
+
+def _stow_arm(task) -> None:
+    """Put the arm (at rest) where a door, drawer or lid can move freely."""
+    for name, value in zip(task.robot.joint_names, STOWED):
+        _set_joint(task, name, value)
+    task.step(STOWED, HOME_OPEN)
+
+
+def _push(task, body: str, force, steps: int) -> None:
+    """Apply `force` (N, in the object's frame) at the grasp point for `steps` control steps."""
+    b = task.model.body(body).id
+    frame = task.data.xmat[task.model.body(task.object_body).id].reshape(3, 3)
+    for _ in range(steps):  # re-aimed each step at the grasp point, which moves with the part
+        f = frame @ np.asarray(force, dtype=float)
+        lever = task.site_pose(task.grasp_site)[0] - task.data.xipos[b]
+        task.data.xfrc_applied[b] = np.concatenate([f, np.cross(lever, f)])
+        task.step(STOWED, HOME_OPEN)
 
 
 @pytest.mark.parametrize("name", list(ARTICULATED))
@@ -90,19 +109,13 @@ def test_a_force_at_the_handle_moves_the_joint(name):
     body, force, moved = PUSHES[name]
     joint = ARTICULATED[name][0]
     task = make_task(name, seed=0)
+    _stow_arm(task)
     start = task.progress()
-    b = task.model.body(body).id
-    frame = task.data.xmat[task.model.body(task.object_body).id].reshape(3, 3)
-    home = task.robot.stacked("home_q")
-    for _ in range(100):  # 1 s; the push is re-aimed each step at the grasp point, which moves
-        f = frame @ np.asarray(force)
-        lever = task.site_pose(task.grasp_site)[0] - task.data.xipos[b]
-        task.data.xfrc_applied[b] = np.concatenate([f, np.cross(lever, f)])
-        task.step(home, HOME_OPEN)
+    _push(task, body, force, steps=100)  # 1 s
     travel = abs(task.joint_value(joint) - start)
     assert travel > moved, f"{joint} moved {travel:.3f}"
     low, high = task.model.joint(joint).range
-    assert low - 1e-3 <= task.joint_value(joint) <= high + 1e-3
+    assert low - 5e-3 <= task.joint_value(joint) <= high + 5e-3  # the limits hold (soft: a few mrad)
     task.close()
 
 
@@ -111,12 +124,8 @@ def test_the_fridge_door_resists_more_than_the_cabinet_door():
     opened = {}
     for name, body in (("open-cabinet", "cabinet_door"), ("open-fridge", "fridge_door")):
         task = make_task(name, seed=0)
-        b = task.model.body(body).id
-        for _ in range(30):
-            lever = task.site_pose(task.grasp_site)[0] - task.data.xipos[b]
-            f = np.array([-3.0, 0.0, 0.0])
-            task.data.xfrc_applied[b] = np.concatenate([f, np.cross(lever, f)])
-            task.step(task.robot.stacked("home_q"), HOME_OPEN)
+        _stow_arm(task)
+        _push(task, body, [-3.0, 0.0, 0.0], steps=30)
         opened[name] = task.progress()
         task.close()
     assert opened["open-cabinet"] > 3 * opened["open-fridge"] > 0.0

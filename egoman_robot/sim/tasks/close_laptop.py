@@ -2,7 +2,7 @@
 on the base's back edge and stands open ~100 deg, resting on its hinge stop.
 
 A parallel gripper cannot pinch a lid, so the Panda pushes it shut with its fingertips, as a
-person does: the gripper points down and 45 deg towards the robot (fingers side by side along
+person does: the gripper points down and 40 deg towards the robot (fingers side by side along
 the hinge, so open or closed they push with their tips), comes down onto the lid's back just
 below the top edge, then sweeps in a straight line towards the robot and down, to just above
 the closed lid's front. The tips stay on the lid all the way (the line is a chord inside the
@@ -12,8 +12,10 @@ meets the steep lid with its hand; a rigid arc about the hinge would turn the gr
 to point forward a few cm above the table by the base, which the Panda's wrist cannot follow
 smoothly.) Interaction: motion "line", grip=False (a push), from the contact to the end point.
 
-Layout per seed (uniform, metres / radians; RANGES): base centre 0.45..0.48 m ahead of the
-base, y -0.12..-0.04, yaw +-6 deg, 0.30..0.34 wide, 0.21..0.24 deep; lid open 95..105 deg.
+Layout per seed (uniform, metres / radians; RANGES): base centre 0.38..0.41 m ahead of the
+base (the hinge 0.48..0.52 m: the tilted gripper's wrist sits further out, and further puts
+the start of the push beyond comfortable reach), y -0.12..-0.04, yaw +-6 deg, 0.30..0.34 wide,
+0.20..0.22 deep; lid open 95..105 deg.
 Hinge: damping 0.05 N m s/rad and friction 0.5 N m, more than gravity's torque on the lid
 (0.4 N m lying flat), so the lid stays where it is pushed, like a real laptop's.
 Success: lid angle < 20 deg from closed.
@@ -29,15 +31,15 @@ from egoman_robot.sim.mujoco_task import MujocoTask
 from egoman_robot.sim.tasks.parts import DARK, METAL, box, grasp_site, sample, table_pose
 
 RANGES = {
-    "centre_x": (0.39, 0.42),
+    "centre_x": (0.38, 0.41),
     "centre_y": (-0.12, -0.04),
     "yaw": (np.radians(-6.0), np.radians(6.0)),
     "width": (0.30, 0.34),
-    "depth": (0.21, 0.24),
+    "depth": (0.20, 0.22),
     "open_angle": (np.radians(95.0), np.radians(105.0)),
 }
 BASE_THICKNESS, LID_THICKNESS, LID_MASS = 0.018, 0.008, 0.4
-TILT = np.radians(45.0)  # the tool's tilt from straight down towards the robot
+TILT = np.radians(40.0)  # the tool's tilt from straight down towards the robot
 # The tool frame in the laptop's frame (robot towards -x): z = approach, x = closing (the hinge).
 APPROACH = np.array([-np.sin(TILT), 0.0, -np.cos(TILT)])
 CLOSING = np.array([0.0, 1.0, 0.0])

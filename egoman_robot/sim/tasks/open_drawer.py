@@ -19,7 +19,9 @@ import numpy as np
 
 from egoman_robot.sim.interface import Interaction, TaskInfo
 from egoman_robot.sim.mujoco_task import MujocoTask
-from egoman_robot.sim.tasks.parts import PANEL_GAP, WOOD, bar_handle, box, carcass, front_grasp, grasp_site, sample, table_pose
+from egoman_robot.sim.tasks.parts import (
+    PANEL_GAP, WOOD, bar_handle, box, carcass, front_grasp, grasp_site, sample, table_pose,
+)
 
 RANGES = {
     "front_x": (0.60, 0.64),
