@@ -16,18 +16,15 @@ from egoman_robot.egoman.types import HANDS, Prediction
 from egoman_robot.errors import EgomanError
 from egoman_robot.ik.tracker import IKConfig, JointPath, track
 from egoman_robot.plan.feasibility import feasibility_score, summarize
-from egoman_robot.plan.plan_file import SEGMENT_APPROACH, SEGMENT_MOTION, SEGMENT_RETURN, Plan
+from egoman_robot.plan.assemble import Piece, TimingConfig, plan_pieces, stitch
+from egoman_robot.plan.plan_file import SEGMENT_MOTION, SEGMENT_RETREAT, Plan
 from egoman_robot.retarget.calibration import Calibration
 from egoman_robot.retarget.retarget import RetargetConfig, resolve_acting_hands, retarget
 from egoman_robot.robots.model import RobotModel, build_robot_model
 from egoman_robot.robots.spec import RobotSpec
-from egoman_robot.timing import ruckig_motion
 from egoman_robot.timing.dynamics import ArmDynamics
 from egoman_robot.timing.errors import TimingError
 from egoman_robot.timing.limits import JointLimits
-from egoman_robot.timing.timed_path import TimedPath
-from egoman_robot.timing.human_pacing import human_paced
-from egoman_robot.timing.toppra_timing import time_optimal
 
 TIMING_MODES = ("optimal", "human")
 
@@ -39,6 +36,8 @@ class PlanningConfig:
     timing: str = "optimal"  # "optimal": TOPPRA time-optimal; "human": human pace, slowed only where needed
     torque_limits: bool = False  # add Pinocchio RNEA torque limits to TOPPRA
     return_home: bool = True
+    gripper_dwell_s: float = 0.4  # hold still while the fingers close or open
+    retreat_m: float = 0.08  # back off along the tool axis before going home
 
     def __post_init__(self) -> None:
         if self.timing not in TIMING_MODES:
@@ -76,16 +75,6 @@ def medoid_sample(prediction: Prediction, hands: tuple[str, ...]) -> int:
     return int(np.argmin(dist.sum(axis=1)))
 
 
-def _progress(q_path: np.ndarray, q_samples: np.ndarray) -> np.ndarray:
-    """Fractional IK-step index of each timed sample: a monotone nearest-point walk along the path."""
-    index, out = 0, np.empty(len(q_samples))
-    for i, q in enumerate(q_samples):
-        while index + 1 < len(q_path) and np.linalg.norm(q_path[index + 1] - q) <= np.linalg.norm(q_path[index] - q):
-            index += 1
-        out[i] = index
-    return out
-
-
 def _inverse_dynamics(robot: RobotSpec):
     """Stacked RNEA over all arms (each arm's dynamics is independent)."""
     arms = [ArmDynamics.from_robosuite(arm.robosuite_robot) for arm in robot.arms]
@@ -97,64 +86,64 @@ def _inverse_dynamics(robot: RobotSpec):
     return inverse_dynamics
 
 
-def time_joint_path(path: JointPath, robot: RobotSpec, config: PlanningConfig, watch: _Stopwatch) -> tuple[TimedPath, TimedPath, TimedPath]:
-    """(from home, motion, back home), each sampled at the control rate."""
-    dt = 1.0 / config.ik.rate_hz
-    limits = JointLimits(robot.stacked("qd_max"), robot.stacked("qdd_max"), robot.stacked("qddd_max"), robot.stacked("tau_max"))
-    with watch("toppra"):
-        if config.timing == "optimal":
-            inverse_dynamics = _inverse_dynamics(robot) if config.torque_limits else None
-            reference = time_optimal(path.q, limits, dt=dt, inverse_dynamics=inverse_dynamics)
-        else:
-            reference, _ = human_paced(path.q, path.times_s - path.times_s[0], limits, dt=dt)
-    with watch("ruckig"):
-        home = robot.stacked("home_q")
-        to_start = ruckig_motion.move(home, path.q[0], limits, dt=dt)
-        motion = ruckig_motion.track(reference, limits, dt=dt)
-        back = ruckig_motion.move(motion.q[-1], home, limits, dt=dt) if config.return_home else TimedPath.hold(motion.q[-1], dt, dt)
-    return to_start, motion, back
+def _planned_arrays(pieces: list[Piece], num_arms: int) -> dict[str, np.ndarray]:
+    """IK targets and IK errors on the plan's grid (NaN where a piece has no IK target)."""
+    parts = []
+    for i, piece in enumerate(pieces):
+        m = len(piece.path.t) - (1 if i else 0)  # stitch() drops each later piece's first sample
+        index = piece.ik_index[-m:]
+        arrays = {"tool_pos_planned": np.full((m, num_arms, 3), np.nan), "tool_rot_planned": np.full((m, num_arms, 3, 3), np.nan),
+                  "ik_position_error_m": np.full((m, num_arms), np.nan), "ik_rotation_error_deg": np.full((m, num_arms), np.nan)}
+        known = np.isfinite(index)
+        if piece.source is not None and known.any():
+            k = np.round(index[known]).astype(int)
+            src = piece.source
+            arrays["tool_pos_planned"][known] = src.target_pos[:, k].transpose(1, 0, 2)
+            arrays["tool_rot_planned"][known] = src.target_rot[:, k].transpose(1, 0, 2, 3)
+            arrays["ik_position_error_m"][known] = src.position_error_m[:, k].T
+            arrays["ik_rotation_error_deg"][known] = src.rotation_error_deg[:, k].T
+        parts.append(arrays)
+    return {name: np.concatenate([a[name] for a in parts]) for name in parts[0]}
+
+
+def _stage_times(pieces: list[Piece], dt: float, steps: dict[str, int]) -> dict[str, float | None]:
+    """Plan time at which the motion reaches each IK step (e.g. the CONTACT and END steps)."""
+    t0, out = 0.0, {name: None for name in steps}
+    for i, piece in enumerate(pieces):
+        if piece.segment == SEGMENT_MOTION and piece.source is not None:
+            for name, step in steps.items():
+                hit = np.flatnonzero(piece.ik_index >= step - 0.5)
+                if out[name] is None and hit.size:
+                    out[name] = round(t0 + hit[0] * dt, 6)
+        t0 += piece.path.duration
+    return out
 
 
 def build_plan(path: JointPath, tool_header: dict, robot_model: RobotModel, config: PlanningConfig, watch: _Stopwatch) -> Plan:
     robot = robot_model.spec
-    to_start, motion, back = time_joint_path(path, robot, config, watch)
+    dt = 1.0 / config.ik.rate_hz
+    limits = JointLimits(robot.stacked("qd_max"), robot.stacked("qdd_max"), robot.stacked("qddd_max"), robot.stacked("tau_max"))
+    timing = TimingConfig(mode=config.timing, gripper_dwell_s=config.gripper_dwell_s, retreat_m=config.retreat_m,
+                          return_home=config.return_home)
+    inverse_dynamics = _inverse_dynamics(robot) if config.torque_limits and config.timing == "optimal" else None
+    pieces = plan_pieces(path, robot_model, limits, timing, config.ik, inverse_dynamics, watch)
     with watch("summary"):
-        segments = [to_start, motion, back]
-        # Drop the duplicated joint samples where segments meet (each segment ends where the next starts).
-        keep = np.concatenate([np.ones(len(to_start.t), bool), np.r_[False, np.ones(len(motion.t) - 1, bool)], np.r_[False, np.ones(len(back.t) - 1, bool)]])
-        q = np.concatenate([s.q for s in segments])[keep]
-        qd = np.concatenate([s.qd for s in segments])[keep]
-        qdd = np.concatenate([s.qdd for s in segments])[keep]
-        segment = np.concatenate([np.full(len(s.t), code) for s, code in zip(segments, (SEGMENT_APPROACH, SEGMENT_MOTION, SEGMENT_RETURN))])[keep]
-        dt = 1.0 / config.ik.rate_hz
-        t = np.arange(len(q)) * dt  # one uniform control grid over the whole plan
-
-        num_arms = len(robot.arms)
-        motion_mask = segment == SEGMENT_MOTION
-        step = np.round(_progress(path.q, q[motion_mask])).astype(int)
-        planned_pos = np.full((len(q), num_arms, 3), np.nan)
-        planned_rot = np.full((len(q), num_arms, 3, 3), np.nan)
-        ik_pos_err = np.full((len(q), num_arms), np.nan)
-        ik_rot_err = np.full((len(q), num_arms), np.nan)
-        planned_pos[motion_mask] = path.target_pos[:, step].transpose(1, 0, 2)
-        planned_rot[motion_mask] = path.target_rot[:, step].transpose(1, 0, 2, 3)
-        ik_pos_err[motion_mask] = path.position_error_m[:, step].T
-        ik_rot_err[motion_mask] = path.rotation_error_deg[:, step].T
-        gripper = np.zeros((len(q), num_arms))
-        gripper[motion_mask] = path.gripper[:, step].T
-        after = np.flatnonzero(segment == SEGMENT_RETURN)
-        if after.size:  # hold the last command on the way home
-            gripper[after] = path.gripper[:, -1]
+        grid = stitch(pieces, dt)
+        t, q = grid["t"], grid["q"]
+        planned = _planned_arrays(pieces, len(robot.arms))
         achieved = [robot_model.fk(qi) for qi in q]
         achieved_pos = np.array([[p for p, _ in a] for a in achieved])
         achieved_rot = np.array([[R for _, R in a] for a in achieved])
         collisions = sum(1 for qi in q[::5] if robot_model.check_collisions(qi)) * 5
-        failing = len({f.step for f in path.failures})
-        summary = summarize(t, q, qd, qdd, robot, ik_pos_err, ik_rot_err, failing, collisions,
+        motion = grid["segment"] == SEGMENT_MOTION
+        summary = summarize(t, q, grid["qd"], grid["qdd"], robot, planned["ik_position_error_m"][motion],
+                            planned["ik_rotation_error_deg"][motion], len({f.step for f in path.failures}), collisions,
                             human_duration_s=float(path.times_s[-1] - path.times_s[0]),
-                            motion_duration_s=float(motion.duration))
-        stage_times = {name: float(t[motion_mask][np.argmax(step >= s)]) if np.any(step >= s) else None
-                       for name, s in (("contact", tool_header["contact_control_step"]), ("end", tool_header["end_control_step"]))}
+                            motion_duration_s=float(motion.sum() * dt))
+        retreats = [p.source for p in pieces if p.segment == SEGMENT_RETREAT and p.source is not None]
+        summary["retreat_failing_steps"] = len({f.step for r in retreats for f in r.failures})
+        stage_times = _stage_times(pieces, dt, {"contact": tool_header["contact_control_step"],
+                                                "end": tool_header["end_control_step"]})
     header = {
         "robot": robot.name,
         "joint_names": list(robot.joint_names),
@@ -163,14 +152,17 @@ def build_plan(path: JointPath, tool_header: dict, robot_model: RobotModel, conf
         "control_rate_hz": config.ik.rate_hz,
         "timing_mode": config.timing,
         "torque_limits": config.torque_limits,
+        "gripper_dwell_s": config.gripper_dwell_s,
+        "retreat_m": config.retreat_m,
+        "return_home": config.return_home,
         "stage_times_s": stage_times,
         "feasibility": summary,
         "failures": [{"step": f.step, "arm": f.arm, "reason": f.reason, "position_error_m": round(f.position_error_m, 5),
                       "rotation_error_deg": round(f.rotation_error_deg, 3)} for f in path.failures],
         **{k: v for k, v in tool_header.items() if k not in ("hands", "contact_control_step", "end_control_step")},
     }
-    return Plan(t, q, qd, qdd, gripper, segment.astype(np.int8), planned_pos, planned_rot, achieved_pos, achieved_rot,
-                ik_pos_err, ik_rot_err, header)
+    return Plan(t=t, q=q, qd=grid["qd"], qdd=grid["qdd"], gripper=grid["gripper"], segment=grid["segment"],
+                tool_pos_achieved=achieved_pos, tool_rot_achieved=achieved_rot, header=header, **planned)
 
 
 def plan_sample(prediction: Prediction, sample: int, robot_model: RobotModel, calibration: Calibration,

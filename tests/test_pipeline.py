@@ -5,7 +5,7 @@ import pytest
 
 from egoman_robot.pipeline import PlanningConfig, medoid_sample, plan_prediction, plan_sample, select_samples
 from egoman_robot.errors import EgomanError
-from egoman_robot.plan.plan_file import SEGMENT_APPROACH, SEGMENT_MOTION, SEGMENT_RETURN
+from egoman_robot.plan.plan_file import SEGMENT_APPROACH, SEGMENT_MOTION, SEGMENT_RELEASE, SEGMENT_RETREAT, SEGMENT_RETURN
 from egoman_robot.retarget.calibration import load_calibration
 from egoman_robot.robots.model import build_robot_model
 from egoman_robot.robots.registry import load_robot
@@ -31,8 +31,19 @@ def test_plan_segments_start_and_end_at_home(demo):
     home = robot.spec.stacked("home_q")
     np.testing.assert_allclose(plan.q[0], home, atol=1e-9)
     np.testing.assert_allclose(plan.q[-1], home, atol=1e-6)
-    assert list(np.unique(plan.segment)) == [SEGMENT_APPROACH, SEGMENT_MOTION, SEGMENT_RETURN]
+    assert list(np.unique(plan.segment)) == [SEGMENT_APPROACH, SEGMENT_MOTION, SEGMENT_RELEASE, SEGMENT_RETREAT, SEGMENT_RETURN]
     assert np.all(np.diff(plan.segment) >= 0)
+    # The fingers get a still dwell after closing and after opening before the arm moves on.
+    closing = int(np.flatnonzero(np.diff(plan.gripper[:, 0]) > 0)[0]) + 1
+    dwell = round(plan.header["gripper_dwell_s"] / 0.01)
+    assert np.abs(plan.qd[closing:closing + dwell]).max() < 1e-9
+    release = plan.segment == SEGMENT_RELEASE
+    assert np.all(plan.gripper[release, 0] == 0.0) and np.abs(plan.qd[release]).max() < 1e-9
+    # The retreat backs the tool off along its approach axis (+Z of the grip site).
+    retreat = np.flatnonzero(plan.segment == SEGMENT_RETREAT)
+    start, end = plan.tool_pos_achieved[retreat[0], 0], plan.tool_pos_achieved[retreat[-1], 0]
+    approach = plan.tool_rot_achieved[retreat[0], 0][:, 2]
+    assert (start - end) @ approach == pytest.approx(plan.header["retreat_m"], abs=0.01)
     np.testing.assert_allclose(np.diff(plan.t), 0.01, atol=1e-12)
     _within_limits(plan, robot.spec)
     # Jerk-limited: Ruckig bounds the jerk of the executed motion.

@@ -73,8 +73,12 @@ def test_gripper_closes_at_contact_and_opens_at_end(planned):
     plan = ranked[0].plan
     closed = plan.t[plan.gripper[:, 0] > 0.5]
     stage = plan.header["stage_times_s"]
-    assert closed.size and closed[0] == pytest.approx(stage["contact"], abs=0.02)
-    assert closed[-1] < stage["end"] + 0.02
+    # The fingers close once the tool has arrived at CONTACT (after Ruckig settles), and open at END.
+    assert closed.size and stage["contact"] <= closed[0] <= stage["contact"] + 0.1
+    assert stage["end"] <= closed[-1] + 0.01 <= stage["end"] + 0.1
+    # While they close, the arm holds still for the dwell.
+    first = int(np.argmax(plan.gripper[:, 0] > 0.5))
+    assert np.abs(plan.qd[first:first + 30]).max() < 1e-9
 
 
 def test_plan_file_round_trip_keeps_provenance(planned, tmp_path):

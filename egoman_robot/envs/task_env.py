@@ -38,12 +38,14 @@ class EgomanTaskEnv(gym.Env):
         self.robot = robot
         n, arms = len(robot.joint_names), len(robot.arms)
         h, w = self.image_size
-        self.observation_space = spaces.Dict({
+        observation = {
             "qpos": spaces.Box(robot.stacked("q_min"), robot.stacked("q_max"), dtype=np.float64),
             "qvel": spaces.Box(-4.0 * robot.stacked("qd_max"), 4.0 * robot.stacked("qd_max"), dtype=np.float64),
             "gripper": spaces.Box(0.0, 1.0, (arms,), dtype=np.float64),
-            "images": spaces.Dict({c: spaces.Box(0, 255, (h, w, 3), dtype=np.uint8) for c in self.cameras}),
-        })
+        }
+        if self.cameras:  # gymnasium has no empty Dict space: without cameras there is no "images" key
+            observation["images"] = spaces.Dict({c: spaces.Box(0, 255, (h, w, 3), dtype=np.uint8) for c in self.cameras})
+        self.observation_space = spaces.Dict(observation)
         self.action_space = spaces.Box(np.concatenate([robot.stacked("q_min"), np.zeros(arms)]),
                                        np.concatenate([robot.stacked("q_max"), np.ones(arms)]), dtype=np.float64)
         self._steps = 0
@@ -56,13 +58,15 @@ class EgomanTaskEnv(gym.Env):
         low, high = self.observation_space["qpos"].low, self.observation_space["qpos"].high
         vlim = self.observation_space["qvel"].high
         h, w = self.image_size
-        return {
+        observation = {
             # Clipped into the declared space: physics may sit a hair outside a joint limit.
             "qpos": np.clip(self.task.joint_positions(), low, high),
             "qvel": np.clip(self.task.joint_velocities(), -vlim, vlim),
             "gripper": np.clip(self.task.gripper_state(), 0.0, 1.0).astype(np.float64),
-            "images": {c: self.task.render(c, w, h) for c in self.cameras},
         }
+        if self.cameras:
+            observation["images"] = {c: self.task.render(c, w, h) for c in self.cameras}
+        return observation
 
     def _info(self) -> dict[str, Any]:
         return {"intent": self.intent, "task": self.task.info.name, "success": bool(self.task.success()),

@@ -242,3 +242,11 @@ def ik_score(path: JointPath, config: IKConfig) -> float:
     return float(np.mean(path.position_error_m) / config.position_tolerance_m
                  + np.mean(path.rotation_error_deg) / config.rotation_tolerance_deg
                  + 10.0 * len({f.step for f in path.failures}) / max(len(path.times_s), 1))
+
+
+def track_from(robot: RobotModel, q_start: np.ndarray, times_s: np.ndarray, pos: np.ndarray, rot: np.ndarray,
+               config: IKConfig = IKConfig()) -> JointPath:
+    """Continue from a known configuration along (A, N, 3)/(A, N, 3, 3) control-rate targets
+    (e.g. a retreat after the manipulation): no start search, no flip choice."""
+    gripper = np.zeros(pos.shape[:2])
+    return _track_once(_Solver(robot, config), times_s, pos, rot, np.asarray(q_start, float), gripper, (False,) * pos.shape[0])

@@ -5,10 +5,11 @@ file and renamed into place, so a crash never leaves a half-written plan behind.
 
 Arrays (M control samples, A arms, n joints over all arms):
   t (M,) s; q, qd, qdd (M, n) rad, rad/s, rad/s^2; gripper (M, A) 0 open .. 1 closed;
-  segment (M,) 0 = from home to the start, 1 = the retargeted motion, 2 = back home;
-  tool_pos_planned (M, A, 3), tool_rot_planned (M, A, 3, 3): IK targets (NaN outside segment 1);
+  segment (M,) 0 from home to the start, 1 the retargeted motion (and its gripper dwells),
+    2 release dwell, 3 retreat along the tool axis, 4 back home;
+  tool_pos_planned (M, A, 3), tool_rot_planned (M, A, 3, 3): IK targets (NaN where there is none);
   tool_pos_achieved, tool_rot_achieved: forward kinematics of q;
-  ik_position_error_m, ik_rotation_error_deg (M, A): per-step IK errors (NaN outside segment 1).
+  ik_position_error_m, ik_rotation_error_deg (M, A): per-step IK errors (NaN where there is no IK target).
 """
 
 from __future__ import annotations
@@ -25,7 +26,9 @@ import numpy as np
 from egoman_robot.errors import EgomanError
 
 PLAN_FORMAT_VERSION = 1
-SEGMENT_APPROACH, SEGMENT_MOTION, SEGMENT_RETURN = 0, 1, 2
+# Plan segments: from home to the start, the retargeted motion (with its gripper dwells), the
+# release dwell after the last step, the retreat along the tool axis, and back home.
+SEGMENT_APPROACH, SEGMENT_MOTION, SEGMENT_RELEASE, SEGMENT_RETREAT, SEGMENT_RETURN = 0, 1, 2, 3, 4
 
 
 @dataclass(frozen=True)

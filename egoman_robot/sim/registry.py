@@ -12,10 +12,12 @@ from egoman_robot.sim.tasks.close_laptop import CloseLaptop
 from egoman_robot.sim.tasks.open_cabinet import OpenCabinet
 from egoman_robot.sim.tasks.open_drawer import OpenDrawer
 from egoman_robot.sim.tasks.open_fridge import OpenFridge
+from egoman_robot.sim.robosuite_tasks import ROBOSUITE_TASKS
 from egoman_robot.sim.tasks.pick_bottle import PickBottle
 
 TASKS: dict[str, type] = {
-    task.info.name: task for task in (OpenCabinet, OpenDrawer, CloseLaptop, OpenFridge, PickBottle)
+    **{task.info.name: task for task in (OpenCabinet, OpenDrawer, CloseLaptop, OpenFridge, PickBottle)},
+    **ROBOSUITE_TASKS,
 }
 
 

@@ -360,6 +360,7 @@ class RobosuiteDoor(_RobosuiteTask):
         success_rule="door hinge angle > 0.3 rad (17 deg), robosuite Door._check_success",
         robot="panda",
         simulator="robosuite",
+        return_home=False,  # a joint-space move home would sweep through the opened door
     )
     _env_name = "Door"
 
@@ -393,6 +394,8 @@ class RobosuiteLift(_RobosuiteTask):
     info = TaskInfo(
         name="robosuite-lift",
         intents=("pick up the cube with right hand", "lift the cube with right hand"),
+        open_gripper_at="never",
+        return_home=False,
         success_rule="cube centre > table top + 0.04 m (lifted ~0.02 m), robosuite Lift._check_success",
         robot="panda",
         simulator="robosuite",
@@ -427,6 +430,8 @@ class RobosuiteTwoArmLift(_RobosuiteTask):
     info = TaskInfo(
         name="robosuite-two-arm-lift",
         intents=("lift the pot with both hands", "pick up the pot with both hands"),
+        open_gripper_at="never",
+        return_home=False,
         success_rule="pot bottom > table top + 0.10 m, robosuite TwoArmLift._check_success",
         robot="panda_bimanual",
         simulator="robosuite",

@@ -47,6 +47,7 @@ class OpenCabinet(MujocoTask):
         success_rule="door angle > 30 deg",
         robot="panda",
         simulator="mujoco",
+        return_home=False,  # a joint-space move home would sweep through the opened door or drawer
     )
     HINGE = "cabinet_door_hinge"
     object_body = "cabinet"

@@ -45,6 +45,7 @@ class OpenDrawer(MujocoTask):
         success_rule="drawer travel > 0.10 m",
         robot="panda",
         simulator="mujoco",
+        return_home=False,  # a joint-space move home would sweep through the opened door or drawer
     )
     SLIDE = "drawer_slide"
     object_body = "chest"

@@ -51,6 +51,7 @@ class OpenFridge(MujocoTask):
         success_rule="door angle > 30 deg",
         robot="panda",
         simulator="mujoco",
+        return_home=False,  # a joint-space move home would sweep through the opened door or drawer
     )
     HINGE = "fridge_door_hinge"
     object_body = "fridge"

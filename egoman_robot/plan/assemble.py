@@ -1,0 +1,143 @@
+"""Turn a geometric IK path into the timed pieces of a plan and stitch them together.
+
+A plan is: Ruckig move home -> start; the IK path cut where the gripper command changes, each
+piece timed rest-to-rest (TOPPRA, or the human pace) and followed by Ruckig online tracking,
+with a dwell after each cut so the fingers close (or open) before the arm moves on; a short
+retreat along the tool's approach axis after the release (so opening fingers do not drag the
+object back); and a Ruckig move back home.
+"""
+
+from __future__ import annotations
+
+from contextlib import nullcontext
+from dataclasses import dataclass
+
+import numpy as np
+
+from egoman_robot.ik.tracker import IKConfig, JointPath, track_from
+from egoman_robot.plan.plan_file import (SEGMENT_APPROACH, SEGMENT_MOTION, SEGMENT_RELEASE, SEGMENT_RETREAT,
+                                         SEGMENT_RETURN)
+from egoman_robot.robots.model import RobotModel
+from egoman_robot.robots.spec import axis_vector
+from egoman_robot.timing import ruckig_motion
+from egoman_robot.timing.human_pacing import human_paced
+from egoman_robot.timing.limits import JointLimits
+from egoman_robot.timing.timed_path import TimedPath
+from egoman_robot.timing.toppra_timing import time_optimal_with_waypoint_times
+
+
+@dataclass(frozen=True)
+class TimingConfig:
+    mode: str = "optimal"  # "optimal" | "human"
+    gripper_dwell_s: float = 0.4  # hold still after a gripper command changes (Panda fingers: ~0.3 s)
+    retreat_m: float = 0.08  # after a release, back off along the tool's approach axis (0: don't)
+    return_home: bool = True  # a joint-space move home: it knows the table, not the objects
+
+
+@dataclass(frozen=True)
+class Piece:
+    """One timed stretch of the plan at the control rate."""
+
+    segment: int  # SEGMENT_* code
+    path: TimedPath
+    gripper: np.ndarray  # (A,) command held during the piece
+    ik_index: np.ndarray  # (M,) fractional index into the JointPath it follows (NaN: no IK target)
+    source: JointPath | None = None  # the JointPath ik_index refers to
+
+
+def _timed(q: np.ndarray, times_s: np.ndarray, limits: JointLimits, mode: str, dt: float, inverse_dynamics) -> tuple[TimedPath, np.ndarray]:
+    """A rest-to-rest timing of q (N, n) and the robot time of each of its samples."""
+    if mode == "human":
+        timed, pacing = human_paced(q, times_s - times_s[0], limits, dt=dt)
+        return timed, np.asarray(pacing.waypoint_times)
+    return time_optimal_with_waypoint_times(q, limits, dt=dt, inverse_dynamics=inverse_dynamics)
+
+
+def _no_watch(stage: str):
+    return nullcontext()
+
+
+def _tracked_piece(segment: int, path: JointPath, lo: int, hi: int, gripper: np.ndarray, limits: JointLimits,
+                   mode: str, dt: float, inverse_dynamics, watch=_no_watch) -> Piece:
+    with watch("toppra"):
+        reference, waypoint_times = _timed(path.q[lo:hi + 1], path.times_s[lo:hi + 1], limits, mode, dt, inverse_dynamics)
+    with watch("ruckig"):
+        tracked = ruckig_motion.track(reference, limits, dt=dt)
+    index = np.interp(tracked.t, waypoint_times, np.arange(lo, hi + 1, dtype=float))
+    return Piece(segment, tracked, gripper, index, path)
+
+
+def _hold(segment: int, q: np.ndarray, gripper: np.ndarray, seconds: float, dt: float,
+          source: JointPath | None = None, index: float = np.nan) -> Piece:
+    """Stand still (at IK step `index` of `source`, if any) while the gripper acts."""
+    hold = TimedPath.hold(q, max(seconds, dt), dt)
+    return Piece(segment, hold, gripper, np.full(len(hold.t), index), source)
+
+
+def motion_pieces(path: JointPath, limits: JointLimits, config: TimingConfig, dt: float, inverse_dynamics=None,
+                  watch=_no_watch) -> list[Piece]:
+    """The IK path cut at every gripper change, each piece timed and tracked, dwells between."""
+    changes = [k for k in range(1, path.gripper.shape[1]) if np.any(path.gripper[:, k] != path.gripper[:, k - 1])]
+    bounds = [0, *changes, path.gripper.shape[1] - 1]
+    pieces = []
+    for lo, hi in zip(bounds[:-1], bounds[1:]):
+        if hi > lo:
+            pieces.append(_tracked_piece(SEGMENT_MOTION, path, lo, hi, path.gripper[:, lo], limits, config.mode, dt,
+                                         inverse_dynamics, watch))
+        if hi in changes:  # the command changes here: let the fingers act before moving on
+            last = hi == path.gripper.shape[1] - 1  # a change on the final step: the release
+            q_here = pieces[-1].path.q[-1] if pieces else path.q[hi]
+            pieces.append(_hold(SEGMENT_RELEASE if last else SEGMENT_MOTION, q_here, path.gripper[:, hi],
+                                config.gripper_dwell_s, dt, path, float(hi)))
+    return pieces
+
+
+def retreat_piece(robot: RobotModel, q_end: np.ndarray, gripper: np.ndarray, config: TimingConfig, ik: IKConfig,
+                  limits: JointLimits, dt: float, watch=_no_watch) -> tuple[Piece, JointPath]:
+    """Back every tool off along its approach axis by retreat_m, orientation kept."""
+    steps = max(2, int(round(0.4 * ik.rate_hz)))
+    poses = robot.fk(q_end)
+    s = np.linspace(0.0, 1.0, steps)
+    pos = np.array([p - config.retreat_m * s[:, None] * (R @ axis_vector(arm.tool_approach_axis))
+                    for (p, R), arm in zip(poses, robot.spec.arms)])
+    rot = np.array([np.repeat(R[None], steps, axis=0) for _, R in poses])
+    with watch("ik"):
+        retreat = track_from(robot, q_end, s * 0.4, pos, rot, ik)
+    piece = _tracked_piece(SEGMENT_RETREAT, retreat, 0, steps - 1, gripper, limits, "optimal", dt, None, watch)
+    return piece, retreat
+
+
+def plan_pieces(path: JointPath, robot: RobotModel, limits: JointLimits, config: TimingConfig, ik: IKConfig,
+                inverse_dynamics=None, watch=_no_watch) -> list[Piece]:
+    """Every piece of the plan, home to home (or home to the end of the motion).
+    `watch(stage)` is an optional context manager that times the "toppra", "ruckig" and "ik" work."""
+    dt = 1.0 / ik.rate_hz
+    home = robot.spec.stacked("home_q")
+    with watch("ruckig"):
+        move = ruckig_motion.move(home, path.q[0], limits, dt=dt)
+    pieces = [Piece(SEGMENT_APPROACH, move, path.gripper[:, 0], np.full(len(move.t), np.nan))]
+    pieces += motion_pieces(path, limits, config, dt, inverse_dynamics, watch)
+    last = pieces[-1]
+    if config.retreat_m > 0 and not np.any(last.gripper):  # released (or never grasped): back off first
+        retreat, _ = retreat_piece(robot, last.path.q[-1], last.gripper, config, ik, limits, dt, watch)
+        pieces.append(retreat)
+    if config.return_home:
+        with watch("ruckig"):
+            back = ruckig_motion.move(pieces[-1].path.q[-1], home, limits, dt=dt)
+        pieces.append(Piece(SEGMENT_RETURN, back, last.gripper, np.full(len(back.t), np.nan)))
+    return pieces
+
+
+def stitch(pieces: list[Piece], dt: float) -> dict[str, np.ndarray]:
+    """One uniform control grid: each piece starts where the previous ended, so its first sample is dropped."""
+    parts = [slice(None)] + [slice(1, None)] * (len(pieces) - 1)
+    q = np.concatenate([p.path.q[s] for p, s in zip(pieces, parts)])
+    out = {
+        "q": q,
+        "qd": np.concatenate([p.path.qd[s] for p, s in zip(pieces, parts)]),
+        "qdd": np.concatenate([p.path.qdd[s] for p, s in zip(pieces, parts)]),
+        "segment": np.concatenate([np.full(len(p.path.t), p.segment)[s] for p, s in zip(pieces, parts)]).astype(np.int8),
+        "gripper": np.concatenate([np.repeat(p.gripper[None], len(p.path.t), axis=0)[s] for p, s in zip(pieces, parts)]),
+    }
+    out["t"] = np.arange(len(q)) * dt
+    return out
