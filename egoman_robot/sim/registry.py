@@ -15,10 +15,10 @@ from egoman_robot.sim.tasks.open_fridge import OpenFridge
 from egoman_robot.sim.robosuite_tasks import ROBOSUITE_TASKS
 from egoman_robot.sim.tasks.pick_bottle import PickBottle
 
-TASKS: dict[str, type] = {
-    **{task.info.name: task for task in (OpenCabinet, OpenDrawer, CloseLaptop, OpenFridge, PickBottle)},
-    **ROBOSUITE_TASKS,
+MUJOCO_TASKS: dict[str, type] = {
+    task.info.name: task for task in (OpenCabinet, OpenDrawer, CloseLaptop, OpenFridge, PickBottle)
 }
+TASKS: dict[str, type] = {**MUJOCO_TASKS, **ROBOSUITE_TASKS}
 
 
 def list_tasks() -> list[TaskInfo]:

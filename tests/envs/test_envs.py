@@ -41,10 +41,11 @@ def test_plan_following_policy_succeeds_and_terminates():
     env = PlanFollowingWrapper(gym.make(ENV_IDS["open-cabinet"], cameras=()))
     policy = PlanFollowingPolicy(env)
     obs, info = env.reset(seed=5)
+    plan_duration = info["plan_duration_s"]
     steps, terminated, truncated = 0, False, False
     while not (terminated or truncated):
         obs, reward, terminated, truncated, info = env.step(policy(obs))
         steps += 1
     assert terminated and info["success"] and reward == 1.0
-    assert steps * env.unwrapped.task.control_dt <= info["plan_duration_s"] + 1.0
+    assert steps * env.unwrapped.task.control_dt <= plan_duration + 1.0  # terminates on success, not at the time limit
     env.close()

@@ -9,7 +9,7 @@ from egoman_robot.errors import EgomanError
 from egoman_robot.robots.model import TABLE, build_robot_model
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.sim.interface import Interaction
-from egoman_robot.sim.registry import TASKS, list_tasks, make_task
+from egoman_robot.sim.registry import MUJOCO_TASKS, TASKS, list_tasks, make_task
 from egoman_robot.sim.render import RenderOptions
 from egoman_robot.sim.scene import EGO_FOVY_DEG
 
@@ -31,8 +31,9 @@ def _hold_home(task, seconds: float) -> None:
 
 
 def test_registry_lists_the_tasks_and_rejects_unknown_names():
-    assert [info.name for info in list_tasks()] == NAMES == list(TASKS)
-    assert all(info.robot == "panda" and info.simulator == "mujoco" for info in list_tasks())
+    assert [info.name for info in list_tasks()][:len(NAMES)] == NAMES == list(MUJOCO_TASKS)
+    assert list(TASKS)[len(NAMES):] == ["robosuite-door", "robosuite-lift", "robosuite-two-arm-lift"]
+    assert all(TASKS[name].info.robot == "panda" and TASKS[name].info.simulator == "mujoco" for name in NAMES)
     with pytest.raises(EgomanError, match="open-cabinet.*pick-bottle"):
         make_task("open-oven")
 

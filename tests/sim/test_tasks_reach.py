@@ -10,7 +10,7 @@ from egoman_robot.ik.tracker import track
 from egoman_robot.retarget.tool_trajectory import ArmToolTrajectory, ToolTrajectory, WorkspaceReport
 from egoman_robot.robots.model import build_robot_model
 from egoman_robot.robots.registry import load_robot
-from egoman_robot.sim.registry import TASKS, make_task
+from egoman_robot.sim.registry import MUJOCO_TASKS, TASKS, make_task
 
 PREGRASP_M = 0.06
 
@@ -30,7 +30,7 @@ def _tool_path(ix, steps: int = 15) -> tuple[np.ndarray, np.ndarray]:
     return np.vstack([reach, moved]), np.concatenate([np.repeat(R0[None], 6, axis=0), rot])
 
 
-@pytest.mark.parametrize("name", list(TASKS))
+@pytest.mark.parametrize("name", list(MUJOCO_TASKS))
 def test_the_interaction_is_within_the_pandas_reach(name):
     task = make_task(name, seed=0)
     pos, rot = _tool_path(task.interaction())
