@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # System packages the project needs, installed only when missing (Debian; needs root).
 set -euo pipefail
-needed=(python3-venv)
+# libegl1 + Mesa (libegl-mesa0, libgl1-mesa-dri): offscreen MuJoCo rendering through EGL.
+needed=(python3-venv libegl1 libegl-mesa0 libgl1-mesa-dri libgl1)
 missing=()
 for pkg in "${needed[@]}"; do
   dpkg -s "$pkg" >/dev/null 2>&1 || missing+=("$pkg")

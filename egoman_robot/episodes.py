@@ -12,6 +12,7 @@ import numpy as np
 
 from egoman_robot.egoman.types import Prediction
 from egoman_robot.pipeline import PlannedSample, PlanningConfig, plan_prediction
+from egoman_robot.retarget.calibration import perturbed
 from egoman_robot.retarget.gripper import GripperSchedule
 from egoman_robot.retarget.retarget import Anchor, RetargetConfig
 from egoman_robot.robots.registry import load_robot
@@ -29,6 +30,10 @@ class EpisodeConfig:
     selection: str = "best"
     planning: PlanningConfig = field(default_factory=PlanningConfig)  # its retarget part is filled per task
     rollout: RolloutConfig = field(default_factory=RolloutConfig)
+    # Retarget with a calibration that is off by this much (random direction per seed): the
+    # prediction still comes from the true camera, as with a real, imperfectly calibrated head camera.
+    calibration_error_m: float = 0.0
+    calibration_error_deg: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -68,6 +73,9 @@ def plan_for_task(task: SimTask, seed: int, config: EpisodeConfig = EpisodeConfi
         prediction = demonstrate(task.interaction(), calibration, intent=task.info.intents[0],
                                  samples=config.samples, seed=seed)
     robot = load_robot(task.info.robot)
+    if config.calibration_error_m or config.calibration_error_deg:
+        calibration = perturbed(calibration, config.calibration_error_m, config.calibration_error_deg,
+                                np.random.default_rng(seed))
     ranked = plan_prediction(prediction, robot, calibration, task_planning_config(task, robot, config), config.selection)
     return prediction, ranked
 

@@ -20,13 +20,14 @@ from egoman_robot.errors import EgomanError
 from egoman_robot.sim.registry import TASKS, make_task
 
 
-def evaluate(task_name: str, mode: str, seeds: list[int], samples: int) -> dict:
+def evaluate(task_name: str, mode: str, seeds: list[int], samples: int, calib_error: tuple[float, float] = (0.0, 0.0)) -> dict:
     task = make_task(task_name)
     rows = []
     for seed in seeds:
         start = time.perf_counter()
         try:
-            episode = run_episode(task, seed, EpisodeConfig(mode=mode, samples=samples))
+            episode = run_episode(task, seed, EpisodeConfig(mode=mode, samples=samples, calibration_error_m=calib_error[0],
+                                                            calibration_error_deg=calib_error[1]))
         except EgomanError as exc:
             rows.append({"success": False, "error": str(exc)})
             print(f"  {task_name:18s} {mode:8s} seed {seed}: planning failed: {exc}", flush=True)
@@ -51,10 +52,13 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--samples", type=int, default=10, help="K samples per scripted demonstration")
+    parser.add_argument("--calib-error", default="0,0", help="CM,DEG: retarget with a calibration this far off (random direction)")
     args = parser.parse_args()
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
-    results = [evaluate(t, m, seeds, args.samples) for t in args.tasks.split(",") for m in args.modes.split(",")]
+    cm, deg = (float(v) for v in args.calib_error.split(","))
+    results = [evaluate(t, m, seeds, args.samples, (cm / 100.0, deg)) for t in args.tasks.split(",") for m in args.modes.split(",")]
     print("\nPredictions: scripted human demonstrations (not a learned predictor), K=%d, best-ranked sample executed." % args.samples)
+    print(f"Calibration used for retargeting: the scene's ego camera, off by {cm:g} cm and {deg:g} deg.")
     print(f"{'task':22s} {'mode':9s} {'success':>9s} {'track mm':>9s} {'IK fail':>8s} {'plan s':>7s} {'no plan':>8s}")
     for r in results:
         print(f"{r['task']:22s} {r['mode']:9s} {r['successes']:>4d}/{r['n']:<4d} {r['tracking_mm']:9.1f} "

@@ -76,3 +76,16 @@ def load_calibration(name_or_path: str | Path = DEFAULT_CALIBRATION) -> Calibrat
         T_raw_up[:3, :3] = R_UPRIGHT_RAW.T
         T = T @ T_raw_up
     return Calibration(data.get("name", path.stem), data.get("description", ""), T)
+
+
+def perturbed(calibration: Calibration, position_m: float, rotation_deg: float, rng: np.random.Generator) -> Calibration:
+    """The calibration moved by `position_m` and turned by `rotation_deg` in random directions:
+    what a slightly wrong T_base_cam does to retargeting (evaluations use it)."""
+    from scipy.spatial.transform import Rotation
+
+    shift = rng.normal(size=3)
+    axis = rng.normal(size=3)
+    T = calibration.T_base_cam_upright.copy()
+    T[:3, 3] += position_m * shift / np.linalg.norm(shift)
+    T[:3, :3] = Rotation.from_rotvec(np.radians(rotation_deg) * axis / np.linalg.norm(axis)).as_matrix() @ T[:3, :3]
+    return Calibration(f"{calibration.name}+error({position_m * 100:.0f}cm,{rotation_deg:.0f}deg)", calibration.description, T)

@@ -52,6 +52,7 @@ from egoman_robot.sim.interface import Interaction, TaskInfo
 CONTROL_FREQ = 100  # Hz; the controller recomputes torques every 2 ms physics step, so 100 Hz is fine
 JOINT_KP = 300.0  # robosuite's default 50 leaves ~5 mrad after 1 s (joint friction); 300: 0.3 mrad
 EGO_FOVY_DEG = 75.0  # vertical field of view of the added ego camera
+DOOR_GRASP_TILT = np.radians(30.0)  # the door handle's grasp: pointing into the door, this much down
 DOOR_OPEN_RAD = 0.35  # arc amount: past Door's 0.3 rad success threshold, below the 0.4 rad hinge limit
 LIFT_CUBE_M = 0.10  # lift amount: well past Lift's ~0.02 m (cube centre > table + 0.04 m)
 LIFT_POT_M = 0.15  # lift amount: past TwoArmLift's 0.10 m (pot bottom > table + 0.10 m)
@@ -142,8 +143,21 @@ def _env_class(name: str) -> type:
             self.peak_robot_force = 0.0
             super().__init__(*args, **kwargs)
 
+        @property
+        def table_offset(self) -> np.ndarray:
+            """robosuite's table centre-top, raised to the robots' link0 height once their models exist."""
+            offset = np.array(self._stock_table_offset, dtype=float)
+            robots = getattr(self, "robots", None) or []
+            if robots and all(getattr(r, "robot_model", None) is not None for r in robots):
+                offset[2] = -float(robots[0].robot_model.bottom_offset[2])  # link0 z (set_base_xpos puts z = 0)
+            return offset
+
+        @table_offset.setter
+        def table_offset(self, value) -> None:  # robosuite's __init__ sets its stock (x, y, 0.8)
+            self._stock_table_offset = value
+
         def _load_model(self) -> None:
-            super()._load_model()
+            super()._load_model()  # builds the table (and places the objects) at the raised table_offset
             if self._arm_ys is not None:  # re-space the parallel arms (the merged XML shares these nodes)
                 for robot, y in zip(self.robots, self._arm_ys):
                     pos = np.array(robot.robot_model.base_xpos_offset["table"](self.table_full_size[0]), float)
@@ -217,6 +231,7 @@ class _RobosuiteTask:
             robot.init_qpos = self.home_q[7 * arm : 7 * arm + 7].copy()
         m = self.env.sim.model._model  # full finger opening: twice finger 1's travel
         self._gripper_span = [2 * float(np.ptp(m.joint(r.gripper["right"].joints[0]).range)) for r in self._robots]
+        self._configure_env()
         self.reset(seed)
         ctx = self.env.sim._render_context_offscreen
         ctx.scn.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
@@ -224,6 +239,9 @@ class _RobosuiteTask:
 
     def _env_kwargs(self) -> dict:
         return {}
+
+    def _configure_env(self) -> None:
+        """Adjust the built env before the first reset."""
 
     @property
     def _robots(self) -> list:
@@ -373,16 +391,19 @@ class RobosuiteDoor(_RobosuiteTask):
     def interaction(self) -> Interaction:
         d = self.env.sim.data._data
         hinge = d.joint(self.env.door.hinge_joint)
-        # The lever is a horizontal bar along the door, 0.1 m out from it: grip it from above,
-        # fingers closing across the bar along the door's outward normal (the pull direction).
-        outward = -d.body(self.env.door.door_body).xmat.reshape(3, 3)[:, 1]  # the handle sticks out along door -y
+        # The lever is a horizontal bar along the door, 0.1 m out from it. Taken from above, the
+        # fingers would close along the door normal and the 0.2 m wide hand would hit the panel:
+        # pinch it from the front instead, like the cabinet's bar, pointing into the door pitched
+        # DOOR_GRASP_TILT down, the fingers closing (nearly vertically) across the bar.
+        outward = self._horizontal(-d.body(self.env.door.door_body).xmat.reshape(3, 3)[:, 1])  # handle sticks out along door -y
+        c, s = np.cos(DOOR_GRASP_TILT), np.sin(DOOR_GRASP_TILT)
         return Interaction(
             hand="right",
             grasp_pos=self._site(self.env.door.important_sites["handle"]),
-            approach_dir=_DOWN.copy(),
-            closing_dir=self._horizontal(outward),
+            approach_dir=-c * outward + s * _DOWN,
+            closing_dir=-s * outward + c * _UP,
             motion="arc",
-            amount=DOOR_OPEN_RAD,
+            amount=DOOR_OPEN_RAD - self.progress(),
             hinge_pos=self._point(hinge.xanchor),
             hinge_axis=self._dir(hinge.xaxis),  # opening is positive about it
         )
@@ -401,6 +422,11 @@ class RobosuiteLift(_RobosuiteTask):
         simulator="robosuite",
     )
     _env_name = "Lift"
+
+    def _configure_env(self) -> None:
+        # robosuite drops the cube from 1 cm; it lands ~0.1 s into the episode, after the planner
+        # read its grasp point: put it down on the table instead, at rest from the start.
+        self.env.placement_initializer.z_offset = 0.0
 
     def progress(self) -> float:
         """Lift height: the cube's bottom above the table top (0 at rest)."""

@@ -51,3 +51,13 @@ def test_bad_calibration_files_are_refused(tmp_path, text):
 def test_unknown_preset_lists_the_known_ones():
     with pytest.raises(EgomanError, match="head_standing"):
         load_calibration("no_such_preset")
+
+
+def test_perturbed_calibration_moves_and_turns_by_the_requested_amounts():
+    from egoman_robot.retarget.calibration import perturbed
+
+    calib = load_calibration()
+    off = perturbed(calib, 0.03, 3.0, np.random.default_rng(0))
+    assert np.linalg.norm(off.T_base_cam_upright[:3, 3] - calib.T_base_cam_upright[:3, 3]) == pytest.approx(0.03)
+    delta = off.T_base_cam_upright[:3, :3] @ calib.T_base_cam_upright[:3, :3].T
+    assert np.degrees(np.arccos((np.trace(delta) - 1) / 2)) == pytest.approx(3.0)
