@@ -492,16 +492,17 @@ class RobosuiteTwoArmLift(_RobosuiteTask):
         return self._site(self.env.pot.important_sites[f"handle{i}"]), self._horizontal(across)
 
     def interaction(self) -> Interaction:
-        pos, closing = self._handle(0)
-        return Interaction(
-            hand="right",
-            grasp_pos=pos,
-            approach_dir=_DOWN.copy(),
-            closing_dir=closing,
-            motion="lift",
-            amount=LIFT_POT_M,
-            direction=_UP.copy(),
-        )
+        return self.interactions()["right"]
+
+    def interactions(self) -> dict[str, Interaction]:
+        """Both hands' jobs: each takes its handle from above, fingers closing across the bar, and
+        lifts it LIFT_POT_M. Only "right" reaches the planner through `interaction()` (see the class doc)."""
+        out = {}
+        for hand, i in (("right", 0), ("left", 1)):
+            pos, closing = self._handle(i)
+            out[hand] = Interaction(hand=hand, grasp_pos=pos, approach_dir=_DOWN.copy(), closing_dir=closing,
+                                    motion="lift", amount=LIFT_POT_M, direction=_UP.copy())
+        return out
 
     def grasp_sites(self) -> dict[str, np.ndarray]:
         return {"right_grasp_pos": self._handle(0)[0], "left_grasp_pos": self._handle(1)[0]}

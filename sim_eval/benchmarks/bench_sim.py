@@ -11,6 +11,7 @@ import argparse
 from egoman_robot.episodes import EpisodeConfig, plan_for_task
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.sim.registry import make_task
+from egoman_robot.sim.render import RenderOptions
 from egoman_robot.sim.rollout import RolloutConfig, rollout
 from egoman_robot.timing.limits import JointLimits
 
@@ -26,8 +27,12 @@ def main() -> None:
     robot = load_robot(task.info.robot)
     limits = JointLimits(robot.stacked("qd_max"), robot.stacked("qdd_max"), robot.stacked("qddd_max"))
     results = {}
-    for label, cameras in (("no cameras", ()), ("3 cameras 128x128", tuple(task.camera_names))):
-        result = rollout(task, plan, limits, seed=args.seed, config=RolloutConfig(cameras=cameras, image_size=(128, 128)))
+    runs = [("no cameras", task, ()), ("3 cameras 128x128", task, tuple(task.camera_names))]
+    if task.info.simulator == "mujoco":  # the same, drawing the robot's simple collision meshes (5x fewer ms)
+        fast = make_task(args.task, render_options=RenderOptions(robot_meshes="collision"))
+        runs.append(("3 cameras, coll. mesh", fast, tuple(task.camera_names)))
+    for label, sim, cameras in runs:
+        result = rollout(sim, plan, limits, seed=args.seed, config=RolloutConfig(cameras=cameras, image_size=(128, 128)))
         results[label] = result.sim_s / result.wall_s
         print(f"{label:20s} simulated {result.sim_s:6.2f} s in {result.wall_s:6.2f} s wall: "
               f"{results[label]:7.1f} sim-s per wall-s ({1000 * result.wall_s / len(result.t):.2f} ms per control step)")
