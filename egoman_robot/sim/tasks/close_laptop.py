@@ -26,9 +26,9 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from egoman_robot.sim.interface import Interaction, TaskInfo
+from egoman_robot.sim.interface import Interaction
 from egoman_robot.sim.mujoco_task import MujocoTask
-from egoman_robot.sim.tasks.parts import DARK, METAL, box, grasp_site, sample, table_pose
+from egoman_robot.sim.tasks.parts import DARK, METAL, box, grasp_site, panda_task_info, sample, table_body
 
 RANGES = {
     "centre_x": (0.38, 0.41),
@@ -54,20 +54,17 @@ SUCCESS_ANGLE = np.radians(20.0)
 
 
 class CloseLaptop(MujocoTask):
-    info = TaskInfo(
+    info = panda_task_info(
         name="close-laptop",
         intents=("close the laptop with right hand", "close laptop with right hand", "close the laptop"),
         success_rule="lid angle < 20 deg from closed",
-        robot="panda",
-        simulator="mujoco",
     )
     HINGE = "laptop_hinge"
     object_body = "laptop"
 
     def build_objects(self, world: mujoco.MjSpec, rng: np.random.Generator) -> None:
         p = self.layout = sample(RANGES, rng)
-        laptop = world.worldbody.add_body(name=self.object_body)  # fixed to the table: its feet grip
-        table_pose(laptop, p["centre_x"], p["centre_y"], p["yaw"])
+        laptop = table_body(world, self.object_body, p["centre_x"], p["centre_y"], p["yaw"])  # fixed: its feet grip
         hd, hw = p["depth"] / 2, p["width"] / 2
         box(laptop, "laptop_base", (0, 0, BASE_THICKNESS / 2), (hd, hw, BASE_THICKNESS / 2), METAL)
         box(laptop, "laptop_keyboard", (-0.02, 0, BASE_THICKNESS), (hd - 0.05, hw - 0.02, 0.001), DARK,

@@ -17,10 +17,10 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from egoman_robot.sim.interface import Interaction, TaskInfo
+from egoman_robot.sim.interface import Interaction
 from egoman_robot.sim.mujoco_task import MujocoTask
 from egoman_robot.sim.tasks.parts import (
-    PANEL_GAP, WOOD, bar_handle, box, carcass, front_grasp, grasp_site, sample, table_pose,
+    PANEL_GAP, WOOD, bar_handle, box, carcass, front_grasp, grasp_site, panda_task_info, sample, table_body,
 )
 
 RANGES = {
@@ -39,21 +39,18 @@ SUCCESS_TRAVEL, TARGET_TRAVEL = 0.10, 0.15
 
 
 class OpenDrawer(MujocoTask):
-    info = TaskInfo(
+    info = panda_task_info(
         name="open-drawer",
         intents=("open drawer with right hand", "open the drawer"),
         success_rule="drawer travel > 0.10 m",
-        robot="panda",
-        simulator="mujoco",
-        return_home=False,  # a joint-space move home would sweep through the opened door or drawer
+        return_home=False,  # a joint-space move home would sweep through the opened drawer
     )
     SLIDE = "drawer_slide"
     object_body = "chest"
 
     def build_objects(self, world: mujoco.MjSpec, rng: np.random.Generator) -> None:
         p = self.layout = sample(RANGES, rng)
-        chest = world.worldbody.add_body(name=self.object_body)
-        table_pose(chest, p["front_x"], p["centre_y"], p["yaw"])
+        chest = table_body(world, self.object_body, p["front_x"], p["centre_y"], p["yaw"])
         width, plinth, inner = p["width"], p["plinth"], p["drawer_height"] + 2 * PANEL_GAP
         box(chest, "chest_plinth", (DEPTH / 2, 0, plinth / 2), (DEPTH / 2, width / 2 - 0.01, plinth / 2))
         carcass(chest, "chest", DEPTH, width, inner + 2 * WALL, WALL, bottom=plinth - WALL, rgba=WOOD)

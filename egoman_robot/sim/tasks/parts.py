@@ -1,15 +1,18 @@
 """Building blocks of the task objects: boxes, hollow carcasses, bar handles, grasp sites.
 
 Object frames follow one convention: the object's front faces the robot along local -x, local
-+z is up and the frame's origin lies on the table top. A task poses the object's root body
-with `table_pose` (position on the table and a yaw about z).
++z is up and the frame's origin lies on the table top. A task adds the object's root body
+with `table_body` (position on the table and a yaw about z).
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 import mujoco
 import numpy as np
 
+from egoman_robot.sim.interface import TaskInfo
 from egoman_robot.sim.scene import quat
 
 WOOD = (0.72, 0.56, 0.38, 1.0)
@@ -20,6 +23,13 @@ DARK = (0.12, 0.12, 0.14, 1.0)
 # does not spin between the finger pads.
 HANDLE_FRICTION = (1.5, 0.02, 0.002)
 PANEL_GAP = 0.003  # m between a moving panel and its carcass (their contacts are excluded)
+
+
+def panda_task_info(name: str, intents: tuple[str, ...], success_rule: str, **options: Any) -> TaskInfo:
+    """The TaskInfo of a task here: every one is built for the Panda in MuJoCo. `options`:
+    TaskInfo's optional fields (open_gripper_at, return_home)."""
+    return TaskInfo(name=name, intents=intents, success_rule=success_rule, robot="panda", simulator="mujoco",
+                    **options)
 
 
 def sample(ranges: dict[str, tuple[float, float]], rng: np.random.Generator) -> dict[str, float]:
@@ -35,6 +45,13 @@ def yaw_rotation(yaw: float) -> np.ndarray:
 def table_pose(body: mujoco.MjsBody, x: float, y: float, yaw: float = 0.0) -> None:
     body.pos = [x, y, 0.0]
     body.quat = quat(yaw_rotation(yaw))
+
+
+def table_body(world: mujoco.MjSpec, name: str, x: float, y: float, yaw: float = 0.0) -> mujoco.MjsBody:
+    """A task object's root body, fixed to the world and posed on the table (see table_pose)."""
+    body = world.worldbody.add_body(name=name)
+    table_pose(body, x, y, yaw)
+    return body
 
 
 def box(body: mujoco.MjsBody, name: str, center, half, rgba=WOOD, **attributes) -> mujoco.MjsGeom:

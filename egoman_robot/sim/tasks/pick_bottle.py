@@ -19,9 +19,9 @@ import mujoco
 import numpy as np
 
 from egoman_robot.robots.model import TABLE
-from egoman_robot.sim.interface import Interaction, TaskInfo
+from egoman_robot.sim.interface import Interaction
 from egoman_robot.sim.mujoco_task import MujocoTask
-from egoman_robot.sim.tasks.parts import grasp_site, sample, table_pose
+from egoman_robot.sim.tasks.parts import grasp_site, panda_task_info, sample, table_body
 
 RANGES = {
     "x": (0.56, 0.62),
@@ -37,12 +37,10 @@ SUCCESS_LIFT, TARGET_LIFT = 0.08, 0.15
 
 
 class PickBottle(MujocoTask):
-    info = TaskInfo(
+    info = panda_task_info(
         name="pick-bottle",
         intents=("pick up the bottle with right hand", "pick up the bottle", "manipulate bottle with right hand"),
         success_rule="bottle lifted > 0.08 m above its start and not touching the table",
-        robot="panda",
-        simulator="mujoco",
         open_gripper_at="never",  # keep holding the lifted bottle
         return_home=False,
     )
@@ -50,8 +48,7 @@ class PickBottle(MujocoTask):
 
     def build_objects(self, world: mujoco.MjSpec, rng: np.random.Generator) -> None:
         p = self.layout = sample(RANGES, rng)
-        bottle = world.worldbody.add_body(name=self.object_body)  # frame: the middle of its bottom
-        table_pose(bottle, p["x"], p["y"])
+        bottle = table_body(world, self.object_body, p["x"], p["y"])  # frame: the middle of its bottom
         bottle.add_freejoint(name="bottle_free")
         r, h, rn = p["radius"], p["body_height"], p["neck_radius"]
         cylinder = dict(type=mujoco.mjtGeom.mjGEOM_CYLINDER, condim=4, friction=[1.0, 0.02, 0.002])
