@@ -1,0 +1,1 @@
+"""Evaluation of EgoMAN-style wrist-trajectory predictions (the paper's metrics)."""
