@@ -11,8 +11,13 @@ The arms reset to the spec's home_q (robosuite's init_qpos, rounded to 1 mrad) w
 
 Frames: every pose is in the robot base frame: robot0's base body (`robot0_base`, Panda link0)
 for one arm; for two arms the point midway between the two base bodies, oriented like them.
-robosuite mounts its Pandas on a pedestal 0.112 m above the table top, so the table top lies at
-z = -0.112 in the base frame (panda.yaml's table_height is 0.0): see `table_height`.
+The robot specs (panda.yaml, panda_bimanual.yaml) stand link0 on the table top (table_height
+0.0), and the planner keeps every link above z = 0 and rejects targets below it. robosuite
+mounts its Pandas on a pedestal whose top (link0) is 0.112 m above its stock table top (z 0.8
+m): here the table, and with it everything robosuite places on it (cube, pot, door), is raised
+to link0's height (0.912 m), so the table top lies at z = 0 in the base frame as in the specs
+(see `table_height`). The table stays in front of the pedestal (its back edge 0.16 m ahead of
+link0), so nothing of the robot touches it.
 
 TwoArmLift uses env_configuration="parallel" (both arms facing +x side by side, as in
 panda_bimanual.yaml), with the arms moved from robosuite's y = -/+0.25 m to the spec's -/+0.35 m
@@ -370,7 +375,17 @@ class _RobosuiteTask:
 
 class RobosuiteDoor(_RobosuiteTask):
     """robosuite Door, Panda, use_latch=False: the lever handle is rigid (no turn, no latch),
-    so the door is a pure hinge that opens (towards the robot) by pulling the handle."""
+    so the door is a pure hinge that opens (towards the robot) by pulling the handle.
+
+    The door stands to the robot's right, parallel to x, its hinge ~0.1 m ahead of the base; it
+    opens about +z by 0..0.4 rad (robosuite's hinge range; damping 0.1, no friction, as robosuite
+    sets them). The handle, a horizontal bar 0.1 m out from the panel (4 cm tall, 3 cm thick), is
+    pinched from the front: pointing into the door, pitched DOOR_GRASP_TILT down as our own
+    bar handles are (parts.FRONT_GRASP_TILT), fingers closing across the bar's height. (From
+    above, the 0.2 m wide hand closes along the door normal and hits the panel: 700-900 N.) The
+    arc then turns the grasp to DOOR_OPEN_RAD, between the 0.3 rad success threshold and the
+    0.4 rad stop; the plan opens the gripper there and backs off along the tool axis.
+    """
 
     info = TaskInfo(
         name="robosuite-door",
@@ -410,7 +425,9 @@ class RobosuiteDoor(_RobosuiteTask):
 
 
 class RobosuiteLift(_RobosuiteTask):
-    """robosuite Lift, Panda: a 4.0-4.4 cm cube (size drawn once, at build) at a random yaw."""
+    """robosuite Lift, Panda: a 4.0-4.4 cm cube (size drawn once, at build) at a random yaw,
+    resting on the table from the start (robosuite drops it from 1 cm). Taken from above at its
+    centre (the fingertips ~1 cm above the table), lifted LIFT_CUBE_M and held."""
 
     info = TaskInfo(
         name="robosuite-lift",
@@ -434,13 +451,17 @@ class RobosuiteLift(_RobosuiteTask):
         return float(centre[2] - self.env.cube.size[2] - self.table_height)
 
     def interaction(self) -> Interaction:
+        # From above, fingers closing across the pair of side faces whose normal lies nearest the
+        # base y axis (the closing direction at home): joint 7 turns at most 45 deg from home.
         d = self.env.sim.data._data
-        face_normal = d.body(self.env.cube.root_body).xmat.reshape(3, 3)[:, 0]
+        R_cube = d.body(self.env.cube.root_body).xmat.reshape(3, 3)
+        normals = [self._horizontal(R_cube[:, i]) for i in (0, 1)]
+        closing = max(normals, key=lambda n: abs(n[1]))
         return Interaction(
             hand="right",
             grasp_pos=self._site(self.env.cube.important_sites["obj"]),
             approach_dir=_DOWN.copy(),
-            closing_dir=self._horizontal(face_normal),
+            closing_dir=closing * np.sign(closing[1]),
             motion="lift",
             amount=LIFT_CUBE_M,
             direction=_UP.copy(),
@@ -450,7 +471,19 @@ class RobosuiteLift(_RobosuiteTask):
 class RobosuiteTwoArmLift(_RobosuiteTask):
     """robosuite TwoArmLift, two Pandas "parallel" at the spec's y = -/+0.35 m (see the module doc).
 
-    Interaction describes the right hand (handle0); grasp_sites() also has the left's (handle1).
+    Interaction describes the right hand (handle0); grasp_sites() also has the left's (handle1),
+    and interactions() both hands' jobs (each handle from above, fingers across the bar, lifted
+    LIFT_POT_M).
+
+    Not solvable through the one-hand Interaction contract, and left so: the scripted
+    demonstrator moves only Interaction.hand (the other wrist rests by the body), the retargeter
+    keeps a non-acting arm's gripper open, so the left arm never takes handle1; the right arm
+    alone takes handle0 and lifts that side, which tilts the pot (its bottom rises ~0.03 m,
+    robosuite's success needs 0.10 m). What it needs from the planner: a demonstration of both
+    hands from interactions() on one timeline (shared CONTACT and END), each reach starting in
+    front of its own arm, acting_hands ("left", "right"), anchors for both hands and gripper
+    schedules for both arms. tests/sim/test_robosuite_tasks.py builds that by hand and lifts
+    the pot with both arms.
     """
 
     info = TaskInfo(

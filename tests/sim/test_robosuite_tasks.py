@@ -106,7 +106,7 @@ def test_home_tool_pose_matches_spec(tasks):
             np.testing.assert_allclose(pos, [0.457, y, 0.099], atol=2e-3)
             np.testing.assert_allclose(abs(R[:, 0] @ [0, 1, 0]), 1.0, atol=1e-3)  # closing axis +X along base y
             assert R[:, 2] @ [0, 0, -1] > 0.99  # approach axis +Z points down
-        assert task.table_height == pytest.approx(-0.112)
+        assert task.table_height == pytest.approx(0.0, abs=1e-9)  # link0 on the table top, as in the specs
 
 
 def test_holding_home_stays_within_2_mrad(task):
@@ -157,9 +157,13 @@ def test_door_success_and_arc(tasks):
     r = inter.grasp_pos - inter.hinge_pos
     a = inter.amount
     expected = inter.hinge_pos + r * np.cos(a) + np.cross(k, r) * np.sin(a) + k * (k @ r) * (1 - np.cos(a))
-    bar = base_frame(task)[:3, :3].T @ env.sim.data._data.body(env.door.door_body).xmat.reshape(3, 3)[:, 0]
-    assert abs(inter.closing_dir @ bar) < 1e-9  # fingers close across the lever, which runs along the door
-    assert inter.closing_dir @ (expected - inter.grasp_pos) > 0.05  # ... along the pull (door normal)
+    R_door = base_frame(task)[:3, :3].T @ env.sim.data._data.body(env.door.door_body).xmat.reshape(3, 3)
+    bar, outward = R_door[:, 0], -R_door[:, 1]  # the lever runs along the door and sticks out along its -y
+    assert abs(inter.closing_dir @ bar) < 1e-9  # fingers close across the lever
+    assert abs(inter.approach_dir @ bar) < 1e-9
+    assert inter.approach_dir @ outward == pytest.approx(-np.cos(np.radians(30)), abs=1e-9)  # into the door,
+    assert inter.approach_dir[2] == pytest.approx(-0.5, abs=1e-9)  # ... pitched 30 deg down
+    assert -inter.approach_dir @ (expected - inter.grasp_pos) > 0.05  # the pull draws the hand back out
     data.qpos[env.hinge_qpos_addr] = 0.2  # partial: below the 0.3 rad threshold
     env.sim.forward()
     assert not task.success() and task.progress() == pytest.approx(0.2)
@@ -172,8 +176,11 @@ def test_door_success_and_arc(tasks):
 def test_lift_success(tasks):
     task = tasks["robosuite-lift"]
     task.reset(seed=2)
-    hold(task, task.home_q, 0.3)  # the cube is dropped from 1 cm: let it settle
+    assert task.progress() == pytest.approx(0.0, abs=1e-3)  # on the table from the start (not dropped)
+    grasp_z = task.interaction().grasp_pos[2]
+    hold(task, task.home_q, 0.3)
     assert not task.success() and task.progress() == pytest.approx(0.0, abs=1e-3)
+    assert task.interaction().grasp_pos[2] == pytest.approx(grasp_z, abs=1e-3)  # the grasp point stays put
     joint = task.env.cube.joints[0]
     table_z = task.env.model.mujoco_arena.table_offset[2]
     set_free_joint_z(task, joint, table_z + 0.03)  # partial: centre below table + 0.04 m
@@ -254,7 +261,8 @@ def test_ego_calibration_agrees_with_the_upright_render(tasks):
         p_cam = np.linalg.inv(T_world_cam) @ np.append(d.geom(geom).xpos, 1.0)
         u, v = np.round((K @ (p_cam[:3] / p_cam[2]))[:2]).astype(int)
         assert seg[v, u] == m.geom(geom).id, geom
-        assert seg[height - 1 - v, u] != m.geom(geom).id, geom  # an unflipped image would miss it
+        if geom != "Door_panel":  # the panel spans the image's middle rows: its mirror row hits it too
+            assert seg[height - 1 - v, u] != m.geom(geom).id, geom  # an unflipped image would miss it
     image = task.render("ego", width, height)
     assert image.shape == (height, width, 3) and image.dtype == np.uint8
 
@@ -317,3 +325,70 @@ def test_door_is_a_pure_hinge(tasks):
     task = tasks["robosuite-door"]
     assert isinstance(task, RobosuiteDoor) and task.env.use_latch is False
     assert task.env.door.joints == [task.env.door.hinge_joint]  # no latch or handle joint
+
+
+# --- whole episodes: scripted demonstration -> anchored plan -> rollout ------------------------
+
+
+@pytest.mark.parametrize("name, seed", [("robosuite-door", 3), ("robosuite-lift", 4)])
+def test_anchored_episode_succeeds(tasks, name, seed):
+    from egoman_robot.episodes import EpisodeConfig, run_episode
+
+    episode = run_episode(tasks[name], seed, EpisodeConfig(mode="anchored", samples=2))
+    assert episode.planned.plan.feasibility["ik_within_tolerance_fraction"] == 1.0
+    assert episode.rollout.success, episode.rollout.progress
+    assert episode.rollout.peak_contact_force < 200.0  # no collisions, only the grip
+
+
+def two_hand_demonstration(task, seed: int, samples: int):
+    """Both hands' Interactions demonstrated on one timeline: what the scripted demonstrator would
+    need to do for a two-handed task (it moves only Interaction.hand today). Equal nominal
+    durations give both hands the same CONTACT and END (the same seed draws the same timing
+    jitter), and each reach starts in front of its own arm (the stock start, 0.25 m right of the
+    midline, is 0.1 m from the right arm's base and sends its IK into a folded branch)."""
+    import dataclasses
+
+    from egoman_robot.egoman.types import WristTrajectory
+    from egoman_robot.scripted.human_demo import DemoConfig, demonstrate
+
+    config = DemoConfig(approach_s=(1.3, 1.3), manipulation_s=(1.4, 1.4), start_pos=(0.40, -0.35, 0.15))
+    demos = {hand: demonstrate(ix, task.ego_calibration(), task.info.intents[0], samples=samples, seed=seed,
+                               config=config) for hand, ix in task.interactions().items()}
+    right, left = demos["right"], demos["left"]
+    assert (right.contact_step, right.end_step) == (left.contact_step, left.end_step)
+    np.testing.assert_allclose(right.meta["sample_contact_s"], left.meta["sample_contact_s"])
+    pos, rot = right.trajectory.pos_cam.copy(), right.trajectory.rot_cam.copy()
+    pos[:, :, 0], rot[:, :, 0] = left.trajectory.pos_cam[:, :, 0], left.trajectory.rot_cam[:, :, 0]  # hand 0: left
+    waypoints = {stage: dataclasses.replace(w, pos_cam=np.stack([left.waypoints[stage].pos_cam[0], w.pos_cam[1]]),
+                                            rot_cam=np.stack([left.waypoints[stage].rot_cam[0], w.rot_cam[1]]))
+                 for stage, w in right.waypoints.items()}
+    return dataclasses.replace(right, acting_hands=("left", "right"), waypoints=waypoints,
+                               trajectory=WristTrajectory(right.trajectory.times_s, pos, rot))
+
+
+def test_two_arm_lift_with_both_hands_demonstrated(tasks):
+    """The task's two Interactions are right: demonstrated with both hands and anchored on both
+    handles, the two arms lift the pot (robosuite's own success). run_episode cannot do this yet
+    (one Interaction, one acting hand): see RobosuiteTwoArmLift's docstring."""
+    from egoman_robot.episodes import grasp_rotation
+    from egoman_robot.pipeline import PlanningConfig, plan_prediction
+    from egoman_robot.retarget.gripper import GripperSchedule
+    from egoman_robot.retarget.retarget import Anchor, RetargetConfig
+    from egoman_robot.robots.registry import load_robot
+    from egoman_robot.sim.rollout import rollout
+    from egoman_robot.timing.limits import JointLimits
+
+    task, seed = tasks["robosuite-two-arm-lift"], 0
+    task.reset(seed)
+    robot = load_robot(task.info.robot)
+    anchors = {hand: Anchor(ix.grasp_pos, grasp_rotation(ix, robot)) for hand, ix in task.interactions().items()}
+    retarget = RetargetConfig(mode="anchored", anchors=anchors, hand="both",
+                              gripper=GripperSchedule(close_at="contact", open_at=task.info.open_gripper_at))
+    planned = plan_prediction(two_hand_demonstration(task, seed, samples=2), robot, task.ego_calibration(),
+                              PlanningConfig(retarget=retarget, return_home=task.info.return_home))
+    plan = planned[0].plan
+    assert plan.feasibility["ik_within_tolerance_fraction"] == 1.0
+    limits = JointLimits(robot.stacked("qd_max"), robot.stacked("qdd_max"), robot.stacked("qddd_max"))
+    result = rollout(task, plan, limits, seed=seed)
+    assert np.all(result.gripper_state[-1] > 0.5)  # both grippers hold their handle (2 cm bars)
+    assert result.success and result.progress > 0.12, result.progress
