@@ -1,7 +1,7 @@
 """Make EgoMAN-format training records from the simulated scenes.
 
     python sim_eval/make_training_records.py [--tasks open-cabinet,open-drawer] [--seeds 50]
-        [--first-seed 0] [--samples-per-scene 4] [--image-size 224] --out out/training_records
+        [--first-seed 0] [--samples-per-scene 4] [--image-size 224] [--drop-cut] --out out/training_records
 
 For each task and scene seed: reset the scene, render the ego image as the person sees it (the
 robot hidden) to OUT/images/<task>_<seed>.png, make the scripted human demonstration
@@ -15,6 +15,10 @@ and task, the camera, the timings).
 Splits are by scene seed, so the test split holds object placements never seen in training:
     seed % 5 == 0 -> test,  seed % 5 == 1 -> val,  otherwise -> train   (60/20/20)
 Every sample of a scene lands in the same split.
+
+A sample whose manipulation outlasts the demonstration's window (its timing jitter made it
+slower than the nominal; about a third of them) ends where the window does: its END is then
+mid-manipulation. Such records carry provenance end_cut=True; --drop-cut leaves them out.
 
 The ego image is the upright image (OpenCV camera, x right, y down): the records' uv are its
 integer pixels (pinhole, the scene's fovy), -1000 where a wrist does not project into it. The
@@ -71,24 +75,28 @@ def scene_demonstration(task, seed: int, samples: int) -> Prediction:
     return demonstrate(task.interaction(), task.ego_calibration(), intent_for(task, seed), samples=samples, seed=seed)
 
 
-def sample_steps(pred: Prediction, k: int) -> tuple[int, int]:
-    """Sample k's (contact, end) steps: its own from the meta if there, else the shared
-    waypoints; END is cut to the trajectory's last step and CONTACT to END."""
+def sample_steps(pred: Prediction, k: int) -> tuple[int, int, bool]:
+    """Sample k's (contact, end, cut) steps: its own from the meta if there, else the shared
+    waypoints. END is cut to the trajectory's last step (cut = True: the sample's manipulation
+    ends after the demonstration's window, which is the nominal one), CONTACT to END."""
     last = pred.trajectory.num_steps - 1
     meta = pred.meta
     end = int(meta["sample_end_step"][k]) if "sample_end_step" in meta else pred.end_step
     contact = int(meta["sample_contact_step"][k]) if "sample_contact_step" in meta else pred.contact_step
+    cut = end > last
     end = int(np.clip(end, 1, last))
-    return int(np.clip(contact, 0, end)), end
+    return int(np.clip(contact, 0, end)), end, cut
 
 
 def records_of_scene(pred: Prediction, camera, *, task: str, seed: int, split: str, image: str,
-                     image_root: Path) -> list[TrainingRecord]:
-    """One record per sample of a demonstration."""
+                     image_root: Path, drop_cut: bool = False) -> list[TrainingRecord]:
+    """One record per sample of a demonstration (drop_cut: leave out samples whose END was cut)."""
     pasts = pred.meta.get("sample_past_motion")
     records = []
     for k in range(pred.trajectory.num_samples):
-        contact, end = sample_steps(pred, k)
+        contact, end, cut = sample_steps(pred, k)
+        if cut and drop_cut:
+            continue
         past = pasts[k] if pasts is not None else pred.past_motion
         if past is None:
             raise EgomanError(f"{task} seed {seed}: the demonstration has no past motion")
@@ -100,12 +108,13 @@ def records_of_scene(pred: Prediction, camera, *, task: str, seed: int, split: s
         records.append(TrainingRecord(
             intent=pred.intent, acting_hands=pred.acting_hands, image=image, image_root=image_root, past=past,
             future_pos=pos.copy(), future_rot=rot.copy(), waypoints=waypoints,
-            action=action_phrase(pred.intent, pred.acting_hands), task=task, seed=seed, split=split, sample=k))
+            action=action_phrase(pred.intent, pred.acting_hands), task=task, seed=seed, split=split, sample=k,
+            end_cut=cut))
     return records
 
 
 def make_records(tasks: list[str], seeds: list[int], samples: int, image_size: int, out: Path,
-                 log=print) -> dict:
+                 drop_cut: bool = False, log=print) -> dict:
     """Generate everything into `out`; returns the manifest (also written to out/manifest.json)."""
     if samples < 1:
         raise EgomanError(f"--samples-per-scene must be >= 1, got {samples}")
@@ -118,7 +127,7 @@ def make_records(tasks: list[str], seeds: list[int], samples: int, image_size: i
     counts = {s: {t: 0 for t in tasks} for s in SPLITS}
     scenes = {s: {t: [] for t in tasks} for s in SPLITS}
     timings = {"scene": 0.0, "render": 0.0, "demonstrate": 0.0, "write": 0.0}
-    invisible_contact = 0
+    invisible_contact = cut_samples = 0
     total, n = len(tasks) * len(seeds), 0
     camera = None
     for name in tasks:
@@ -138,7 +147,10 @@ def make_records(tasks: list[str], seeds: list[int], samples: int, image_size: i
                 t2 = time.perf_counter()
                 camera = ego_camera(task, image_size)
                 pred = scene_demonstration(task, seed, samples)
-                recs = records_of_scene(pred, camera, task=name, seed=seed, split=split, image=image, image_root=out)
+                recs = records_of_scene(pred, camera, task=name, seed=seed, split=split, image=image, image_root=out,
+                                        drop_cut=drop_cut)
+                cut = int(sum(sample_steps(pred, k)[2] for k in range(samples)))
+                cut_samples += cut
                 t3 = time.perf_counter()
                 timings["scene"] += t1 - t0
                 timings["render"] += t2 - t1
@@ -152,6 +164,7 @@ def make_records(tasks: list[str], seeds: list[int], samples: int, image_size: i
                 invisible_contact += hidden
                 steps = ", ".join(f"{r.waypoints['contact'].step}/{r.waypoints['end'].step}" for r in recs)
                 log(f"[{n}/{total}] {name} seed {seed} ({split}): {len(recs)} records, contact/end steps {steps}"
+                    f"{f', {cut} cut at the window end' + (' (dropped)' if drop_cut else '') if cut else ''}"
                     f"{f', {hidden} with the {hand} wrist outside the image at CONTACT' if hidden else ''}"
                     f" ({1000 * (t2 - t1):.0f} ms render, {1000 * (t3 - t2):.0f} ms demonstrate)")
         finally:
@@ -178,6 +191,10 @@ def make_records(tasks: list[str], seeds: list[int], samples: int, image_size: i
         "scene_seeds": scenes,
         "records_total": sum(len(v) for v in by_split.values()),
         "contact_wrist_outside_image": invisible_contact,
+        "samples_end_cut": cut_samples,
+        "samples_end_cut_note": "samples whose manipulation outlasts the demonstration's (nominal) window end at "
+                                "the window: their END is mid-manipulation; provenance.end_cut marks them"
+                                + (" (dropped: --drop-cut)" if drop_cut else ""),
         "timings_s": {k: round(v, 3) for k, v in timings.items()},
     }
     tmp = out / ".manifest.json.tmp"
@@ -194,12 +211,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--samples-per-scene", type=int, default=4, help="K: demonstration samples (records) per scene")
     parser.add_argument("--image-size", type=int, default=224, help="square ego image size in pixels")
     parser.add_argument("--out", type=Path, required=True, help="output folder")
+    parser.add_argument("--drop-cut", action="store_true",
+                        help="leave out samples whose manipulation outlasts the demonstration window (END cut short)")
     args = parser.parse_args(argv)
     tasks = [t for t in args.tasks.split(",") if t]
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     start = time.perf_counter()
     try:
-        manifest = make_records(tasks, seeds, args.samples_per_scene, args.image_size, args.out)
+        manifest = make_records(tasks, seeds, args.samples_per_scene, args.image_size, args.out, args.drop_cut)
     except EgomanError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -212,6 +231,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  images/            {len(tasks) * len(seeds):6d} PNGs, {args.image_size}x{args.image_size}, robot hidden")
     print("  manifest.json")
     print(f"Split rule: {SPLIT_RULE}")
+    if manifest["samples_end_cut"]:
+        print(f"Note: {manifest['samples_end_cut']} samples outlast the demonstration window: their END is where "
+              f"the window ends, mid-manipulation ({'dropped' if args.drop_cut else 'kept, provenance end_cut=True'})")
     if manifest["contact_wrist_outside_image"]:
         print(f"Note: {manifest['contact_wrist_outside_image']} records have the acting wrist outside the image at "
               "CONTACT (uv -1000; EgoMAN's step-6 filter would drop them)")

@@ -26,7 +26,7 @@ The official dict, per record (T = 5 past + L future frames, 10 Hz, raw Aria cam
   value[3]  (T, 6)   all positions, rounded to 3 decimals
   value[4]  (T, 8)   all quaternions [L(qx,qy,qz,qw), R(...)], rounded to 4 decimals
   dataset            str: "egoman-robot-sim" for ours (real files: "egoexo" / "nymeria")
-  provenance         dict (ours only, builtins): task, seed, sample, split. Real files carry
+  provenance         dict (ours only, builtins): task, seed, sample, split, end_cut. Real files carry
                      other misc keys (timestamp, take_uid, ...); readers index keys by name.
 
 START is frame index 5 of the full arrays (the image frame) with tau 0; CONTACT is at index
@@ -200,6 +200,7 @@ class TrainingRecord:
     seed: int | None  # scene seed (None for real data)
     split: str  # "train" | "val" | "test" | "" (unknown)
     sample: int = 0  # which of the scene's demonstration samples
+    end_cut: bool = False  # the sample's manipulation ran past the demonstration's window: END is where it was cut
     video: str = ""  # the official clip path; our records have none
     start_sec: float | None = None  # None: 0.5 (t0 in the record's own window)
     end_sec: float | None = None  # None: start_sec + (L-1)/10
@@ -306,7 +307,7 @@ def record_to_official(record: TrainingRecord) -> dict:
     if record.seed is not None:
         out["dataset"] = SIM_DATASET
         out["provenance"] = {"task": record.task, "seed": int(record.seed), "sample": int(record.sample),
-                             "split": record.split}
+                             "split": record.split, "end_cut": bool(record.end_cut)}
     return out
 
 
@@ -417,11 +418,12 @@ def record_from_official(d: dict, image_root: str | Path, *, split: str = "", wh
     prov = r.d.get("provenance")
     if isinstance(prov, dict):
         try:
-            task, seed, sample, split = str(prov["task"]), int(prov["seed"]), int(prov.get("sample", 0)), str(prov["split"])
+            task, seed, split = str(prov["task"]), int(prov["seed"]), str(prov["split"])
+            sample, end_cut = int(prov.get("sample", 0)), bool(prov.get("end_cut", False))
         except (KeyError, TypeError, ValueError):
             raise r.fail("provenance", f"must hold task, seed, sample and split, got {prov!r}") from None
     else:
-        task, seed, sample = str(r.d.get("dataset", "")), None, 0
+        task, seed, sample, end_cut = str(r.d.get("dataset", "")), None, 0, False
     known = (set(REQUIRED_KEYS) | {"provenance", "dataset"}) if seed is not None else set(REQUIRED_KEYS)
     extra = {k: v for k, v in r.d.items() if k not in known}
     return TrainingRecord(
@@ -438,6 +440,7 @@ def record_from_official(d: dict, image_root: str | Path, *, split: str = "", wh
         seed=seed,
         split=split,
         sample=sample,
+        end_cut=end_cut,
         video=video,
         start_sec=r.number("start_sec"),
         end_sec=r.number("end_sec"),
