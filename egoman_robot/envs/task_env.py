@@ -36,7 +36,7 @@ class EgomanTaskEnv(gym.Env):
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.task.control_dt))}
         robot = load_robot(self.task.info.robot)
         self.robot = robot
-        n, arms = len(robot.joint_names), len(robot.arms)
+        arms = len(robot.arms)
         h, w = self.image_size
         observation = {
             "qpos": spaces.Box(robot.stacked("q_min"), robot.stacked("q_max"), dtype=np.float64),

@@ -10,7 +10,7 @@ from egoman_robot.ik.tracker import track
 from egoman_robot.retarget.tool_trajectory import ArmToolTrajectory, ToolTrajectory, WorkspaceReport
 from egoman_robot.robots.model import build_robot_model
 from egoman_robot.robots.registry import load_robot
-from egoman_robot.sim.registry import MUJOCO_TASKS, TASKS, make_task
+from egoman_robot.sim.registry import MUJOCO_TASKS, make_task
 
 PREGRASP_M = 0.06
 
