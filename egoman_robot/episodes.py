@@ -12,12 +12,12 @@ import numpy as np
 
 from egoman_robot.egoman.types import Prediction
 from egoman_robot.pipeline import PlannedSample, PlanningConfig, plan_prediction
-from egoman_robot.retarget.calibration import perturbed
+from egoman_robot.retarget.calibration import Calibration, perturbed
 from egoman_robot.retarget.gripper import GripperSchedule
 from egoman_robot.retarget.retarget import Anchor, RetargetConfig
 from egoman_robot.robots.registry import load_robot
-from egoman_robot.robots.spec import RobotSpec, axis_vector
-from egoman_robot.scripted.human_demo import demonstrate
+from egoman_robot.robots.spec import ArmSpec, RobotSpec, axis_vector
+from egoman_robot.scripted.human_demo import demonstrate, demonstrate_bimanual
 from egoman_robot.sim.interface import Interaction, SimTask
 from egoman_robot.sim.rollout import Rollout, RolloutConfig, rollout
 from egoman_robot.timing.limits import JointLimits
@@ -44,24 +44,52 @@ class Episode:
     rollout: Rollout
 
 
+def arm_for_hand(robot: RobotSpec, hand: str) -> ArmSpec:
+    """The arm that follows `hand` (a bimanual robot's left/right arm); a single arm follows any hand."""
+    return next((arm for arm in robot.arms if arm.follows_hand == hand), robot.arms[0])
+
+
 def grasp_rotation(interaction: Interaction, robot: RobotSpec) -> np.ndarray:
-    """R_base_tool that points the tool's approach axis along approach_dir and closes along closing_dir."""
-    arm = robot.arms[0]
+    """R_base_tool that points the tool's approach axis along approach_dir and closes along closing_dir,
+    for the tool of the arm that follows interaction.hand."""
+    arm = arm_for_hand(robot, interaction.hand)
     a_t, c_t = axis_vector(arm.tool_approach_axis), axis_vector(arm.tool_closing_axis)
     a_b, c_b = interaction.approach_dir, interaction.closing_dir
     return np.column_stack([a_b, c_b, np.cross(a_b, c_b)]) @ np.column_stack([a_t, c_t, np.cross(a_t, c_t)]).T
 
 
-def task_planning_config(task: SimTask, robot: RobotSpec, config: EpisodeConfig) -> PlanningConfig:
-    """The planning options a task implies: the acting hand, the anchor, the gripper schedule."""
+def task_interactions(task: SimTask) -> dict[str, Interaction]:
+    """Every acting hand's job: the optional interactions() of two-handed tasks, else the one interaction()."""
+    interactions = getattr(task, "interactions", None)
+    if interactions is not None:
+        return dict(interactions())
     interaction = task.interaction()
+    return {interaction.hand: interaction}
+
+
+def task_planning_config(task: SimTask, robot: RobotSpec, config: EpisodeConfig) -> PlanningConfig:
+    """The planning options a task implies: the acting hand(s), the anchors, the gripper schedule."""
+    interactions = task_interactions(task)
     anchors = {}
     if config.mode == "anchored":
-        anchors = {interaction.hand: Anchor(interaction.grasp_pos, grasp_rotation(interaction, robot))}
-    gripper = GripperSchedule(close_at="contact" if interaction.grip else "never", open_at=task.info.open_gripper_at)
-    retarget = RetargetConfig(mode=config.mode, anchors=anchors, hand=interaction.hand, gripper=gripper)
+        anchors = {hand: Anchor(ix.grasp_pos, grasp_rotation(ix, robot)) for hand, ix in interactions.items()}
+    # Acting arms close at CONTACT (the retargeter keeps non-acting grippers open): with two
+    # hands both act, so both grippers take their handle.
+    hand = "both" if len(interactions) > 1 else next(iter(interactions.values())).hand
+    grip = any(ix.grip for ix in interactions.values())
+    gripper = GripperSchedule(close_at="contact" if grip else "never", open_at=task.info.open_gripper_at)
+    retarget = RetargetConfig(mode=config.mode, anchors=anchors, hand=hand, gripper=gripper)
     return PlanningConfig(retarget=retarget, ik=config.planning.ik, timing=config.planning.timing,
                           torque_limits=config.planning.torque_limits, return_home=task.info.return_home)
+
+
+def demonstrate_task(task: SimTask, calibration: Calibration, samples: int, seed: int) -> Prediction:
+    """The scripted demonstration of the task's first intent: one hand, or both on one timeline."""
+    interactions = task_interactions(task)
+    intent = task.info.intents[0]
+    if len(interactions) > 1:
+        return demonstrate_bimanual(interactions, calibration, intent=intent, samples=samples, seed=seed)
+    return demonstrate(next(iter(interactions.values())), calibration, intent=intent, samples=samples, seed=seed)
 
 
 def plan_for_task(task: SimTask, seed: int, config: EpisodeConfig = EpisodeConfig(),
@@ -70,8 +98,7 @@ def plan_for_task(task: SimTask, seed: int, config: EpisodeConfig = EpisodeConfi
     task.reset(seed)
     calibration = task.ego_calibration()
     if prediction is None:
-        prediction = demonstrate(task.interaction(), calibration, intent=task.info.intents[0],
-                                 samples=config.samples, seed=seed)
+        prediction = demonstrate_task(task, calibration, config.samples, seed)
     robot = load_robot(task.info.robot)
     if config.calibration_error_m or config.calibration_error_deg:
         calibration = perturbed(calibration, config.calibration_error_m, config.calibration_error_deg,

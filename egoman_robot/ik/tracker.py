@@ -190,28 +190,52 @@ def _track_once(solver: _Solver, times: np.ndarray, pos: np.ndarray, rot: np.nda
     )
 
 
+def _start_seeds(solver: _Solver, rng: np.random.Generator) -> list[np.ndarray]:
+    """Home and random perturbations of it. With several arms each random seed moves one arm
+    only (in turn), so one arm's good seed is not lost to the other arm's bad draw; with one arm
+    this is exactly the plain perturbation (the same random stream)."""
+    arm_joints = solver.robot.qpos_index
+    seeds = [solver.home]
+    for i in range(solver.config.start_seeds - 1):
+        noise = rng.normal(0.0, 0.6, solver.home.shape)
+        if len(arm_joints) > 1:
+            keep = np.zeros_like(noise)
+            keep[arm_joints[i % len(arm_joints)]] = 1.0
+            noise = noise * keep
+        seeds.append(np.clip(solver.home + noise, solver.q_min, solver.q_max))
+    return seeds
+
+
+def _arm_scores(solver: _Solver, q: np.ndarray, pos_err: np.ndarray, rot_err: np.ndarray) -> np.ndarray:
+    """(A,) per arm: normalised tool errors + distance from home + worst joint's closeness to a limit."""
+    cfg = solver.config
+    centre = 0.5 * (solver.q_min + solver.q_max)
+    mid_range = np.abs(q - centre) / (solver.q_max - solver.q_min)
+    return np.array([pos_err[a] / cfg.position_tolerance_m + rot_err[a] / cfg.rotation_tolerance_deg
+                     + 0.1 * np.linalg.norm(q[idx] - solver.home[idx]) + mid_range[idx].max()
+                     for a, idx in enumerate(solver.robot.qpos_index)])
+
+
 def _start_configuration(solver: _Solver, pos: np.ndarray, rot: np.ndarray) -> tuple[np.ndarray, float]:
-    """Solve the first target from home and a few random seeds; prefer accurate and near home."""
+    """Solve the first target from home and a few random seeds; prefer accurate and near home.
+
+    One arm: the best seed. Several arms: each arm takes its joints from the seed that suits it
+    best (their IK is independent but for arm-arm collisions, which tracking still avoids), so
+    a summed score cannot trade one arm's folded branch for the other's accuracy.
+    """
     cfg = solver.config
     rng = np.random.default_rng(cfg.seed)
-    seeds = [solver.home] + [
-        np.clip(solver.home + rng.normal(0.0, 0.6, solver.home.shape), solver.q_min, solver.q_max)
-        for _ in range(cfg.start_seeds - 1)
-    ]
-    best_q, best_score = solver.home, np.inf
     solver.set_targets(pos, rot)
-    for seed in seeds:
+    best_q, best_scores = solver.home.copy(), np.full(len(solver.robot.qpos_index), np.inf)
+    for seed in _start_seeds(solver, rng):
         solver.configuration.update(seed)
         solver.solve(0.05, cfg.start_iterations, pos, rot, velocity_limited=False)
-        pos_err, rot_err = solver.errors(pos, rot)
         q = solver.configuration.q.copy()
-        centre = 0.5 * (solver.q_min + solver.q_max)
-        mid_range = np.abs(q - centre) / (solver.q_max - solver.q_min)
-        score = (np.sum(pos_err / cfg.position_tolerance_m) + np.sum(rot_err / cfg.rotation_tolerance_deg)
-                 + 0.1 * np.linalg.norm(q - solver.home) + mid_range.max())
-        if score < best_score:
-            best_q, best_score = q, score
-    return best_q, best_score
+        scores = _arm_scores(solver, q, *solver.errors(pos, rot))
+        for a, idx in enumerate(solver.robot.qpos_index):
+            if scores[a] < best_scores[a]:
+                best_q[idx], best_scores[a] = q[idx], scores[a]
+    return best_q, float(best_scores.sum())
 
 
 def track(robot: RobotModel, tool_trajectory: ToolTrajectory, config: IKConfig = IKConfig()) -> JointPath:

@@ -13,6 +13,7 @@ tool centre point (TCP) and then expressed in the camera frame through the calib
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -51,6 +52,10 @@ class DemoConfig:
     pregrasp_m: float = 0.06  # the last 6 cm of the reach run straight along approach_dir
     start_pos: tuple[float, float, float] = (0.20, -0.25, 0.20)  # acting wrist before the reach
     rest_pos: tuple[float, float, float] = (0.15, -0.28, 0.12)  # the other, idle wrist
+    # Two-hand reaches start in front of each own shoulder/arm (a bimanual robot's arms stand at
+    # y = -/+0.35 m): the one-hand start, 0.25 m right of the midline, is 0.1 m from the right
+    # arm's base there and sends its IK into a folded branch.
+    bimanual_start_pos: tuple[float, float, float] = (0.40, -0.35, 0.15)
     palm_tilt_deg: float = 30.0  # relaxed palm: down, turned this much towards the midline
     max_start_turn_deg: float = 50.0  # the reach starts at most this far from the grasp orientation
 
@@ -279,6 +284,57 @@ def _intent_text(intent: str, hand: str) -> str:
     return intent
 
 
+def _to_prediction(sample: Callable[[object, np.random.Generator | None], tuple[np.ndarray, np.ndarray, float, float]],
+                   draw: Callable[[np.random.Generator], object], nominal: object, approach_steps: int, end_step: int,
+                   calibration: Calibration, intent: str, acting_hands: tuple[str, ...], samples: int, seed: int,
+                   meta: dict) -> Prediction:
+    """K samples of `sample(variation, rng)` (base-frame wrists (N, 2, 3), (N, 2, 3, 3) at
+    `_times(end_step)`, contact and end times) as a Prediction in the raw camera frame."""
+    times = _times(end_step)
+    T_cam_base = np.linalg.inv(calibration.T_base_cam_raw)
+    R_cb, p_cb = T_cam_base[:3, :3], T_cam_base[:3, 3]
+
+    def to_cam(pos: np.ndarray, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return pos @ R_cb.T + p_cb, np.einsum("ij,...jk->...ik", R_cb, rot)
+
+    config: DemoConfig = meta["config"]
+    rng = np.random.default_rng(seed)
+    pos = np.empty((samples, len(times), 2, 3))
+    rot = np.empty((samples, len(times), 2, 3, 3))
+    contact_s, end_s = np.empty(samples), np.empty(samples)
+    for k in range(samples):
+        var = draw(rng)  # drawn for sample 0 too: later samples do not depend on nominal_first
+        if k == 0 and config.nominal_first:
+            var = nominal
+        p, r, contact_s[k], end_s[k] = sample(var, rng)
+        pos[k], rot[k] = to_cam(p, r)
+
+    nominal_pos, nominal_rot = to_cam(*sample(nominal, None)[:2])
+    steps = {"start": 0, "contact": approach_steps, "end": end_step}
+    waypoints = {stage: Waypoint(stage, step / FPS, step, nominal_pos[PAST_FRAMES + step], nominal_rot[PAST_FRAMES + step])
+                 for stage, step in steps.items()}
+    past_times = times[:PAST_FRAMES]
+    sample_past = tuple(PastMotion(past_times, pos[k, :PAST_FRAMES], rot[k, :PAST_FRAMES]) for k in range(samples))
+    return Prediction(
+        intent=intent,
+        acting_hands=acting_hands,
+        trajectory=WristTrajectory(times[PAST_FRAMES:], pos[:, PAST_FRAMES:], rot[:, PAST_FRAMES:]),
+        waypoints=waypoints,
+        action_embedding=None,
+        past_motion=sample_past[0],
+        source=f"scripted:{intent}#seed{seed}",
+        meta={"scripted": True, "calibration": calibration.name, "seed": seed, **meta,
+              "sample_contact_s": contact_s, "sample_end_s": end_s,
+              "sample_contact_step": np.floor(contact_s * FPS + 0.5).astype(int),
+              "sample_end_step": np.floor(end_s * FPS + 0.5).astype(int),
+              "sample_past_motion": sample_past},
+    )
+
+
+def _times(end_step: int) -> np.ndarray:
+    return np.arange(-PAST_FRAMES, end_step + 1) / FPS  # past frames, then steps 0 .. END
+
+
 def demonstrate(interaction: Interaction, calibration: Calibration, intent: str, samples: int = 10, seed: int = 0,
                 hand_to_tool: HandToTool = HAND_TO_TOOL_PRESETS["palm"], config: DemoConfig = DemoConfig()) -> Prediction:
     """K human-like demonstrations of `interaction`, as an EgoMAN prediction in the raw camera frame.
@@ -294,46 +350,77 @@ def demonstrate(interaction: Interaction, calibration: Calibration, intent: str,
     scene = _scene(interaction, hand_to_tool, config)
     intent = _intent_text(intent, interaction.hand)
     end_step = scene.approach_steps + scene.manipulation_steps
-    times = np.arange(-PAST_FRAMES, end_step + 1) / FPS  # past frames, then steps 0 .. END
+    times = _times(end_step)
+    return _to_prediction(
+        lambda var, rng: _sample(scene, var, times, config, rng), lambda rng: _draw_variation(rng, config),
+        _Variation(), scene.approach_steps, end_step, calibration, intent, (interaction.hand,), samples, seed,
+        {"interaction": interaction, "hand_to_tool": hand_to_tool, "config": config})
 
-    T_cam_base = np.linalg.inv(calibration.T_base_cam_raw)
-    R_cb, p_cb = T_cam_base[:3, :3], T_cam_base[:3, 3]
 
-    def to_cam(pos: np.ndarray, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return pos @ R_cb.T + p_cb, np.einsum("ij,...jk->...ik", R_cb, rot)
+def _bimanual_scenes(interactions: dict[str, Interaction], hand_to_tool: HandToTool,
+                     config: DemoConfig) -> dict[str, _Scene]:
+    """Each hand's scene, reaching from in front of its own arm, on one nominal timeline: the
+    slower hand's approach and manipulation set both (a two-handed lift moves together)."""
+    if set(interactions) != set(HANDS) or any(ix.hand != hand for hand, ix in interactions.items()):
+        raise EgomanError(f"a two-hand demonstration needs one Interaction per hand, keyed by its hand; got {sorted(interactions)}")
+    start_config = replace(config, start_pos=config.bimanual_start_pos)
+    scenes = {hand: _scene(interactions[hand], hand_to_tool, start_config) for hand in HANDS}
+    approach = max(sc.approach_steps for sc in scenes.values())
+    manipulation = max(sc.manipulation_steps for sc in scenes.values())
+    return {hand: replace(sc, approach_steps=approach, manipulation_steps=manipulation) for hand, sc in scenes.items()}
 
-    rng = np.random.default_rng(seed)
-    pos = np.empty((samples, len(times), 2, 3))
-    rot = np.empty((samples, len(times), 2, 3, 3))
-    contact_s, end_s = np.empty(samples), np.empty(samples)
-    for k in range(samples):
-        var = _draw_variation(rng, config)  # drawn for sample 0 too: later samples do not depend on nominal_first
-        if k == 0 and config.nominal_first:
-            var = _Variation()
-        p, r, contact_s[k], end_s[k] = _sample(scene, var, times, config, rng)
-        pos[k], rot[k] = to_cam(p, r)
 
-    nominal_pos, nominal_rot = to_cam(*_sample(scene, _Variation(), times, config, None)[:2])
-    steps = {"start": 0, "contact": scene.approach_steps, "end": end_step}
-    waypoints = {stage: Waypoint(stage, step / FPS, step, nominal_pos[PAST_FRAMES + step], nominal_rot[PAST_FRAMES + step])
-                 for stage, step in steps.items()}
-    past_times = times[:PAST_FRAMES]
-    sample_past = tuple(PastMotion(past_times, pos[k, :PAST_FRAMES], rot[k, :PAST_FRAMES]) for k in range(samples))
-    return Prediction(
-        intent=intent,
-        acting_hands=(interaction.hand,),
-        trajectory=WristTrajectory(times[PAST_FRAMES:], pos[:, PAST_FRAMES:], rot[:, PAST_FRAMES:]),
-        waypoints=waypoints,
-        action_embedding=None,
-        past_motion=sample_past[0],
-        source=f"scripted:{intent}#seed{seed}",
-        meta={"scripted": True, "calibration": calibration.name, "seed": seed, "interaction": interaction,
-              "hand_to_tool": hand_to_tool, "config": config,
-              "sample_contact_s": contact_s, "sample_end_s": end_s,
-              "sample_contact_step": np.floor(contact_s * FPS + 0.5).astype(int),
-              "sample_end_step": np.floor(end_s * FPS + 0.5).astype(int),
-              "sample_past_motion": sample_past},
-    )
+def _draw_bimanual_variation(rng: np.random.Generator, config: DemoConfig) -> dict[str, _Variation]:
+    """Per hand its own geometry; the timing (durations, profile shape) is the first hand's for
+    both, so the two hands reach CONTACT and END together in every sample."""
+    first, second = (_draw_variation(rng, config) for _ in HANDS)
+    timing = {"approach_scale": first.approach_scale, "manipulation_scale": first.manipulation_scale,
+              "shape_scale": first.shape_scale}
+    return {HANDS[0]: first, HANDS[1]: replace(second, **timing)}
+
+
+def _bimanual_sample(scenes: dict[str, _Scene], var: dict[str, _Variation], times: np.ndarray, config: DemoConfig,
+                     rng: np.random.Generator | None) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """Both wrists acting, (N, 2, 3) and (N, 2, 3, 3) in the base frame; noise-free if rng is None."""
+    pos, rot = np.empty((len(times), 2, 3)), np.empty((len(times), 2, 3, 3))
+    for h, hand in enumerate(HANDS):
+        scene = scenes[hand]
+        tcp, rot_h, t_contact, t_end = _acting(scene, var[hand], times, config)
+        if rng is not None:
+            smooth = config.noise_smooth_steps
+            tcp = tcp + _smooth_noise(rng, len(times), config.noise_pos_m, smooth)
+            rot_h = rotvecs_to_matrices(_smooth_noise(rng, len(times), np.radians(config.noise_rot_deg), smooth)) @ rot_h
+        pos[:, h], rot[:, h] = tcp - rot_h @ scene.tcp_offset, rot_h  # wrist = TCP - R_wrist @ offset
+    return pos, rot, t_contact, t_end  # the same times for both hands (shared timing)
+
+
+def _bimanual_intent_text(intent: str) -> str:
+    named = acting_hands_from_text(intent)
+    if named is None:
+        return f"{intent} with both hands"
+    if named != HANDS:
+        raise EgomanError(f"intent {intent!r} names only the {named[0]} hand, but both hands act")
+    return intent
+
+
+def demonstrate_bimanual(interactions: dict[str, Interaction], calibration: Calibration, intent: str,
+                         samples: int = 10, seed: int = 0, hand_to_tool: HandToTool = HAND_TO_TOOL_PRESETS["palm"],
+                         config: DemoConfig = DemoConfig()) -> Prediction:
+    """K two-handed demonstrations (acting_hands ("left", "right")): each hand does its own
+    Interaction, both on one timeline with the same CONTACT and END (nominal and per sample),
+    each reach starting at config.bimanual_start_pos (mirrored for the left hand). Otherwise
+    like `demonstrate`; meta["interactions"] holds both Interactions."""
+    if samples < 1:
+        raise EgomanError(f"samples must be >= 1, got {samples}")
+    scenes = _bimanual_scenes(interactions, hand_to_tool, config)
+    approach_steps = scenes[HANDS[0]].approach_steps
+    end_step = approach_steps + scenes[HANDS[0]].manipulation_steps
+    times = _times(end_step)
+    return _to_prediction(
+        lambda var, rng: _bimanual_sample(scenes, var, times, config, rng),
+        lambda rng: _draw_bimanual_variation(rng, config), {hand: _Variation() for hand in HANDS},
+        approach_steps, end_step, calibration, _bimanual_intent_text(intent), HANDS, samples, seed,
+        {"interactions": dict(interactions), "hand_to_tool": hand_to_tool, "config": config})
 
 
 # Built-in scenes for intents without a simulated task (the CLI's --intent). Base frame.

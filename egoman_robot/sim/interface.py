@@ -69,6 +69,11 @@ class SimTask(Protocol):
 
     def interaction(self) -> Interaction: ...  # the acting hand's job in the current scene
 
+    # Optional, for two-handed tasks only (episodes look it up with getattr):
+    #     def interactions(self) -> dict[str, Interaction]: ...  # per hand ("left", "right") its job
+    # A task with it is demonstrated with both hands on one timeline, anchored on every hand's
+    # grasp_pos and closes every acting arm's gripper; interaction() then names one of the two.
+
     def ego_calibration(self) -> Calibration: ...  # T_base_cam of the egocentric camera
 
     def success(self) -> bool: ...

@@ -475,15 +475,10 @@ class RobosuiteTwoArmLift(_RobosuiteTask):
     and interactions() both hands' jobs (each handle from above, fingers across the bar, lifted
     LIFT_POT_M).
 
-    Not solvable through the one-hand Interaction contract, and left so: the scripted
-    demonstrator moves only Interaction.hand (the other wrist rests by the body), the retargeter
-    keeps a non-acting arm's gripper open, so the left arm never takes handle1; the right arm
-    alone takes handle0 and lifts that side, which tilts the pot (its bottom rises ~0.03 m,
-    robosuite's success needs 0.10 m). What it needs from the planner: a demonstration of both
-    hands from interactions() on one timeline (shared CONTACT and END), each reach starting in
-    front of its own arm, acting_hands ("left", "right"), anchors for both hands and gripper
-    schedules for both arms. tests/sim/test_robosuite_tasks.py builds that by hand and lifts
-    the pot with both arms.
+    Both hands act: episodes.py sees interactions() and asks the scripted demonstrator for a
+    two-hand demonstration on one timeline (shared CONTACT and END, each reach starting in front
+    of its own arm), anchors both hands and closes both grippers. With interaction() alone (one
+    hand) the right arm lifts only its side and the tilted pot fails robosuite's check.
     """
 
     info = TaskInfo(

@@ -11,7 +11,8 @@ from egoman_robot.retarget.calibration import load_calibration
 from egoman_robot.retarget.retarget import retarget
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.robots.spec import HAND_TO_TOOL_PRESETS, axis_vector
-from egoman_robot.scripted.human_demo import SCRIPTED_INTERACTIONS, DemoConfig, demonstrate, scripted_prediction
+from egoman_robot.scripted.human_demo import (SCRIPTED_INTERACTIONS, DemoConfig, demonstrate, demonstrate_bimanual,
+                                             scripted_prediction)
 from egoman_robot.scripted.profiles import MINIMUM_JERK, bell, peak_rate
 from egoman_robot.sim.interface import Interaction
 
@@ -300,3 +301,46 @@ def test_bell_profiles():
     np.testing.assert_array_equal(bell(np.array([-1.0, 3.0]), 2.0, (2.0, 2.6)), [0.0, 1.0])
     early = np.argmax(np.gradient(bell(s, 1.0, (2.0, 2.6))))
     assert 38 <= early <= 48  # peak speed before the middle, like a human reach
+
+
+# ---------------------------------------------------------------- two hands
+
+
+def _two_hand_lift():
+    """A pot's two handles, 0.4 m apart, each taken from above and lifted 0.15 m."""
+    return {hand: Interaction(hand, np.array([0.55, y, 0.15]), -Z, X, "lift", 0.15)
+            for hand, y in (("left", 0.20), ("right", -0.20))}
+
+
+def test_bimanual_both_hands_act_on_one_timeline(calib):
+    interactions = _two_hand_lift()
+    robot = load_robot("panda_bimanual")
+    pred = demonstrate_bimanual(interactions, calib, "lift the pot with both hands", samples=1, config=QUIET)
+    assert pred.acting_hands == ("left", "right") and pred.intent == "lift the pot with both hands"
+    tools = {arm.hand: arm for arm in retarget(pred, 0, robot, calib).arms}
+    for hand, ix in interactions.items():  # the nominal sample: each tool on its own grasp at CONTACT and lifted at END
+        assert tools[hand].acting
+        np.testing.assert_allclose(tools[hand].pos_base[pred.contact_step], ix.grasp_pos, atol=1e-6)
+        np.testing.assert_allclose(tools[hand].pos_base[pred.end_step], ix.grasp_pos + 0.15 * Z, atol=1e-6)
+    # Each reach starts in front of its own arm (mirrored y).
+    start = {hand: tools[hand].pos_base[0] for hand in tools}
+    assert start["left"][1] > 0.2 and start["right"][1] < -0.2
+
+
+def test_bimanual_samples_share_contact_and_end_across_hands(calib):
+    pred = demonstrate_bimanual(_two_hand_lift(), calib, "lift the pot", samples=6, seed=3)
+    assert pred.intent == "lift the pot with both hands"
+    assert pred.meta["sample_contact_s"].shape == (6,)  # one contact (and end) time per sample, for both hands
+    assert np.ptp(pred.meta["sample_contact_s"]) > 0  # samples still differ in timing
+    again = demonstrate_bimanual(_two_hand_lift(), calib, "lift the pot", samples=6, seed=3)
+    np.testing.assert_array_equal(pred.trajectory.pos_cam, again.trajectory.pos_cam)
+
+
+def test_bimanual_needs_one_interaction_per_hand_and_a_two_hand_intent(calib):
+    interactions = _two_hand_lift()
+    with pytest.raises(EgomanError):
+        demonstrate_bimanual({"right": interactions["right"]}, calib, "lift the pot")
+    with pytest.raises(EgomanError):
+        demonstrate_bimanual({"left": interactions["right"], "right": interactions["left"]}, calib, "lift the pot")
+    with pytest.raises(EgomanError):
+        demonstrate_bimanual(interactions, calib, "lift the pot with left hand")

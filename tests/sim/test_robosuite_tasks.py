@@ -340,55 +340,15 @@ def test_anchored_episode_succeeds(tasks, name, seed):
     assert episode.rollout.peak_contact_force < 200.0  # no collisions, only the grip
 
 
-def two_hand_demonstration(task, seed: int, samples: int):
-    """Both hands' Interactions demonstrated on one timeline: what the scripted demonstrator would
-    need to do for a two-handed task (it moves only Interaction.hand today). Equal nominal
-    durations give both hands the same CONTACT and END (the same seed draws the same timing
-    jitter), and each reach starts in front of its own arm (the stock start, 0.25 m right of the
-    midline, is 0.1 m from the right arm's base and sends its IK into a folded branch)."""
-    import dataclasses
-
-    from egoman_robot.egoman.types import WristTrajectory
-    from egoman_robot.scripted.human_demo import DemoConfig, demonstrate
-
-    config = DemoConfig(approach_s=(1.3, 1.3), manipulation_s=(1.4, 1.4), start_pos=(0.40, -0.35, 0.15))
-    demos = {hand: demonstrate(ix, task.ego_calibration(), task.info.intents[0], samples=samples, seed=seed,
-                               config=config) for hand, ix in task.interactions().items()}
-    right, left = demos["right"], demos["left"]
-    assert (right.contact_step, right.end_step) == (left.contact_step, left.end_step)
-    np.testing.assert_allclose(right.meta["sample_contact_s"], left.meta["sample_contact_s"])
-    pos, rot = right.trajectory.pos_cam.copy(), right.trajectory.rot_cam.copy()
-    pos[:, :, 0], rot[:, :, 0] = left.trajectory.pos_cam[:, :, 0], left.trajectory.rot_cam[:, :, 0]  # hand 0: left
-    waypoints = {stage: dataclasses.replace(w, pos_cam=np.stack([left.waypoints[stage].pos_cam[0], w.pos_cam[1]]),
-                                            rot_cam=np.stack([left.waypoints[stage].rot_cam[0], w.rot_cam[1]]))
-                 for stage, w in right.waypoints.items()}
-    return dataclasses.replace(right, acting_hands=("left", "right"), waypoints=waypoints,
-                               trajectory=WristTrajectory(right.trajectory.times_s, pos, rot))
-
-
-def test_two_arm_lift_with_both_hands_demonstrated(tasks):
-    """The task's two Interactions are right: demonstrated with both hands and anchored on both
-    handles, the two arms lift the pot (robosuite's own success). run_episode cannot do this yet
-    (one Interaction, one acting hand): see RobosuiteTwoArmLift's docstring."""
-    from egoman_robot.episodes import grasp_rotation
-    from egoman_robot.pipeline import PlanningConfig, plan_prediction
-    from egoman_robot.retarget.gripper import GripperSchedule
-    from egoman_robot.retarget.retarget import Anchor, RetargetConfig
-    from egoman_robot.robots.registry import load_robot
-    from egoman_robot.sim.rollout import rollout
-    from egoman_robot.timing.limits import JointLimits
+def test_two_arm_lift_episode_with_both_hands(tasks):
+    """run_episode demonstrates both hands from interactions() on one timeline, anchors both on
+    their handles and closes both grippers: the two arms lift the pot (robosuite's own success)."""
+    from egoman_robot.episodes import EpisodeConfig, run_episode
 
     task, seed = tasks["robosuite-two-arm-lift"], 0
-    task.reset(seed)
-    robot = load_robot(task.info.robot)
-    anchors = {hand: Anchor(ix.grasp_pos, grasp_rotation(ix, robot)) for hand, ix in task.interactions().items()}
-    retarget = RetargetConfig(mode="anchored", anchors=anchors, hand="both",
-                              gripper=GripperSchedule(close_at="contact", open_at=task.info.open_gripper_at))
-    planned = plan_prediction(two_hand_demonstration(task, seed, samples=2), robot, task.ego_calibration(),
-                              PlanningConfig(retarget=retarget, return_home=task.info.return_home))
-    plan = planned[0].plan
-    assert plan.feasibility["ik_within_tolerance_fraction"] == 1.0
-    limits = JointLimits(robot.stacked("qd_max"), robot.stacked("qdd_max"), robot.stacked("qddd_max"))
-    result = rollout(task, plan, limits, seed=seed)
-    assert np.all(result.gripper_state[-1] > 0.5)  # both grippers hold their handle (2 cm bars)
-    assert result.success and result.progress > 0.12, result.progress
+    episode = run_episode(task, seed, EpisodeConfig(mode="anchored", samples=3))
+    prediction = episode.prediction
+    assert prediction.acting_hands == ("left", "right")
+    assert episode.planned.plan.feasibility["ik_within_tolerance_fraction"] == 1.0
+    assert np.all(episode.rollout.gripper_state[-1] > 0.5)  # both grippers hold their handle (2 cm bars)
+    assert episode.rollout.success and episode.rollout.progress > 0.12, episode.rollout.progress
