@@ -82,6 +82,8 @@ class SimTask(Protocol):
 
     def peak_contact_force(self) -> float: ...  # N, largest contact normal force on the robot since reset
 
+    def step_contact_force(self) -> float: ...  # N, the same over the last control step only
+
     def render(self, camera: str, width: int, height: int) -> np.ndarray: ...  # (H, W, 3) uint8
 
     @property

@@ -86,7 +86,7 @@ class MujocoTask:
         self.data.ctrl[self._finger_servos] = FINGER_OPEN * np.array([1.0, -1.0])
         self.set_initial_state()
         mujoco.mj_forward(m, self.data)
-        self._peak_force = 0.0
+        self._peak_force = self._step_force = 0.0
 
     def step(self, joint_targets: np.ndarray, gripper: np.ndarray) -> None:
         targets = np.asarray(joint_targets, dtype=float)
@@ -97,6 +97,7 @@ class MujocoTask:
         self.data.ctrl[self._servos] = targets
         opening = FINGER_OPEN * (1.0 - np.clip(command[0], 0.0, 1.0))  # 1 = closed -> fingers at 0
         self.data.ctrl[self._finger_servos] = opening * np.array([1.0, -1.0])
+        self._step_force = 0.0
         for _ in range(round(self.control_dt / self.model.opt.timestep)):
             mujoco.mj_step(self.model, self.data)
             self._record_contact_forces()
@@ -125,6 +126,9 @@ class MujocoTask:
 
     def peak_contact_force(self) -> float:
         return self._peak_force
+
+    def step_contact_force(self) -> float:
+        return self._step_force
 
     def render(self, camera: str, width: int, height: int) -> np.ndarray:
         if camera not in self.camera_names:
@@ -182,4 +186,5 @@ class MujocoTask:
         force = np.zeros(6)
         for i in np.flatnonzero(robot[:, 0] != robot[:, 1]):
             mujoco.mj_contactForce(self.model, d, int(i), force)
-            self._peak_force = max(self._peak_force, force[0])
+            self._step_force = max(self._step_force, force[0])
+        self._peak_force = max(self._peak_force, self._step_force)

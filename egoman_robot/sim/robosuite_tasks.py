@@ -146,6 +146,7 @@ def _env_class(name: str) -> type:
             self._arm_ys = arm_ys
             self._robot_geom = None
             self.peak_robot_force = 0.0
+            self.step_robot_force = 0.0  # the largest during the current control step
             super().__init__(*args, **kwargs)
 
         @property
@@ -182,7 +183,9 @@ def _env_class(name: str) -> type:
         def _update_observables(self, force: bool = False) -> None:
             super()._update_observables(force)
             # robosuite calls this after every physics substep, where contacts and forces agree.
-            self.peak_robot_force = max(self.peak_robot_force, self._robot_contact_force())
+            force = self._robot_contact_force()
+            self.peak_robot_force = max(self.peak_robot_force, force)
+            self.step_robot_force = max(self.step_robot_force, force)
 
         def _robot_contact_force(self) -> float:
             m, d = self.sim.model._model, self.sim.data._data
@@ -304,6 +307,7 @@ class _RobosuiteTask:
         for arm, (i, robot) in enumerate(zip(self._arm_robots, self._robots)):
             actions[i] = robot.create_action_vector(
                 {"right": q[7 * arm : 7 * arm + 7], "right_gripper": [2.0 * np.clip(g[arm], 0.0, 1.0) - 1.0]})
+        self.env.step_robot_force = 0.0
         self.env.step(np.concatenate(actions))
 
     def joint_positions(self) -> np.ndarray:
@@ -351,6 +355,9 @@ class _RobosuiteTask:
 
     def peak_contact_force(self) -> float:
         return float(self.env.peak_robot_force)
+
+    def step_contact_force(self) -> float:
+        return float(self.env.step_robot_force)
 
     def _camera(self, camera: str) -> str:
         if camera not in self._cameras:

@@ -46,6 +46,7 @@ class Rollout:
     tool_pos: np.ndarray  # (M, A, 3) simulated tool centre points
     tool_pos_plan: np.ndarray  # (M, A, 3) the plan's forward-kinematics tool path at the same times
     segment: np.ndarray  # (M,) plan segment of each step (motion = 1); settle steps repeat the last
+    contact_force: np.ndarray  # (M,) N, largest robot contact normal force during each step
     images: dict[str, np.ndarray] = field(default_factory=dict)  # camera -> (F, H, W, 3) uint8
     image_steps: np.ndarray = field(default_factory=lambda: np.zeros(0, int))  # (F,) step index of each frame
     peak_contact_force: float = 0.0
@@ -94,12 +95,14 @@ def rollout(task: SimTask, plan: Plan, limits: JointLimits, seed: int | None = N
 
     steps = len(targets)
     q, qd, g_state, tool = (np.empty((steps,) + shape) for shape in ((joints,), (joints,), (gripper.shape[1],), (gripper.shape[1], 3)))
+    force = np.empty(steps)
     frames: dict[str, list[np.ndarray]] = {c: [] for c in config.cameras}
     frame_steps = []
     for k in range(steps):
         task.step(targets[k], gripper[k])
         q[k], qd[k], g_state[k] = task.joint_positions(), task.joint_velocities(), task.gripper_state()
         tool[k] = np.array([p for p, _ in task.tool_poses()])
+        force[k] = task.step_contact_force()
         if config.cameras and k % config.image_every == 0:
             for camera in config.cameras:
                 frames[camera].append(task.render(camera, config.image_size[1], config.image_size[0]))
@@ -109,7 +112,7 @@ def rollout(task: SimTask, plan: Plan, limits: JointLimits, seed: int | None = N
     return Rollout(
         task=task.info.name, seed=seed, success=bool(task.success()), progress=float(task.progress()),
         t=(np.arange(steps) + 1) * task.control_dt, q=q, qd=qd, gripper_state=g_state, action_q=targets,
-        action_gripper=gripper, tool_pos=tool, tool_pos_plan=plan_tool, segment=segment,
+        action_gripper=gripper, tool_pos=tool, tool_pos_plan=plan_tool, segment=segment, contact_force=force,
         images={c: np.array(f) for c, f in frames.items()}, image_steps=np.array(frame_steps, dtype=int),
         peak_contact_force=float(task.peak_contact_force()), wall_s=time.perf_counter() - start,
     )

@@ -127,6 +127,7 @@ def write_rollout_recording(path: str | Path, rollout: "Rollout", joint_names: l
             for camera, frames in rollout.images.items():
                 rec.log(f"cameras/{camera}", rr.Image(frames[frame_at[k]]))
         if k % FRAME_STRIDE == 0:
+            rec.log("plots/contact_force", rr.Scalars(float(rollout.contact_force[k])))
             for a in range(arms):
                 rec.log(f"world/arm{a}/tool", rr.Points3D(rollout.tool_pos[k, a][None], colors=(0, 200, 255), radii=0.01))
                 rec.log(f"plots/gripper/arm{a}", rr.Scalars(float(rollout.gripper_state[k, a])))

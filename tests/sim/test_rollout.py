@@ -32,6 +32,9 @@ def test_anchored_plan_opens_the_cabinet(cabinet):
     assert result.success, f"door value {result.progress:.3f}"
     assert result.tracking_error()["mean_m"] < 0.02  # the position actuators follow the plan's tool path
     assert result.peak_contact_force > 0.0  # the gripper really touched the handle
+    assert result.contact_force.max() == pytest.approx(result.peak_contact_force)
+    grasp = result.action_gripper[:, 0] > 0.5
+    assert result.contact_force[grasp].mean() > result.contact_force[~grasp].mean()  # touching while it holds
     assert result.sim_s == pytest.approx(len(result.t) * task.control_dt)
 
 
