@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+from PIL import Image
 
 from egoman_robot.egoman.readers import read_predictions
+from egoman_robot.egoman.records import Pinhole
 from egoman_robot.episodes import EpisodeConfig, plan_for_task
 from egoman_robot.errors import EgomanError
 from egoman_robot.ik.tracker import IKConfig
@@ -25,6 +28,7 @@ from egoman_robot.sim.registry import make_task
 from egoman_robot.viz.rerun_log import write_recording
 
 HELP = "retarget an EgoMAN prediction into robot plan files"
+EGO_IMAGE_SIZE = 448  # px, the square ego image saved beside a task plan
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -135,10 +139,20 @@ def _plan_for_task(args: argparse.Namespace, ik: IKConfig):
         print(f"no --prediction given: using the scripted demonstration of {args.task} (seed {args.seed})", file=sys.stderr)
     prediction, ranked = plan_for_task(task, args.seed, config, prediction)
     calibration = task.ego_calibration()
+    if prediction.image_path is None:  # the scene's ego view, for the recording's projected trajectories
+        prediction = _with_ego_image(prediction, task, args.out.with_name(f"{args.out.stem}_ego.png"))
     task.close()
     for planned in ranked:
         planned.plan.header["task"] = {"name": args.task, "seed": args.seed}
     return prediction, ranked, calibration, load_robot(task.info.robot)
+
+
+def _with_ego_image(prediction, task, path: Path):
+    """Render the ego camera (the upright image EgoMAN would see) and attach it with its pinhole model."""
+    size = EGO_IMAGE_SIZE
+    path.parent.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(task.render("ego", size, size)).save(path)
+    return dataclasses.replace(prediction, image_path=path, intrinsics=Pinhole.from_fovy(task.ego_fovy_deg, size, size))
 
 
 def run(args: argparse.Namespace) -> int:

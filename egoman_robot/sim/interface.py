@@ -52,6 +52,7 @@ class SimTask(Protocol):
     info: TaskInfo
     control_dt: float
     camera_names: tuple[str, ...]  # at least ("ego", "front", "wrist")
+    ego_fovy_deg: float  # vertical field of view of the (pinhole) ego camera
 
     def reset(self, seed: int | None = None) -> None:
         """Randomize object poses/sizes from the seed and put the robot at its home pose."""

@@ -21,7 +21,7 @@ from egoman_robot.robots.model import GRIPPER_PREFIX
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.sim.interface import Interaction, TaskInfo
 from egoman_robot.sim.render import RenderOptions, SceneRenderer
-from egoman_robot.sim.scene import CAMERAS, CONTROL_DT, FINGER_OPEN, build_scene, ego_rotation_mujoco
+from egoman_robot.sim.scene import CAMERAS, CONTROL_DT, EGO_FOVY_DEG, FINGER_OPEN, build_scene, ego_rotation_mujoco
 
 FINGER_JOINTS = (GRIPPER_PREFIX + "finger_joint1", GRIPPER_PREFIX + "finger_joint2")  # + and - when opening
 
@@ -34,6 +34,7 @@ class MujocoTask:
     object_body: ClassVar[str]  # the root body of the task's object (its geoms: subtree_geoms)
     control_dt: float = CONTROL_DT
     camera_names: tuple[str, ...] = CAMERAS
+    ego_fovy_deg: float = EGO_FOVY_DEG
 
     def __init__(self, seed: int | None = 0, calibration: Calibration | str = DEFAULT_CALIBRATION,
                  render_options: RenderOptions = RenderOptions()) -> None:

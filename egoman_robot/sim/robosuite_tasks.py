@@ -209,6 +209,7 @@ class _RobosuiteTask:
     info: TaskInfo
     control_dt = 1.0 / CONTROL_FREQ
     camera_names: tuple[str, ...] = ("ego", "front", "wrist")
+    ego_fovy_deg: float = EGO_FOVY_DEG
     _env_name: str
     _robot_spec = "panda"
     _arm_robots: tuple[int, ...] = (0,)  # robosuite robot index of each spec arm, in spec order

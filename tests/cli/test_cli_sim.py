@@ -7,9 +7,14 @@ from egoman_robot.plan.plan_file import read_plan
 
 def test_retarget_for_a_task_then_rollout_with_video_and_rerun(capsys, tmp_path):
     plan_path = tmp_path / "cab"
+    plan_rrd = tmp_path / "plan.rrd"
     assert main(["retarget", "--task", "open-cabinet", "--seed", "2", "--mode", "anchored", "--samples", "3",
-                 "--out", str(plan_path)]) == 0
+                 "--out", str(plan_path), "--rerun", str(plan_rrd)]) == 0
     plan = read_plan(plan_path.with_suffix(".npz"))
+    ego = iio.imread(tmp_path / "cab_ego.png")
+    assert ego.shape == (448, 448, 3)  # the scene's ego view, saved beside the plan
+    planned = {c.entity_path for c in rr.dataframe.load_recording(str(plan_rrd)).schema().component_columns()}
+    assert {"/image", "/image/right", "/image/right/contact"} <= planned  # trajectories projected into it
     assert plan.header["task"] == {"name": "open-cabinet", "seed": 2}
     assert plan.header["retarget_mode"] == "anchored"
     capsys.readouterr()
