@@ -111,6 +111,6 @@ def run_episode(task: SimTask, seed: int, config: EpisodeConfig = EpisodeConfig(
                 prediction: Prediction | None = None) -> Episode:
     prediction, ranked = plan_for_task(task, seed, config, prediction)
     robot = load_robot(task.info.robot)
-    limits = JointLimits(robot.stacked("qd_max"), robot.stacked("qdd_max"), robot.stacked("qddd_max"))
+    limits = JointLimits.from_spec(robot)
     result = rollout(task, ranked[0].plan, limits, seed=seed, config=config.rollout)
     return Episode(prediction, ranked[0], ranked, result)

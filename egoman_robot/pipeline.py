@@ -122,7 +122,7 @@ def _stage_times(pieces: list[Piece], dt: float, steps: dict[str, int]) -> dict[
 def build_plan(path: JointPath, tool_header: dict, robot_model: RobotModel, config: PlanningConfig, watch: _Stopwatch) -> Plan:
     robot = robot_model.spec
     dt = 1.0 / config.ik.rate_hz
-    limits = JointLimits(robot.stacked("qd_max"), robot.stacked("qdd_max"), robot.stacked("qddd_max"), robot.stacked("tau_max"))
+    limits = JointLimits.from_spec(robot)
     timing = TimingConfig(mode=config.timing, gripper_dwell_s=config.gripper_dwell_s, retreat_m=config.retreat_m,
                           return_home=config.return_home)
     inverse_dynamics = _inverse_dynamics(robot) if config.torque_limits and config.timing == "optimal" else None

@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     robot = load_robot(task.info.robot)
     if plan.header.get("robot") != robot.name:
         raise EgomanError(f"plan {args.plan} is for robot {plan.header.get('robot')!r}; task {args.task} runs {robot.name!r}")
-    limits = JointLimits(robot.stacked("qd_max"), robot.stacked("qdd_max"), robot.stacked("qddd_max"))
+    limits = JointLimits.from_spec(robot)
     cameras: tuple[str, ...] = ()
     size = (128, 128)
     every = max(1, int(round(1.0 / (VIDEO_FPS * task.control_dt))))

@@ -25,7 +25,7 @@ class PlanFollowingWrapper(gym.Wrapper):
         super().__init__(env)
         self.fixed_plan, self.prediction, self.episode_config = plan, prediction, episode_config
         robot = env.unwrapped.robot
-        self.limits = JointLimits(robot.stacked("qd_max"), robot.stacked("qdd_max"), robot.stacked("qddd_max"))
+        self.limits = JointLimits.from_spec(robot)
         self.plan: Plan | None = None
         self._targets = self._gripper = None
         self._step = 0

@@ -25,7 +25,7 @@ def main() -> None:
     _, ranked = plan_for_task(task, args.seed, EpisodeConfig(samples=3))
     plan = ranked[0].plan
     robot = load_robot(task.info.robot)
-    limits = JointLimits(robot.stacked("qd_max"), robot.stacked("qdd_max"), robot.stacked("qddd_max"))
+    limits = JointLimits.from_spec(robot)
     results = {}
     runs = [("no cameras", task, ()), ("3 cameras 128x128", task, tuple(task.camera_names))]
     if task.info.simulator == "mujoco":  # the same, drawing the robot's simple collision meshes (5x fewer ms)

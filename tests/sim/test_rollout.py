@@ -21,7 +21,7 @@ def cabinet():
     task = make_task("open-cabinet")
     _, ranked = plan_for_task(task, SEED, EpisodeConfig(mode="anchored", samples=3))
     robot = load_robot(task.info.robot)
-    limits = JointLimits(robot.stacked("qd_max"), robot.stacked("qdd_max"), robot.stacked("qddd_max"))
+    limits = JointLimits.from_spec(robot)
     yield task, ranked[0].plan, limits
     task.close()
 
