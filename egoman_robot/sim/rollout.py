@@ -68,11 +68,16 @@ class Rollout:
                 "sim_s": self.sim_s, "wall_s": self.wall_s}
 
 
+def _plan_index(plan: Plan, times: np.ndarray) -> np.ndarray:
+    """Index of the plan sample in force at each time (the last one at or before it)."""
+    return np.clip(np.searchsorted(plan.t, times + 1e-9, side="right") - 1, 0, len(plan.t) - 1)
+
+
 def reference_for_task(plan: Plan, control_dt: float, limits: JointLimits) -> tuple[TimedPath, np.ndarray, np.ndarray]:
     """The joint reference, gripper commands and segments at the task's control period."""
     reference = TimedPath(plan.t, plan.q, plan.qd, plan.qdd)
     tracked = track(reference, limits, dt=control_dt) if abs(control_dt - (plan.t[1] - plan.t[0])) > 1e-9 else reference
-    index = np.clip(np.searchsorted(plan.t, tracked.t + 1e-9, side="right") - 1, 0, len(plan.t) - 1)
+    index = _plan_index(plan, tracked.t)
     return tracked, plan.gripper[index], plan.segment[index]
 
 
@@ -90,7 +95,7 @@ def rollout(task: SimTask, plan: Plan, limits: JointLimits, seed: int | None = N
     targets = np.vstack([reference.q, np.repeat(reference.q[-1:], settle, axis=0)])
     gripper = np.vstack([gripper, np.repeat(gripper[-1:], settle, axis=0)])
     segment = np.concatenate([segment, np.repeat(segment[-1:], settle)])
-    plan_tool = np.concatenate([plan.tool_pos_achieved[np.clip(np.searchsorted(plan.t, reference.t + 1e-9, side="right") - 1, 0, len(plan.t) - 1)],
+    plan_tool = np.concatenate([plan.tool_pos_achieved[_plan_index(plan, reference.t)],
                                 np.repeat(plan.tool_pos_achieved[-1:], settle, axis=0)])
 
     steps = len(targets)

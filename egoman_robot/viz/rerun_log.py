@@ -68,12 +68,17 @@ def _arm_bodies(robot: RobotModel) -> list[list[int]]:
     return chains
 
 
-def write_recording(path: str | Path, prediction: Prediction, plan: Plan, robot: RobotModel, calibration: Calibration) -> Path:
-    path = Path(path)
+def _open_recording(path: Path, application: str) -> rr.RecordingStream:
     path.parent.mkdir(parents=True, exist_ok=True)
-    rec = rr.RecordingStream("egoman-robot")
+    rec = rr.RecordingStream(application)
     rec.save(str(path))
     rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    return rec
+
+
+def write_recording(path: str | Path, prediction: Prediction, plan: Plan, robot: RobotModel, calibration: Calibration) -> Path:
+    path = Path(path)
+    rec = _open_recording(path, "egoman-robot")
     _log_image(rec, prediction)
     _log_camera_frame(rec, prediction)
 
@@ -113,10 +118,7 @@ def write_recording(path: str | Path, prediction: Prediction, plan: Plan, robot:
 def write_rollout_recording(path: str | Path, rollout: "Rollout", joint_names: list[str]) -> Path:  # noqa: F821
     """Camera images, the simulated vs planned tool paths, joints and gripper over simulated time."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    rec = rr.RecordingStream("egoman-robot-rollout")
-    rec.save(str(path))
-    rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    rec = _open_recording(path, "egoman-robot-rollout")
     arms = rollout.tool_pos.shape[1]
     for a in range(arms):
         rec.log(f"world/arm{a}/planned", rr.LineStrips3D([rollout.tool_pos_plan[:, a]], colors=(255, 200, 0), radii=0.002), static=True)
