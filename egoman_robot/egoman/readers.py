@@ -162,7 +162,7 @@ def _past_from_record(rec: _Record) -> PastMotion | None:
 
 
 def _embedding(rec: _Record) -> np.ndarray | None:
-    emb = rec.array("pred_act_emb", (EMBEDDING_DIM,))
+    emb = rec.array("pred_act_emb", (None,))  # 768 (CLIP) officially; our predictor's MiniLM space is 384
     return emb if emb.any() else None  # all zeros = "no embedding" (see write_predictions)
 
 

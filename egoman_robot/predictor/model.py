@@ -1,0 +1,102 @@
+"""The whole EgoMAN predictor: reasoning module -> trajectory tokens -> motion expert (§2.4),
+plus the FM-base baseline (the same motion expert without waypoint tokens) and the static
+baseline (the last observed pose held).
+
+`EgomanModel.trajectories(batch, variant)` runs one of them on a batch and returns raw
+tensors; egoman_robot/predictor/predict.py turns them into official prediction records.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any, Mapping
+
+import torch
+from torch import Tensor, nn
+
+from egoman_robot.errors import EgomanError
+from egoman_robot.predictor.backbones.small import SmallBackbone, SmallBackboneConfig
+from egoman_robot.predictor.layouts import FRAMES_PER_TAU, pre_to_fm
+from egoman_robot.predictor.motion_expert import MotionExpert, MotionExpertConfig, sample
+from egoman_robot.predictor.reasoning import ReasoningModule, TrajectoryTokens
+from egoman_robot.predictor.text import TEXT_DIM
+
+VARIANTS = ("full", "fm-base", "static")
+WAYPOINT_SLOTS = slice(6, 9)  # the START/CONTACT/END slots of the motion expert's 9-token context
+
+
+def default_motion_config(image_dim: int) -> MotionExpertConfig:
+    return MotionExpertConfig.small(cond_dim=128, image_dim=image_dim, act_emb_dim=TEXT_DIM)
+
+
+@dataclass(frozen=True)
+class PredictorConfig:
+    backbone: SmallBackboneConfig = field(default_factory=SmallBackboneConfig)
+    head_hidden: int = 128
+    act_dim: int = TEXT_DIM
+    motion: MotionExpertConfig | None = None  # None: default_motion_config(backbone's image_dim)
+
+    def to_dict(self) -> dict:
+        return {"backbone": self.backbone.to_dict(), "head_hidden": self.head_hidden, "act_dim": self.act_dim,
+                "motion": asdict(self.motion) if self.motion else None}
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> "PredictorConfig":
+        try:
+            return cls(backbone=SmallBackboneConfig.from_dict(d["backbone"]), head_hidden=int(d["head_hidden"]),
+                       act_dim=int(d["act_dim"]), motion=MotionExpertConfig(**d["motion"]) if d.get("motion") else None)
+        except (KeyError, TypeError, ValueError) as e:
+            raise EgomanError(f"bad predictor configuration: {e}") from None
+
+
+def waypoint_tokens(rows: Tensor) -> tuple[Tensor, Tensor]:
+    """Predicted rows (B, 3, 23) -> FM-layout waypoint tokens (B, 3, 18) and their future steps
+    (B, 3) = [0, round(45·clip τ_c), round(45·clip τ_e)] (§2.3; START's τ is never used)."""
+    pre = torch.cat([rows[..., 1:7], rows[..., 11:23]], dim=-1)
+    tau = rows[..., 0].detach().clamp(0.0, 1.0)
+    steps = torch.round(FRAMES_PER_TAU * tau).long()
+    steps[:, 0] = 0
+    return pre_to_fm(pre), steps
+
+
+def fm_base_valid(batch_size: int, context_len: int, device: torch.device) -> Tensor:
+    """The FM-base context mask: context token and past frames valid, no waypoint tokens."""
+    valid = torch.ones(batch_size, context_len, dtype=torch.bool, device=device)
+    valid[:, WAYPOINT_SLOTS] = False
+    return valid
+
+
+class EgomanModel(nn.Module):
+    def __init__(self, cfg: PredictorConfig = PredictorConfig()) -> None:
+        super().__init__()
+        backbone = SmallBackbone(cfg.backbone)
+        if cfg.motion is None:
+            cfg = replace(cfg, motion=default_motion_config(backbone.image_dim))
+        self.cfg = cfg
+        self.reasoning = ReasoningModule(backbone, act_dim=cfg.act_dim, head_hidden=cfg.head_hidden)
+        self.motion = MotionExpert(cfg.motion)
+        self.fm_base = MotionExpert(cfg.motion)
+
+    def motion_condition(self, tokens: TrajectoryTokens, image_feature: Tensor, past: Tensor) -> dict[str, Tensor]:
+        """The motion expert's inputs from predicted trajectory tokens (joint training, inference)."""
+        waypoints, steps = waypoint_tokens(tokens.waypoints)
+        return {"past": pre_to_fm(past), "waypoints": waypoints, "waypoint_steps": steps,
+                "image_feature": image_feature, "action_embedding": tokens.action_embedding}
+
+    @torch.no_grad()
+    def trajectories(self, batch: Mapping[str, Any], variant: str = "full", samples: int = 10, steps: int = 150,
+                     generator: torch.Generator | None = None) -> tuple[TrajectoryTokens, Tensor]:
+        """(trajectory tokens, (B, K, 50, 18) FM-layout futures) of one variant."""
+        if variant not in VARIANTS:
+            raise EgomanError(f"unknown predictor variant {variant!r}; known: {', '.join(VARIANTS)}")
+        tokens, out = self.reasoning(batch)
+        past = batch["past"]
+        if variant == "static":
+            last = pre_to_fm(past[:, -1])  # the last observed pose, held for every future step
+            futures = last[:, None, None].expand(-1, samples, self.cfg.motion.future_steps, -1).clone()
+            return tokens, futures
+        cond = self.motion_condition(tokens, out.image_feature, past)
+        if variant == "fm-base":
+            cond["context_valid"] = fm_base_valid(past.shape[0], self.cfg.motion.context_len, past.device)
+            return tokens, sample(self.fm_base, num_samples=samples, steps=steps, generator=generator, **cond)
+        return tokens, sample(self.motion, num_samples=samples, steps=steps, generator=generator, **cond)
