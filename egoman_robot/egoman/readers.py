@@ -214,6 +214,14 @@ def read_predictions(path: str | Path) -> list[Prediction]:
     return [_read_record(record, path, i) for i, record in enumerate(records)]
 
 
+def prediction_from_record(record: dict, source: str = "prediction") -> Prediction:
+    """One official prediction dict (as a model emits it, before any file) -> Prediction,
+    through the same checks and horizon rule as read_predictions; no sibling files are read."""
+    if isinstance(record, dict) and record.get("image"):
+        record = {**record, "image": ""}  # no folder to look in
+    return _read_record(record, Path(source), 0)
+
+
 def read_past_motion(path: str | Path) -> PastMotion:
     """Read a `+past_motion.npy`: (5, 2, 7) [x, y, z, qx, qy, qz, qw], [left, right]."""
     try:

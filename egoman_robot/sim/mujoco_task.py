@@ -66,6 +66,12 @@ class MujocoTask:
         """The target site, "<task>_grasp" (e.g. "open_cabinet_grasp")."""
         return self.info.name.replace("-", "_") + "_grasp"
 
+    def grasp_sites(self) -> dict[str, np.ndarray]:
+        """Task name -> (3,) base-frame position of every known grasp site in the scene: here
+        the one target site ({info.name: its position}); a scene with several objects lists
+        them all (see interface.SimTask)."""
+        return {self.info.name: self.site_pose(self.grasp_site)[0]}
+
     def reset(self, seed: int | None = None) -> None:
         world = build_scene(self.robot, self.calibration)
         self.build_objects(world, np.random.default_rng(seed))

@@ -13,11 +13,14 @@ from egoman_robot.sim.tasks.open_cabinet import OpenCabinet
 from egoman_robot.sim.tasks.open_drawer import OpenDrawer
 from egoman_robot.sim.tasks.open_fridge import OpenFridge
 from egoman_robot.sim.robosuite_tasks import ROBOSUITE_TASKS
+from egoman_robot.sim.tasks.kitchen import Kitchen
 from egoman_robot.sim.tasks.pick_bottle import PickBottle
 
+# The five single-object tasks, then the kitchen holding all five objects (Kitchen(target=...)).
 MUJOCO_TASKS: dict[str, type] = {
     task.info.name: task for task in (OpenCabinet, OpenDrawer, CloseLaptop, OpenFridge, PickBottle)
 }
+MUJOCO_TASKS["kitchen"] = Kitchen
 TASKS: dict[str, type] = {**MUJOCO_TASKS, **ROBOSUITE_TASKS}
 
 

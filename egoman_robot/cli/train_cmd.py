@@ -1,0 +1,97 @@
+"""`egoman-robot train`: EgoMAN's progressive training on annotation records."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import torch
+from tqdm import tqdm
+
+from egoman_robot.egoman.records import read_records
+from egoman_robot.errors import EgomanError
+from egoman_robot.predictor.backbones.small import SmallBackboneConfig
+from egoman_robot.predictor.dataset import encode_records
+from egoman_robot.predictor.model import PredictorConfig
+from egoman_robot.predictor.train import DEFAULT_LR, DEFAULT_STEPS, STAGES, TrainConfig, new_model, train
+
+HELP = "train the EgoMAN predictor (reasoning, motion, joint, FM-base stages) on annotation records"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--records", type=Path, required=True,
+                   help="folder with records_train.pkl (and records_val.pkl), e.g. from sim_eval/make_training_records.py")
+    p.add_argument("--out", type=Path, required=True, help="run folder: stage checkpoints, loss_log.jsonl, predictor.pt")
+    p.add_argument("--stages", default=",".join(STAGES), help=f"comma-separated, in order (default {','.join(STAGES)})")
+    p.add_argument("--steps", default="", help="per-stage steps, e.g. reason=1500,motion=3000 (defaults: "
+                   + ",".join(f"{k}={v}" for k, v in DEFAULT_STEPS.items()) + ")")
+    p.add_argument("--lr", default="", help="per-stage learning rates, e.g. reason=1e-3 (defaults: "
+                   + ",".join(f"{k}={v:g}" for k, v in DEFAULT_LR.items()) + ")")
+    p.add_argument("--batch-size", type=int, default=64)
+    p.add_argument("--image-size", type=int, default=96, help="square image size the CNN sees")
+    p.add_argument("--seed", type=int, default=42)
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1: fastest on 2 shared cores)")
+    p.add_argument("--resume", action="store_true", help="continue an unfinished stage in --out")
+
+
+def _per_stage(text: str, kind: type, defaults: dict) -> dict:
+    values = dict(defaults)
+    for item in filter(None, (s.strip() for s in text.split(","))):
+        name, _, value = item.partition("=")
+        if name not in STAGES or not value:
+            raise EgomanError(f"expected STAGE=VALUE with a stage in {', '.join(STAGES)}, got {item!r}")
+        try:
+            values[name] = kind(value)
+        except ValueError:
+            raise EgomanError(f"{item!r}: {value!r} is not a {kind.__name__}") from None
+    return values
+
+
+def _read(folder: Path, split: str, required: bool):
+    path = folder / f"records_{split}.pkl"
+    if not path.is_file():
+        if required:
+            raise EgomanError(f"{path} does not exist (make records with sim_eval/make_training_records.py)")
+        return None
+    return read_records(path, image_root=folder, split=split)
+
+
+def run(args: argparse.Namespace) -> int:
+    torch.set_num_threads(max(1, args.threads))
+    t0 = time.perf_counter()
+    cfg = TrainConfig(stages=tuple(s for s in args.stages.split(",") if s),
+                      steps=_per_stage(args.steps, int, DEFAULT_STEPS), lr=_per_stage(args.lr, float, DEFAULT_LR),
+                      batch_size=args.batch_size, seed=args.seed)
+    train_records, val_records = _read(args.records, "train", True), _read(args.records, "val", False)
+    print(f"records: {len(train_records)} train, {len(val_records or [])} val from {args.records}")
+    data = encode_records(train_records, args.image_size)
+    val = encode_records(val_records, args.image_size, uv_scale=data.uv_scale) if val_records else None
+    load_s = time.perf_counter() - t0
+    print(f"encoded in {load_s:.1f} s ({len(data.images)} images at {args.image_size} px, text embeddings)")
+    model = new_model(PredictorConfig(backbone=SmallBackboneConfig(image_size=args.image_size)), seed=args.seed)
+    bars: dict[str, tqdm] = {}
+
+    def progress(stage: str, step: int, total: int, info: dict) -> None:
+        if stage not in bars:
+            bars[stage] = tqdm(total=total, initial=step - 1, desc=f"train {stage}", unit="step", dynamic_ncols=True)
+        bar = bars[stage]
+        bar.update(step - bar.n)
+        bar.set_postfix(loss=f"{info['loss']:.4f}", refresh=False)
+        if step == total:
+            bar.close()
+
+    summary = train(model, data, args.out, cfg, val_data=val, resume=args.resume, progress=progress,
+                    log=lambda m: tqdm.write(m))
+    summary["encode_s"] = round(load_s, 1)
+    summary["total_s"] = round(time.perf_counter() - t0, 1)
+    (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    print("stages: " + "; ".join(
+        f"{name} " + ("done earlier" if s.get("skipped") else f"{s['steps']} steps {s['seconds']:.0f} s, loss "
+                      f"{s['first_loss']:.3f} -> {s['last_loss']:.3f}, val {s['val_loss'] if s['val_loss'] is None else round(s['val_loss'], 3)}")
+        for name, s in summary["stages"].items()))
+    print(f"time: encode {load_s:.1f} s, total {summary['total_s']:.0f} s")
+    print(f"wrote {summary['predictor']} ({Path(summary['predictor']).stat().st_size / 1e6:.1f} MB), "
+          f"{args.out / 'loss_log.jsonl'}, {args.out / 'summary.json'}")
+    return 0

@@ -1,0 +1,183 @@
+"""kitchen: the five task objects in one scene, around the Panda like a small kitchen: the
+fridge on the left, the cabinet ahead, the chest of drawers ahead right, the open laptop on the
+right beside the robot and the bottle on the left beside it. One of them is the current
+target (`set_target`); interaction(), success() and progress() are the target's.
+
+Every object is built by its own task class's build code (a "delegate": an instance of
+OpenCabinet, OpenDrawer, OpenFridge, CloseLaptop, PickBottle made without its __init__), so
+its geometry, joints, sites, names, success rule and interaction are exactly the single task's;
+only its root body is moved to its kitchen slot. After compiling, each delegate reads and writes
+the kitchen's model and data. The sizes are drawn per seed from each task's own ranges.
+
+Slots (fixed furniture, per-seed jitter): each object's frame (its front face's middle on the
+table for cabinet, chest and fridge; the laptop base's middle; the bottle's bottom) stands at
+azimuth / distance from the base, its front turned to the base (yaw = azimuth):
+    open-fridge   +46 deg, 0.76 m     open-cabinet   +6 deg, 0.76 m     open-drawer  -32 deg, 0.76 m
+    close-laptop  -75 deg, 0.42 m     pick-bottle   +70 deg, 0.40 m
+plus uniform jitter per seed: x, y +-2 cm, yaw +-3 deg (JITTER). The furniture's fronts stand
+6..12 cm apart at the front and diverge backwards; the doors open (cabinet, fridge) and the
+drawer pulls out into free table: the bottle stands where the cabinet door would only reach it
+past ~70 deg and the fridge door past ~75 deg (targets 45 and 40 deg), the laptop clear of the
+drawer's 0.25 m travel. The grasp sites (handles, the lid's back, the bottle's neck) lie
+0.40..0.72 m from the base horizontally (all within 0.8 m in 3D), pairwise > 0.25 m apart,
+inside the ego image with a margin and unhidden by the other objects (tests/sim/test_kitchen.py).
+
+The task's info reflects the target: name "kitchen", intents the union of the five tasks'
+(the target's first, so `info.intents[0]` is the target's first intent, as for a single
+task), success rule and plan flags (open_gripper_at, return_home) the target's.
+`target_for_intent(text)` names the task whose intents list it. Success: the target's rule.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import mujoco
+import numpy as np
+
+from egoman_robot.errors import EgomanError
+from egoman_robot.retarget.calibration import DEFAULT_CALIBRATION, Calibration
+from egoman_robot.sim.interface import Interaction, TaskInfo
+from egoman_robot.sim.mujoco_task import MujocoTask
+from egoman_robot.sim.render import RenderOptions
+from egoman_robot.sim.tasks.close_laptop import CloseLaptop
+from egoman_robot.sim.tasks.open_cabinet import OpenCabinet
+from egoman_robot.sim.tasks.open_drawer import OpenDrawer
+from egoman_robot.sim.tasks.open_fridge import OpenFridge
+from egoman_robot.sim.tasks.parts import panda_task_info, table_pose
+from egoman_robot.sim.tasks.pick_bottle import PickBottle
+
+# target -> (task class, slot azimuth (deg), slot distance (m) of the object's frame from the base)
+OBJECTS: dict[str, tuple[type[MujocoTask], float, float]] = {
+    "open-cabinet": (OpenCabinet, 6.0, 0.76),
+    "open-drawer": (OpenDrawer, -32.0, 0.76),
+    "open-fridge": (OpenFridge, 46.0, 0.76),
+    "close-laptop": (CloseLaptop, -75.0, 0.42),
+    "pick-bottle": (PickBottle, 70.0, 0.40),
+}
+TARGETS = tuple(OBJECTS)
+JITTER = {"x": (-0.02, 0.02), "y": (-0.02, 0.02), "yaw": (np.radians(-3.0), np.radians(3.0))}
+# The single tasks' own placement draws; in the kitchen the slot decides the pose instead.
+_PLACEMENT_KEYS = ("front_x", "centre_x", "centre_y", "handle_y", "x", "y", "yaw")
+DEFAULT_TARGET = "open-cabinet"
+
+
+def _normalized(text: str) -> str:
+    return " ".join(text.lower().split())
+
+
+def _union_intents(first: str) -> tuple[str, ...]:
+    """Every task's intents, the `first` task's in front, without repeats."""
+    order = (first,) + tuple(t for t in TARGETS if t != first)
+    seen: dict[str, None] = {}
+    for target in order:
+        for intent in OBJECTS[target][0].info.intents:
+            seen.setdefault(intent, None)
+    return tuple(seen)
+
+
+def task_info_for(target: str) -> TaskInfo:
+    """The kitchen's TaskInfo while `target` is the target (see the module docstring)."""
+    if target not in OBJECTS:
+        raise EgomanError(f"unknown kitchen target {target!r}; targets: {', '.join(TARGETS)}")
+    own = OBJECTS[target][0].info
+    return panda_task_info(name="kitchen", intents=_union_intents(target),
+                           success_rule=f"{target}: {own.success_rule}",
+                           open_gripper_at=own.open_gripper_at, return_home=own.return_home)
+
+
+def slot_pose(target: str, jitter: dict[str, float] | None = None) -> tuple[float, float, float]:
+    """(x, y, yaw) of the target's object frame on the table: its slot plus a jitter draw."""
+    _, azimuth, distance = OBJECTS[target]
+    a = np.radians(azimuth)
+    j = jitter or {"x": 0.0, "y": 0.0, "yaw": 0.0}
+    return distance * np.cos(a) + j["x"], distance * np.sin(a) + j["y"], a + j["yaw"]
+
+
+class Kitchen(MujocoTask):
+    info: ClassVar[TaskInfo] = task_info_for(DEFAULT_TARGET)  # instances: the current target's (set_target)
+    targets: ClassVar[tuple[str, ...]] = TARGETS
+
+    def __init__(self, seed: int | None = 0, target: str = DEFAULT_TARGET,
+                 calibration: Calibration | str = DEFAULT_CALIBRATION,
+                 render_options: RenderOptions = RenderOptions()) -> None:
+        self.set_target(target)
+        super().__init__(seed=seed, calibration=calibration, render_options=render_options)
+
+    # -- the target ---------------------------------------------------------------------
+    @property
+    def target(self) -> str:
+        return self._target
+
+    def set_target(self, target: str) -> None:
+        """Make `target` (a task name of TARGETS) the object that interaction/success/progress
+        describe; the scene stays as it is."""
+        self.info = task_info_for(target)  # validates the name
+        self._target = target
+
+    @staticmethod
+    def task_info_for(target: str) -> TaskInfo:
+        return task_info_for(target)
+
+    @staticmethod
+    def target_for_intent(intent: str) -> str:
+        """The target whose task lists `intent` (case and spacing ignored)."""
+        wanted = _normalized(intent)
+        for target in TARGETS:
+            if wanted in (_normalized(i) for i in OBJECTS[target][0].info.intents):
+                return target
+        known = "; ".join(i for t in TARGETS for i in OBJECTS[t][0].info.intents)
+        raise EgomanError(f"no kitchen object for intent {intent!r}; known intents: {known}")
+
+    def delegate(self, target: str | None = None) -> MujocoTask:
+        """The task object that builds and reads `target`'s object (default: the current target)."""
+        target = self._target if target is None else target
+        if target not in self._delegates:
+            raise EgomanError(f"unknown kitchen target {target!r}; targets: {', '.join(TARGETS)}")
+        return self._delegates[target]
+
+    @property
+    def object_body(self) -> str:  # the target's root body
+        return OBJECTS[self._target][0].object_body
+
+    @property
+    def grasp_site(self) -> str:
+        return OBJECTS[self._target][0].info.name.replace("-", "_") + "_grasp"
+
+    def object_bodies(self) -> dict[str, str]:
+        """target -> its object's root body."""
+        return {t: OBJECTS[t][0].object_body for t in TARGETS}
+
+    # -- building -----------------------------------------------------------------------
+    def build_objects(self, world: mujoco.MjSpec, rng: np.random.Generator) -> None:
+        self._delegates: dict[str, MujocoTask] = {}
+        self.layout: dict[str, float] = {}
+        for target, (cls, _, _) in OBJECTS.items():
+            delegate = object.__new__(cls)  # no __init__: it builds into our spec and reads our model
+            delegate.robot, delegate.calibration = self.robot, self.calibration
+            delegate.build_objects(world, rng)
+            jitter = {key: float(rng.uniform(low, high)) for key, (low, high) in JITTER.items()}
+            x, y, yaw = slot_pose(target, jitter)
+            table_pose(world.body(cls.object_body), x, y, yaw)
+            self._delegates[target] = delegate
+            name = cls.object_body
+            self.layout.update({f"{name}_x": x, f"{name}_y": y, f"{name}_yaw": yaw})
+            self.layout.update({f"{name}_{k}": v for k, v in delegate.layout.items() if k not in _PLACEMENT_KEYS})
+
+    def set_initial_state(self) -> None:
+        for delegate in self._delegates.values():
+            delegate.model, delegate.data = self.model, self.data
+            delegate.set_initial_state()
+
+    # -- the target's readouts ----------------------------------------------------------
+    def interaction(self) -> Interaction:
+        return self.delegate().interaction()
+
+    def success(self) -> bool:
+        return self.delegate().success()
+
+    def progress(self) -> float:
+        return self.delegate().progress()
+
+    def grasp_sites(self) -> dict[str, np.ndarray]:
+        return {t: d.site_pose(d.grasp_site)[0] for t, d in self._delegates.items()}
