@@ -15,6 +15,7 @@ from egoman_robot.pipeline import PlannedSample, PlanningConfig, plan_prediction
 from egoman_robot.retarget.calibration import Calibration, perturbed
 from egoman_robot.retarget.gripper import GripperSchedule
 from egoman_robot.retarget.retarget import Anchor, RetargetConfig
+from egoman_robot.retarget.snap import SnapChoice, predicted_contact_point, snap_to_site
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.robots.spec import ArmSpec, RobotSpec, axis_vector
 from egoman_robot.scripted.human_demo import demonstrate, demonstrate_bimanual
@@ -25,7 +26,8 @@ from egoman_robot.timing.limits import JointLimits
 
 @dataclass(frozen=True)
 class EpisodeConfig:
-    mode: str = "anchored"  # "rigid" | "anchored" (CONTACT on the task's grasp site)
+    mode: str = "anchored"  # "rigid" | "anchored" (CONTACT on the task's grasp site) | "snap" (on the known
+    # grasp site nearest the predicted CONTACT: the prediction picks the object, the scene its handle)
     samples: int = 10  # K of the scripted demonstration
     selection: str = "best"
     planning: PlanningConfig = field(default_factory=PlanningConfig)  # its retarget part is filled per task
@@ -67,18 +69,51 @@ def task_interactions(task: SimTask) -> dict[str, Interaction]:
     return {interaction.hand: interaction}
 
 
-def task_planning_config(task: SimTask, robot: RobotSpec, config: EpisodeConfig) -> PlanningConfig:
-    """The planning options a task implies: the acting hand(s), the anchors, the gripper schedule."""
+def task_grasp_sites(task: SimTask) -> dict[str, np.ndarray]:
+    """The scene's known grasp sites by name: the optional grasp_sites(), else the interaction's."""
+    sites = getattr(task, "grasp_sites", None)
+    if sites is not None:
+        return dict(sites())
+    return {task.info.name: task.interaction().grasp_pos}
+
+
+def _interaction_at(task: SimTask, site: str) -> Interaction:
+    """The interaction of the object a site belongs to (a multi-object scene names it)."""
+    of = getattr(task, "interaction_of", None)
+    return of(site) if of is not None else task.interaction()
+
+
+def snap_interactions(task: SimTask, robot: RobotSpec, prediction: Prediction, calibration: Calibration
+                      ) -> tuple[dict[str, Interaction], dict[str, SnapChoice]]:
+    """Per acting hand: the site nearest its predicted CONTACT tool point, and that object's interaction."""
+    sites = task_grasp_sites(task)
+    chosen, choices = {}, {}
+    for hand in task_interactions(task):
+        point = predicted_contact_point(prediction, hand, calibration, arm_for_hand(robot, hand).hand_to_tool)
+        choices[hand] = snap_to_site(point, sites)
+        chosen[hand] = _interaction_at(task, choices[hand].site)
+    return chosen, choices
+
+
+def task_planning_config(task: SimTask, robot: RobotSpec, config: EpisodeConfig,
+                         snapped: dict[str, Interaction] | None = None) -> PlanningConfig:
+    """The planning options a task implies: the acting hand(s), the anchors, the gripper schedule.
+    `snapped` (snap mode): per hand, the interaction whose grasp site the prediction chose."""
     interactions = task_interactions(task)
     anchors = {}
     if config.mode == "anchored":
         anchors = {hand: Anchor(ix.grasp_pos, grasp_rotation(ix, robot)) for hand, ix in interactions.items()}
+    elif config.mode == "snap":
+        if snapped is None:
+            raise ValueError("snap mode needs the snapped interactions (see snap_interactions)")
+        anchors = {hand: Anchor(ix.grasp_pos, grasp_rotation(ix, robot)) for hand, ix in snapped.items()}
     # Acting arms close at CONTACT (the retargeter keeps non-acting grippers open): with two
     # hands both act, so both grippers take their handle.
     hand = "both" if len(interactions) > 1 else next(iter(interactions.values())).hand
     grip = any(ix.grip for ix in interactions.values())
     gripper = GripperSchedule(close_at="contact" if grip else "never", open_at=task.info.open_gripper_at)
-    retarget = RetargetConfig(mode=config.mode, anchors=anchors, hand=hand, gripper=gripper)
+    mode = "anchored" if config.mode == "snap" else config.mode
+    retarget = RetargetConfig(mode=mode, anchors=anchors, hand=hand, gripper=gripper)
     return PlanningConfig(retarget=retarget, ik=config.planning.ik, timing=config.planning.timing,
                           torque_limits=config.planning.torque_limits, return_home=task.info.return_home)
 
@@ -103,7 +138,16 @@ def plan_for_task(task: SimTask, seed: int, config: EpisodeConfig = EpisodeConfi
     if config.calibration_error_m or config.calibration_error_deg:
         calibration = perturbed(calibration, config.calibration_error_m, config.calibration_error_deg,
                                 np.random.default_rng(seed))
-    ranked = plan_prediction(prediction, robot, calibration, task_planning_config(task, robot, config), config.selection)
+    snapped = choices = None
+    if config.mode == "snap":
+        snapped, choices = snap_interactions(task, robot, prediction, calibration)
+    ranked = plan_prediction(prediction, robot, calibration, task_planning_config(task, robot, config, snapped),
+                             config.selection)
+    if choices:
+        for planned in ranked:
+            planned.plan.header["snap"] = {hand: {"site": c.site, "distance_m": round(c.distance_m, 4),
+                                                  "distances_m": {k: round(v, 4) for k, v in c.distances.items()}}
+                                           for hand, c in choices.items()}
     return prediction, ranked
 
 

@@ -5,9 +5,15 @@ The acting wrist starts its reach 0.4 s before t0 (so the past motion shows it),
 bell-shaped (minimum-jerk-like) speed profile to a pre-grasp point behind the grasp, runs
 the last centimetres straight along approach_dir and arrives at CONTACT in the pose that the
 HandToTool mapping turns into the grasp pose. It then follows the object's articulation
-(arc about a hinge, line, lift, push) with a minimum-jerk profile until END, the last step.
-The other wrist rests near the body. Everything is built in the robot base frame for the
-tool centre point (TCP) and then expressed in the camera frame through the calibration.
+(arc about a hinge, line, lift, push) with a minimum-jerk profile until its END. The other
+wrist rests near the body. Everything is built in the robot base frame for the tool centre
+point (TCP) and then expressed in the camera frame through the calibration.
+
+Window: the K samples' timings differ (DemoConfig.timing_jitter), so the trajectory runs to
+the slowest sample's END (at most LAST_TRUSTED_STEP); a sample that ends earlier holds its
+final pose, both hands, still from its own END to the window's end. The shared waypoints are
+the nominal demonstration's (its END may lie before the window's last step); meta holds each
+sample's own CONTACT and END. `cut_at_end` gives the official layout (END is the last step).
 """
 
 from __future__ import annotations
@@ -232,10 +238,11 @@ def _acting(scene: _Scene, var: _Variation, times: np.ndarray, config: DemoConfi
     return tcp, rot, t_contact, t_end
 
 
-def _idle(scene: _Scene, var: _Variation, times: np.ndarray, config: DemoConfig) -> tuple[np.ndarray, np.ndarray]:
-    """The other wrist: a rest pose with a slow drift."""
+def _idle(scene: _Scene, var: _Variation, times: np.ndarray, config: DemoConfig,
+          t_stop: float) -> tuple[np.ndarray, np.ndarray]:
+    """The other wrist: a rest pose with a slow drift, finished at t_stop (the sample's END)."""
     rest = _side(config.rest_pos, scene.other) + var.rest_offset
-    pos = rest + np.outer(bell(times - times[0], times[-1] - times[0]), var.rest_drift)
+    pos = rest + np.outer(bell(times - times[0], max(t_stop - times[0], 1e-9)), var.rest_drift)
     rot = var.rest_turn @ relaxed_rotation(scene.other, config.palm_tilt_deg)
     return pos, np.repeat(rot[None], len(times), axis=0)
 
@@ -252,11 +259,24 @@ def _smooth_noise(rng: np.random.Generator, n: int, std: float, smooth_steps: fl
     return std * gaussian_filter1d(white, smooth_steps, axis=0)[pad:pad + n] / gain
 
 
+def _end_step(t_end: float) -> int:
+    """A sample's END step: its end time on the 10 Hz grid (meta's sample_end_step)."""
+    return int(np.floor(t_end * FPS + 0.5))
+
+
+def _hold_after_end(pos: np.ndarray, rot: np.ndarray, t_end: float) -> None:
+    """Freeze both wrists (in place) from the sample's END step to the window's end."""
+    stop = PAST_FRAMES + _end_step(t_end)
+    if stop < len(pos) - 1:
+        pos[stop + 1:], rot[stop + 1:] = pos[stop], rot[stop]
+
+
 def _sample(scene: _Scene, var: _Variation, times: np.ndarray, config: DemoConfig,
             rng: np.random.Generator | None) -> tuple[np.ndarray, np.ndarray, float, float]:
-    """Both wrists (N, 2, 3) and (N, 2, 3, 3) in the base frame; noise-free if rng is None."""
+    """Both wrists (N, 2, 3) and (N, 2, 3, 3) in the base frame, still after the sample's END;
+    noise-free if rng is None."""
     tcp, rot_act, t_contact, t_end = _acting(scene, var, times, config)
-    pos_idle, rot_idle = _idle(scene, var, times, config)
+    pos_idle, rot_idle = _idle(scene, var, times, config, _end_step(t_end) / FPS)
     if rng is not None:
         n, smooth, rot_std = len(times), config.noise_smooth_steps, np.radians(config.noise_rot_deg)
         tcp = tcp + _smooth_noise(rng, n, config.noise_pos_m, smooth)
@@ -267,6 +287,7 @@ def _sample(scene: _Scene, var: _Variation, times: np.ndarray, config: DemoConfi
     pos, rot = np.empty((len(times), 2, 3)), np.empty((len(times), 2, 3, 3))
     pos[:, h], rot[:, h] = tcp - rot_act @ scene.tcp_offset, rot_act  # wrist = TCP - R_wrist @ offset
     pos[:, 1 - h], rot[:, 1 - h] = pos_idle, rot_idle
+    _hold_after_end(pos, rot, t_end)
     return pos, rot, t_contact, t_end
 
 
@@ -284,13 +305,16 @@ def _intent_text(intent: str, hand: str) -> str:
     return intent
 
 
-def _to_prediction(sample: Callable[[object, np.random.Generator | None], tuple[np.ndarray, np.ndarray, float, float]],
-                   draw: Callable[[np.random.Generator], object], nominal: object, approach_steps: int, end_step: int,
-                   calibration: Calibration, intent: str, acting_hands: tuple[str, ...], samples: int, seed: int,
-                   meta: dict) -> Prediction:
-    """K samples of `sample(variation, rng)` (base-frame wrists (N, 2, 3), (N, 2, 3, 3) at
-    `_times(end_step)`, contact and end times) as a Prediction in the raw camera frame."""
-    times = _times(end_step)
+SampleFn = Callable[[object, np.ndarray, "np.random.Generator | None"], tuple[np.ndarray, np.ndarray, float, float]]
+
+
+def _to_prediction(sample: SampleFn, draw: Callable[[np.random.Generator], object], nominal: object,
+                   approach_steps: int, end_step: int, calibration: Calibration, intent: str,
+                   acting_hands: tuple[str, ...], samples: int, seed: int, meta: dict) -> Prediction:
+    """K samples of `sample(variation, times, rng)` (base-frame wrists (N, 2, 3), (N, 2, 3, 3)
+    at `times`, contact and end times) as a Prediction in the raw camera frame. The window
+    runs to the slowest sample's END (capped at LAST_TRUSTED_STEP); the waypoints are the
+    nominal sample's, at steps approach_steps and end_step."""
     T_cam_base = np.linalg.inv(calibration.T_base_cam_raw)
     R_cb, p_cb = T_cam_base[:3, :3], T_cam_base[:3, 3]
 
@@ -299,17 +323,22 @@ def _to_prediction(sample: Callable[[object, np.random.Generator | None], tuple[
 
     config: DemoConfig = meta["config"]
     rng = np.random.default_rng(seed)
+    # Every sample's variation first (drawn for sample 0 too: later samples do not depend on
+    # nominal_first), so that the window can run to the slowest one's END; then their noise.
+    variations = [draw(rng) for _ in range(samples)]
+    if config.nominal_first:
+        variations[0] = nominal
+    nominal_times = _times(end_step)
+    timing = np.array([sample(var, nominal_times[:1], None)[2:] for var in variations])  # (K, 2): contact, end s
+    contact_s, end_s = timing[:, 0], timing[:, 1]
+    window = min(max(end_step, max(_end_step(t) for t in end_s)), LAST_TRUSTED_STEP)
+    times = _times(window)
     pos = np.empty((samples, len(times), 2, 3))
     rot = np.empty((samples, len(times), 2, 3, 3))
-    contact_s, end_s = np.empty(samples), np.empty(samples)
-    for k in range(samples):
-        var = draw(rng)  # drawn for sample 0 too: later samples do not depend on nominal_first
-        if k == 0 and config.nominal_first:
-            var = nominal
-        p, r, contact_s[k], end_s[k] = sample(var, rng)
-        pos[k], rot[k] = to_cam(p, r)
+    for k, var in enumerate(variations):
+        pos[k], rot[k] = to_cam(*sample(var, times, rng)[:2])
 
-    nominal_pos, nominal_rot = to_cam(*sample(nominal, None)[:2])
+    nominal_pos, nominal_rot = to_cam(*sample(nominal, times, None)[:2])
     steps = {"start": 0, "contact": approach_steps, "end": end_step}
     waypoints = {stage: Waypoint(stage, step / FPS, step, nominal_pos[PAST_FRAMES + step], nominal_rot[PAST_FRAMES + step])
                  for stage, step in steps.items()}
@@ -326,13 +355,22 @@ def _to_prediction(sample: Callable[[object, np.random.Generator | None], tuple[
         meta={"scripted": True, "calibration": calibration.name, "seed": seed, **meta,
               "sample_contact_s": contact_s, "sample_end_s": end_s,
               "sample_contact_step": np.floor(contact_s * FPS + 0.5).astype(int),
-              "sample_end_step": np.floor(end_s * FPS + 0.5).astype(int),
+              "sample_end_step": np.array([_end_step(t) for t in end_s], dtype=int),
               "sample_past_motion": sample_past},
     )
 
 
-def _times(end_step: int) -> np.ndarray:
-    return np.arange(-PAST_FRAMES, end_step + 1) / FPS  # past frames, then steps 0 .. END
+def _times(last_step: int) -> np.ndarray:
+    return np.arange(-PAST_FRAMES, last_step + 1) / FPS  # past frames, then steps 0 .. the window's last
+
+
+def cut_at_end(pred: Prediction) -> Prediction:
+    """The prediction in EgoMAN's own layout, its trajectory cut at the END waypoint (the last
+    step there; egoman.readers.write_predictions requires it). Samples slower than the nominal
+    are then cut mid-manipulation; meta keeps their own steps."""
+    n = pred.end_step + 1
+    traj = pred.trajectory
+    return replace(pred, trajectory=WristTrajectory(traj.times_s[:n], traj.pos_cam[:, :n], traj.rot_cam[:, :n]))
 
 
 def demonstrate(interaction: Interaction, calibration: Calibration, intent: str, samples: int = 10, seed: int = 0,
@@ -340,19 +378,19 @@ def demonstrate(interaction: Interaction, calibration: Calibration, intent: str,
     """K human-like demonstrations of `interaction`, as an EgoMAN prediction in the raw camera frame.
 
     Deterministic given the seed. The waypoints are the nominal, noise-free trajectory's poses
-    at START (step 0), CONTACT (end of the approach) and END (end of the manipulation, the last
-    step), shared by all samples. meta holds each sample's own contact/end times and steps
-    (a sample's end may fall after the horizon: it is then cut there, like real predictions)
-    and each sample's own past motion.
+    at START (step 0), CONTACT (end of the approach) and END (end of the manipulation), shared
+    by all samples. The trajectory runs to the slowest sample's END (at most LAST_TRUSTED_STEP,
+    so it may be longer than the nominal END); a sample that ends earlier holds still after
+    its own END. meta holds each sample's own contact/end times and steps (an END beyond
+    LAST_TRUSTED_STEP is cut there, like real predictions) and each sample's own past motion.
     """
     if samples < 1:
         raise EgomanError(f"samples must be >= 1, got {samples}")
     scene = _scene(interaction, hand_to_tool, config)
     intent = _intent_text(intent, interaction.hand)
     end_step = scene.approach_steps + scene.manipulation_steps
-    times = _times(end_step)
     return _to_prediction(
-        lambda var, rng: _sample(scene, var, times, config, rng), lambda rng: _draw_variation(rng, config),
+        lambda var, times, rng: _sample(scene, var, times, config, rng), lambda rng: _draw_variation(rng, config),
         _Variation(), scene.approach_steps, end_step, calibration, intent, (interaction.hand,), samples, seed,
         {"interaction": interaction, "hand_to_tool": hand_to_tool, "config": config})
 
@@ -381,7 +419,8 @@ def _draw_bimanual_variation(rng: np.random.Generator, config: DemoConfig) -> di
 
 def _bimanual_sample(scenes: dict[str, _Scene], var: dict[str, _Variation], times: np.ndarray, config: DemoConfig,
                      rng: np.random.Generator | None) -> tuple[np.ndarray, np.ndarray, float, float]:
-    """Both wrists acting, (N, 2, 3) and (N, 2, 3, 3) in the base frame; noise-free if rng is None."""
+    """Both wrists acting, (N, 2, 3) and (N, 2, 3, 3) in the base frame, still after the
+    sample's END; noise-free if rng is None."""
     pos, rot = np.empty((len(times), 2, 3)), np.empty((len(times), 2, 3, 3))
     for h, hand in enumerate(HANDS):
         scene = scenes[hand]
@@ -391,6 +430,7 @@ def _bimanual_sample(scenes: dict[str, _Scene], var: dict[str, _Variation], time
             tcp = tcp + _smooth_noise(rng, len(times), config.noise_pos_m, smooth)
             rot_h = rotvecs_to_matrices(_smooth_noise(rng, len(times), np.radians(config.noise_rot_deg), smooth)) @ rot_h
         pos[:, h], rot[:, h] = tcp - rot_h @ scene.tcp_offset, rot_h  # wrist = TCP - R_wrist @ offset
+    _hold_after_end(pos, rot, t_end)
     return pos, rot, t_contact, t_end  # the same times for both hands (shared timing)
 
 
@@ -415,9 +455,8 @@ def demonstrate_bimanual(interactions: dict[str, Interaction], calibration: Cali
     scenes = _bimanual_scenes(interactions, hand_to_tool, config)
     approach_steps = scenes[HANDS[0]].approach_steps
     end_step = approach_steps + scenes[HANDS[0]].manipulation_steps
-    times = _times(end_step)
     return _to_prediction(
-        lambda var, rng: _bimanual_sample(scenes, var, times, config, rng),
+        lambda var, times, rng: _bimanual_sample(scenes, var, times, config, rng),
         lambda rng: _draw_bimanual_variation(rng, config), {hand: _Variation() for hand in HANDS},
         approach_steps, end_step, calibration, _bimanual_intent_text(intent), HANDS, samples, seed,
         {"interactions": dict(interactions), "hand_to_tool": hand_to_tool, "config": config})

@@ -30,7 +30,7 @@ expanded to `image_grid_thw.prod() // merge_size**2` pads, exactly what Qwen2_5_
 Qwen3VLProcessor.__call__ do in transformers 4.57. When a full processor object is given (it needs
 torchvision for its video processor, which this environment lacks), its own __call__ is used.
 
-Workarounds for transformers 4.57.6 behaviour (see the report in the module's tests):
+Workarounds for transformers 4.57.6 behaviour:
 * Qwen3VLModel.forward refuses input_ids together with inputs_embeds, and without input_ids both
   models' forward computes text-only RoPE positions. So the multimodal RoPE positions are computed
   here with `get_rope_index(input_ids, image_grid_thw, attention_mask)` and passed as
@@ -45,8 +45,9 @@ from __future__ import annotations
 
 import importlib.util
 import json
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import torch
@@ -54,7 +55,12 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from egoman_robot.errors import EgomanError
-from egoman_robot.predictor.reasoning import SPECIAL_TOKENS, TOKENS, BackboneOutput, PastMotionEncoder
+from egoman_robot.predictor.reasoning import (
+    SPECIAL_TOKENS,
+    TOKENS,
+    BackboneOutput,
+    PastMotionEncoder,
+)
 
 SYSTEM_PROMPT = "You are a helpful assistant."
 IMAGE_PAD, VISION_START, VISION_END = "<|image_pad|>", "<|vision_start|>", "<|vision_end|>"
@@ -311,6 +317,7 @@ class QwenVLBackbone(nn.Module):
     def _image_feature(self, batch: Mapping[str, Any], grid: Tensor, ref: Tensor) -> Tensor:
         given = batch.get("image_feature") if hasattr(batch, "get") else None
         if given is not None:
+            self._captured.clear()
             f = torch.as_tensor(given, device=ref.device).float()
             if f.ndim != 2 or f.shape != (ref.shape[0], self.image_dim):
                 raise EgomanError(f"batch['image_feature'] must be (B, {self.image_dim}), got {tuple(f.shape)}")
@@ -469,7 +476,7 @@ def tiny_tokenizer(extra_text: Sequence[str] = ()):
 def tiny_qwen_vl(kind: str = "qwen2_5_vl", hidden_size: int = 64, layers: int = 2, heads: int = 4,
                  kv_heads: int = 2, intermediate_size: int = 128, vision_hidden: int = 32, vision_depth: int = 1,
                  seed: int = 0, freeze_vision: bool = True, **backbone_kwargs: Any) -> QwenVLBackbone:
-    """A randomly initialised tiny Qwen2.5-VL or Qwen3-VL (float32, eager-free sdpa) as a backbone.
+    """A randomly initialised tiny Qwen2.5-VL or Qwen3-VL (float32, transformers' default attention) as a backbone.
 
     Qwen2.5-VL: 14-px patches, window attention (window 112, the one block full-attention);
     Qwen3-VL: 16-px patches, learned position embeddings (8×8 grid), deepstack after block 0.
@@ -484,20 +491,20 @@ def tiny_qwen_vl(kind: str = "qwen2_5_vl", hidden_size: int = 64, layers: int = 
         raise EgomanError(f"tiny_qwen_vl needs hidden_size // heads == 16, got {head_dim}")
     tok = tiny_tokenizer()
     ids = {t: tok.convert_tokens_to_ids(t) for t in QWEN_SPECIAL}
-    token_ids = dict(image_token_id=ids[IMAGE_PAD], video_token_id=ids["<|video_pad|>"],
-                     vision_start_token_id=ids[VISION_START], vision_end_token_id=ids[VISION_END])
-    text = dict(vocab_size=len(tok), hidden_size=hidden_size, intermediate_size=intermediate_size,
-                num_hidden_layers=layers, num_attention_heads=heads, num_key_value_heads=kv_heads,
-                max_position_embeddings=4096, rope_theta=10000.0, tie_word_embeddings=False,
-                bos_token_id=None, eos_token_id=ids[IM_END], pad_token_id=ids[ENDOFTEXT])
+    token_ids = {"image_token_id": ids[IMAGE_PAD], "video_token_id": ids["<|video_pad|>"],
+                 "vision_start_token_id": ids[VISION_START], "vision_end_token_id": ids[VISION_END]}
+    text = {"vocab_size": len(tok), "hidden_size": hidden_size, "intermediate_size": intermediate_size,
+            "num_hidden_layers": layers, "num_attention_heads": heads, "num_key_value_heads": kv_heads,
+            "max_position_embeddings": 4096, "rope_theta": 10000.0, "tie_word_embeddings": False,
+            "bos_token_id": None, "eos_token_id": ids[IM_END], "pad_token_id": ids[ENDOFTEXT]}
     torch.manual_seed(seed)
     if kind == "qwen2_5_vl":
         from transformers import Qwen2_5_VLConfig, Qwen2_5_VLForConditionalGeneration
         text["rope_scaling"] = {"type": "mrope", "mrope_section": [2, 3, 3]}
-        vision = dict(depth=vision_depth, hidden_size=vision_hidden, intermediate_size=2 * vision_hidden,
-                      num_heads=2, out_hidden_size=hidden_size, patch_size=14, spatial_merge_size=2,
-                      temporal_patch_size=2, window_size=112, fullatt_block_indexes=[vision_depth - 1],
-                      tokens_per_second=2)
+        vision = {"depth": vision_depth, "hidden_size": vision_hidden, "intermediate_size": 2 * vision_hidden,
+                  "num_heads": 2, "out_hidden_size": hidden_size, "patch_size": 14, "spatial_merge_size": 2,
+                  "temporal_patch_size": 2, "window_size": 112, "fullatt_block_indexes": [vision_depth - 1],
+                  "tokens_per_second": 2}
         config = Qwen2_5_VLConfig(text_config=text, vision_config=vision, tie_word_embeddings=False, **token_ids)
         model = Qwen2_5_VLForConditionalGeneration(config)
         image_processor = Qwen2VLImageProcessor(patch_size=14, merge_size=2, temporal_patch_size=2,
@@ -506,9 +513,9 @@ def tiny_qwen_vl(kind: str = "qwen2_5_vl", hidden_size: int = 64, layers: int = 
         from transformers import Qwen3VLConfig, Qwen3VLForConditionalGeneration
         text["head_dim"] = head_dim
         text["rope_scaling"] = {"rope_type": "default", "mrope_section": [4, 2, 2], "mrope_interleaved": True}
-        vision = dict(depth=vision_depth, hidden_size=vision_hidden, intermediate_size=2 * vision_hidden,
-                      num_heads=2, out_hidden_size=hidden_size, patch_size=16, spatial_merge_size=2,
-                      temporal_patch_size=2, num_position_embeddings=64, deepstack_visual_indexes=[0])
+        vision = {"depth": vision_depth, "hidden_size": vision_hidden, "intermediate_size": 2 * vision_hidden,
+                  "num_heads": 2, "out_hidden_size": hidden_size, "patch_size": 16, "spatial_merge_size": 2,
+                  "temporal_patch_size": 2, "num_position_embeddings": 64, "deepstack_visual_indexes": [0]}
         config = Qwen3VLConfig(text_config=text, vision_config=vision, tie_word_embeddings=False, **token_ids)
         model = Qwen3VLForConditionalGeneration(config)
         image_processor = Qwen2VLImageProcessor(patch_size=16, merge_size=2, temporal_patch_size=2,
