@@ -208,13 +208,15 @@ def _run_stage(name: str, model: EgomanModel, data: EncodedRecords, val: Encoded
         order.set_state(state["order_rng"])
         noise.set_state(state["noise_rng"])
         step, perm, cursor = state["step"], state["perm"], state["cursor"]
+        torch.set_rng_state(state["torch_rng"])  # dropout: a resumed run continues bit for bit
         log(f"stage {name}: resuming at step {step}/{total}")
     path = out / f"stage_{name}.pt"
 
     def save(done: bool) -> None:
         atomic_torch_save({"stage": name, "step": step, "done": done, "model": model.state_dict(),
                            "optimizer": opt.state_dict(), "order_rng": order.get_state(),
-                           "noise_rng": noise.get_state(), "perm": perm, "cursor": cursor}, path)
+                           "noise_rng": noise.get_state(), "torch_rng": torch.get_rng_state(), "perm": perm,
+                           "cursor": cursor}, path)
 
     stage.set_mode(True)
     t0, first_loss, recent = time.perf_counter(), None, []

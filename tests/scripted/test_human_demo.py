@@ -11,8 +11,9 @@ from egoman_robot.retarget.calibration import load_calibration
 from egoman_robot.retarget.retarget import retarget
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.robots.spec import HAND_TO_TOOL_PRESETS, axis_vector
-from egoman_robot.scripted.human_demo import (SCRIPTED_INTERACTIONS, DemoConfig, demonstrate, demonstrate_bimanual,
-                                             scripted_prediction)
+from egoman_robot.egoman.types import LAST_TRUSTED_STEP
+from egoman_robot.scripted.human_demo import (SCRIPTED_INTERACTIONS, DemoConfig, cut_at_end, demonstrate,
+                                             demonstrate_bimanual, scripted_prediction)
 from egoman_robot.scripted.profiles import MINIMUM_JERK, bell, peak_rate
 from egoman_robot.sim.interface import Interaction
 
@@ -49,8 +50,8 @@ def _angle_deg(u, v):
 
 
 def _completed(pred):
-    """Samples whose manipulation ends within the horizon (slower ones are cut at END)."""
-    return [k for k, s in enumerate(pred.meta["sample_end_step"]) if s <= pred.end_step]
+    """Samples whose manipulation ends within the window (all, unless one outlasts LAST_TRUSTED_STEP)."""
+    return [k for k, s in enumerate(pred.meta["sample_end_step"]) if s <= pred.trajectory.num_steps - 1]
 
 
 def _with_preset(robot, preset):
@@ -98,7 +99,7 @@ def test_the_arc_keeps_the_tool_on_a_circle_about_the_hinge_and_turns_it_by_the_
     axis = CABINET.hinge_axis
     approach_tool = axis_vector(panda.arms[0].tool_approach_axis)
     completed = _completed(pred)
-    assert 0 in completed and len(completed) >= 3
+    assert completed == list(range(10))  # the window runs to the slowest sample's END
     for p, samples in ((pred, completed), (quiet, [0])):
         for k in samples:
             tool = _tool(p, k, panda, calib)
@@ -190,8 +191,10 @@ def test_the_other_hand_moves_little(calib):
 def test_waypoints_and_horizon(calib):
     pred = scripted_prediction("open cabinet", calib, samples=10, seed=9)
     wps = pred.waypoints
-    assert 0 == wps["start"].step < wps["contact"].step < wps["end"].step == pred.trajectory.num_steps - 1
-    assert pred.trajectory.num_steps <= 44
+    assert 0 == wps["start"].step < wps["contact"].step < wps["end"].step <= pred.trajectory.num_steps - 1
+    # The window runs to the slowest sample's END (here later than the nominal END).
+    assert pred.trajectory.num_steps - 1 == max(pred.meta["sample_end_step"]) > wps["end"].step
+    assert pred.trajectory.num_steps <= LAST_TRUSTED_STEP + 1
     for wp in wps.values():
         assert wp.time_s == pytest.approx(wp.step / 10) and wp.pos_cam.shape == (2, 3)
     np.testing.assert_allclose(pred.trajectory.times_s, np.arange(pred.trajectory.num_steps) / 10, atol=1e-12)
@@ -217,11 +220,62 @@ def test_samples_differ_in_timing_but_share_the_waypoint_steps(calib):
     assert 0.0 < spread.max() < 0.10
 
 
+@pytest.mark.parametrize("ix", [CABINET, DRAWER, LID], ids=["arc", "line", "lid"])
+def test_the_window_runs_to_the_slowest_end_and_earlier_samples_hold_still(calib, panda, ix):
+    """No sample is cut mid-manipulation: each one's END lies in the window, it completes its
+    manipulation by then, and from its END on both wrists stand still (noise included)."""
+    pred = demonstrate(ix, calib, "move it", samples=10, seed=16)
+    ends, last = pred.meta["sample_end_step"], pred.trajectory.num_steps - 1
+    assert last == max(ends) <= LAST_TRUSTED_STEP and min(ends) < last  # some finish early
+    assert pred.end_step == demonstrate(ix, calib, "move it", samples=1, seed=16).end_step  # nominal waypoints
+    assert np.ptp(ends) >= 2
+    quiet = demonstrate(ix, calib, "move it", samples=10, seed=16, config=QUIET)
+    for k, end in enumerate(ends):
+        for p in (pred, quiet):
+            traj = p.trajectory
+            np.testing.assert_array_equal(traj.pos_cam[k, end:], np.broadcast_to(traj.pos_cam[k, end], traj.pos_cam[k, end:].shape))
+            np.testing.assert_array_equal(traj.rot_cam[k, end:], np.broadcast_to(traj.rot_cam[k, end], traj.rot_cam[k, end:].shape))
+        # Noise-free, its END is the manipulation's end: the tool has moved by the full amount.
+        tool = _tool(quiet, k, panda, calib)
+        c = quiet.meta["sample_contact_step"][k]
+        if ix.motion == "line":
+            moved = (tool.pos_base[end] - tool.pos_base[c]) @ ix.direction
+            assert moved == pytest.approx(ix.amount, abs=2e-3), k
+        else:
+            radial = tool.pos_base[[c, end]] - ix.hinge_pos
+            radial -= np.outer(radial @ ix.hinge_axis, ix.hinge_axis)
+            turned = np.arctan2(np.cross(radial[0], radial[1]) @ ix.hinge_axis, radial[0] @ radial[1])
+            assert np.degrees(turned) == pytest.approx(np.degrees(ix.amount), abs=1.0), k
+        # The idle wrist's drift ends with the sample (a bell over its own window: it slows to
+        # a stop at END rather than being frozen mid-drift).
+        other = 0 if ix.hand == "right" else 1
+        idle = quiet.trajectory.pos_cam[k, :end + 1, other]
+        steps = np.linalg.norm(np.diff(idle, axis=0), axis=1)
+        assert steps[-1] < 0.05 * steps.max() + 1e-9, k
+
+
+def test_a_window_longer_than_the_horizon_is_cut_at_the_last_trusted_step(calib):
+    slow = DemoConfig(approach_s=(2.2, 2.2), manipulation_s=(2.0, 2.0))  # nominal END at step 42
+    pred = demonstrate(CABINET, calib, "open cabinet", samples=10, seed=17, config=slow)
+    assert pred.trajectory.num_steps - 1 == LAST_TRUSTED_STEP < max(pred.meta["sample_end_step"])
+    assert pred.end_step <= LAST_TRUSTED_STEP
+
+
+def test_bimanual_window_runs_to_the_slowest_sample(calib):
+    pred = demonstrate_bimanual(_two_hand_lift(), calib, "lift the pot", samples=6, seed=3)
+    ends = pred.meta["sample_end_step"]
+    assert pred.trajectory.num_steps - 1 == max(max(ends), pred.end_step)
+    for k, end in enumerate(ends):
+        held = pred.trajectory.pos_cam[k, end:]
+        np.testing.assert_array_equal(held, np.broadcast_to(held[0], held.shape))
+
+
 # ---------------------------------------------------------------- format and determinism
 
 
 def test_round_trip_through_the_official_pickle(calib, tmp_path):
-    pred = scripted_prediction("open cabinet", calib, samples=10, seed=11)
+    pred = cut_at_end(scripted_prediction("open cabinet", calib, samples=10, seed=11))  # the official layout
+    assert pred.trajectory.num_steps == pred.end_step + 1
     write_predictions([pred], tmp_path / "demo.pkl")
     (back,) = read_predictions(tmp_path / "demo.pkl")
     assert back.intent == pred.intent == "open cabinet with right hand" and back.acting_hands == ("right",)
@@ -240,7 +294,8 @@ def test_deterministic_per_seed_and_different_across_seeds(calib):
     np.testing.assert_array_equal(a.trajectory.pos_cam, b.trajectory.pos_cam)
     np.testing.assert_array_equal(a.trajectory.rot_cam, b.trajectory.rot_cam)
     np.testing.assert_array_equal(a.past_motion.pos_cam, b.past_motion.pos_cam)
-    assert np.abs(a.trajectory.pos_cam - c.trajectory.pos_cam).max() > 0.005
+    n = min(a.trajectory.num_steps, c.trajectory.num_steps)  # each window runs to its slowest sample
+    assert np.abs(a.trajectory.pos_cam[:, :n] - c.trajectory.pos_cam[:, :n]).max() > 0.005
     assert np.abs(a.trajectory.pos_cam[1:] - a.trajectory.pos_cam[:1]).max() > 0.005  # samples differ
 
 
@@ -258,7 +313,8 @@ def test_prediction_fields(calib):
     assert pred.intent == "close the lid with left hand" and pred.acting_hands == ("left",)
     assert pred.source == "scripted:close the lid with left hand#seed15"
     assert pred.meta["scripted"] is True and pred.action_embedding is None
-    assert pred.trajectory.pos_cam.shape == (3, pred.end_step + 1, 2, 3)
+    window = max(pred.end_step, *pred.meta["sample_end_step"])
+    assert pred.trajectory.pos_cam.shape == (3, window + 1, 2, 3)
     # A two-handed intent whose Interaction describes one hand (robosuite's two-arm lift):
     # the text is kept, the Interaction's hand acts and the other rests.
     both = demonstrate(LIFT, calib, "lift the pot with both hands", samples=1)
