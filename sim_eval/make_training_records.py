@@ -16,9 +16,16 @@ Splits are by scene seed, so the test split holds object placements never seen i
     seed % 5 == 0 -> test,  seed % 5 == 1 -> val,  otherwise -> train   (60/20/20)
 Every sample of a scene lands in the same split.
 
-A sample whose manipulation outlasts the demonstration's window (its timing jitter made it
-slower than the nominal; about a third of them) ends where the window does: its END is then
-mid-manipulation. Such records carry provenance end_cut=True; --drop-cut leaves them out.
+The kitchen (--tasks kitchen; egoman_robot/sim/tasks/kitchen.py) holds all five objects: per
+seed ONE ego image, OUT/images/kitchen_<seed>.png, and for EVERY one of its five targets the
+demonstration of that target (its own task's intents, cycling by seed) with K samples, all
+records sharing the image; their provenance task is "kitchen:<target>" (e.g.
+"kitchen:open-fridge"), so evaluations can group by target.
+
+Each record's future is cut at its own sample's END: the demonstration's window runs to its
+slowest sample's END, so no record ends mid-manipulation. Only an END beyond EgoMAN's last
+trusted step (43) would be cut at the window's end: such records would carry provenance
+end_cut=True (--drop-cut leaves them out); with the default DemoConfig there are none.
 
 The ego image is the upright image (OpenCV camera, x right, y down): the records' uv are its
 integer pixels (pinhole, the scene's fovy), -1000 where a wrist does not project into it. The
@@ -53,6 +60,17 @@ from egoman_robot.sim.render import RenderOptions
 SPLITS = ("train", "val", "test")
 SPLIT_RULE = "seed % 5 == 0 -> test, seed % 5 == 1 -> val, otherwise train (by scene seed: unseen placements in test)"
 EGO = "ego"
+KITCHEN = "kitchen"
+
+
+def kitchen_label(target: str) -> str:
+    """The provenance task of a kitchen record: "kitchen:<target>"."""
+    return f"{KITCHEN}:{target}"
+
+
+def labels_of(name: str) -> list[str]:
+    """The provenance task names a --tasks entry produces (the kitchen: one per target)."""
+    return [kitchen_label(t) for t in MUJOCO_TASKS[KITCHEN].targets] if name == KITCHEN else [name]
 
 
 def split_of_seed(seed: int) -> str:
@@ -61,7 +79,9 @@ def split_of_seed(seed: int) -> str:
 
 
 def intent_for(task, seed: int) -> str:
-    intents = task.info.intents
+    """The scene's intent: the task's intents cycling by seed (the kitchen: its target task's own)."""
+    target = getattr(task, "target", None)
+    intents = MUJOCO_TASKS[target].info.intents if target is not None else task.info.intents
     return intents[seed % len(intents)]
 
 
@@ -71,14 +91,29 @@ def ego_camera(task, size: int) -> Pinhole:
 
 
 def scene_demonstration(task, seed: int, samples: int) -> Prediction:
-    """The scripted demonstration of the task's current scene (call after task.reset(seed))."""
+    """The scripted demonstration of the task's current scene (call after task.reset(seed));
+    for the kitchen, of its current target."""
     return demonstrate(task.interaction(), task.ego_calibration(), intent_for(task, seed), samples=samples, seed=seed)
+
+
+def scene_demonstrations(task, name: str, seed: int, samples: int) -> list[tuple[str, Prediction]]:
+    """(provenance task, demonstration) per record group of a scene: one for a single task,
+    one per target for the kitchen (each its target's demonstration; the target is left set to
+    the last one)."""
+    if name != KITCHEN:
+        return [(name, scene_demonstration(task, seed, samples))]
+    out = []
+    for target in task.targets:
+        task.set_target(target)
+        out.append((kitchen_label(target), scene_demonstration(task, seed, samples)))
+    return out
 
 
 def sample_steps(pred: Prediction, k: int) -> tuple[int, int, bool]:
     """Sample k's (contact, end, cut) steps: its own from the meta if there, else the shared
     waypoints. END is cut to the trajectory's last step (cut = True: the sample's manipulation
-    ends after the demonstration's window, which is the nominal one), CONTACT to END."""
+    ends after the demonstration's window, which runs to the slowest sample's END but stops at
+    EgoMAN's last trusted step), CONTACT to END."""
     last = pred.trajectory.num_steps - 1
     meta = pred.meta
     end = int(meta["sample_end_step"][k]) if "sample_end_step" in meta else pred.end_step
@@ -124,7 +159,8 @@ def make_records(tasks: list[str], seeds: list[int], samples: int, image_size: i
     images = out / "images"
     images.mkdir(parents=True, exist_ok=True)
     by_split: dict[str, list[TrainingRecord]] = {s: [] for s in SPLITS}
-    counts = {s: {t: 0 for t in tasks} for s in SPLITS}
+    labels = [label for t in tasks for label in labels_of(t)]
+    counts = {s: {label: 0 for label in labels} for s in SPLITS}
     scenes = {s: {t: [] for t in tasks} for s in SPLITS}
     timings = {"scene": 0.0, "render": 0.0, "demonstrate": 0.0, "write": 0.0}
     invisible_contact = cut_samples = 0
@@ -146,26 +182,29 @@ def make_records(tasks: list[str], seeds: list[int], samples: int, image_size: i
                 Image.fromarray(rgb).save(out / image)
                 t2 = time.perf_counter()
                 camera = ego_camera(task, image_size)
-                pred = scene_demonstration(task, seed, samples)
-                recs = records_of_scene(pred, camera, task=name, seed=seed, split=split, image=image, image_root=out,
-                                        drop_cut=drop_cut)
-                cut = int(sum(sample_steps(pred, k)[2] for k in range(samples)))
-                cut_samples += cut
+                scene_records = []
+                for label, pred in scene_demonstrations(task, name, seed, samples):
+                    recs = records_of_scene(pred, camera, task=label, seed=seed, split=split, image=image,
+                                            image_root=out, drop_cut=drop_cut)
+                    cut = int(sum(sample_steps(pred, k)[2] for k in range(samples)))
+                    cut_samples += cut
+                    counts[split][label] += len(recs)
+                    hand = pred.acting_hands[0]
+                    h = ("left", "right").index(hand)
+                    hidden = sum(r.waypoints["contact"].uv[h] is None for r in recs)
+                    invisible_contact += hidden
+                    steps = ", ".join(f"{r.waypoints['contact'].step}/{r.waypoints['end'].step}" for r in recs)
+                    prefix = f"{label.split(':', 1)[1]}: " if name == KITCHEN else ""
+                    scene_records.append(f"{prefix}{len(recs)} records, contact/end steps {steps}"
+                                         f"{f', {cut} cut at the window end' + (' (dropped)' if drop_cut else '') if cut else ''}"
+                                         f"{f', {hidden} with the {hand} wrist outside the image at CONTACT' if hidden else ''}")
+                    by_split[split].extend(recs)
                 t3 = time.perf_counter()
                 timings["scene"] += t1 - t0
                 timings["render"] += t2 - t1
                 timings["demonstrate"] += t3 - t2
-                by_split[split].extend(recs)
-                counts[split][name] += len(recs)
                 scenes[split][name].append(seed)
-                hand = pred.acting_hands[0]
-                h = ("left", "right").index(hand)
-                hidden = sum(r.waypoints["contact"].uv[h] is None for r in recs)
-                invisible_contact += hidden
-                steps = ", ".join(f"{r.waypoints['contact'].step}/{r.waypoints['end'].step}" for r in recs)
-                log(f"[{n}/{total}] {name} seed {seed} ({split}): {len(recs)} records, contact/end steps {steps}"
-                    f"{f', {cut} cut at the window end' + (' (dropped)' if drop_cut else '') if cut else ''}"
-                    f"{f', {hidden} with the {hand} wrist outside the image at CONTACT' if hidden else ''}"
+                log(f"[{n}/{total}] {name} seed {seed} ({split}): {'; '.join(scene_records)}"
                     f" ({1000 * (t2 - t1):.0f} ms render, {1000 * (t3 - t2):.0f} ms demonstrate)")
         finally:
             task.close()
@@ -182,18 +221,22 @@ def make_records(tasks: list[str], seeds: list[int], samples: int, image_size: i
                   "egoman_robot.egoman.records.read_records(path, image_root=<this folder>)",
         "generator": "sim_eval/make_training_records.py",
         "parameters": {"tasks": tasks, "seeds": seeds, "samples_per_scene": samples, "image_size": image_size,
-                       "render": "ego camera, robot hidden, no shadows", "intent": "task intents[seed % n]"},
+                       "render": "ego camera, robot hidden, no shadows",
+                       "intent": "task intents[seed % n] (kitchen: per target, its task's intents)"},
         "split_rule": SPLIT_RULE,
         "files": files,
-        "images": "images/<task>_<seed>.png (upright ego image; uv in records are its pixels)",
+        "images": "images/<task>_<seed>.png (upright ego image; uv in records are its pixels; the kitchen's "
+                  "five targets share images/kitchen_<seed>.png)",
+        "task_labels": labels,
         "camera": camera.to_dict() if camera is not None else None,
         "counts": {s: {**counts[s], "total": sum(counts[s].values())} for s in SPLITS},
         "scene_seeds": scenes,
         "records_total": sum(len(v) for v in by_split.values()),
         "contact_wrist_outside_image": invisible_contact,
         "samples_end_cut": cut_samples,
-        "samples_end_cut_note": "samples whose manipulation outlasts the demonstration's (nominal) window end at "
-                                "the window: their END is mid-manipulation; provenance.end_cut marks them"
+        "samples_end_cut_note": "each record ends at its own sample's END (the demonstration's window runs to "
+                                "its slowest sample's END); only a sample ending after EgoMAN's last trusted "
+                                "step would be cut mid-manipulation there, marked by provenance.end_cut"
                                 + (" (dropped: --drop-cut)" if drop_cut else ""),
         "timings_s": {k: round(v, 3) for k, v in timings.items()},
     }
@@ -212,7 +255,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--image-size", type=int, default=224, help="square ego image size in pixels")
     parser.add_argument("--out", type=Path, required=True, help="output folder")
     parser.add_argument("--drop-cut", action="store_true",
-                        help="leave out samples whose manipulation outlasts the demonstration window (END cut short)")
+                        help="leave out samples whose manipulation outlasts the demonstration window (END cut short; "
+                             "only an END past EgoMAN's last trusted step)")
     args = parser.parse_args(argv)
     tasks = [t for t in args.tasks.split(",") if t]
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
@@ -226,13 +270,13 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nWrote {manifest['records_total']} records from {len(tasks)} tasks x {len(seeds)} seeds "
           f"(K={args.samples_per_scene}) to {args.out}/:")
     for split in SPLITS:
-        per_task = ", ".join(f"{t} {c[split][t]}" for t in tasks)
+        per_task = ", ".join(f"{t} {c[split][t]}" for t in manifest["task_labels"])
         print(f"  {manifest['files'][split]:18s} {c[split]['total']:6d} records ({per_task})")
     print(f"  images/            {len(tasks) * len(seeds):6d} PNGs, {args.image_size}x{args.image_size}, robot hidden")
     print("  manifest.json")
     print(f"Split rule: {SPLIT_RULE}")
     if manifest["samples_end_cut"]:
-        print(f"Note: {manifest['samples_end_cut']} samples outlast the demonstration window: their END is where "
+        print(f"Note: {manifest['samples_end_cut']} samples end after EgoMAN's last trusted step: their END is where "
               f"the window ends, mid-manipulation ({'dropped' if args.drop_cut else 'kept, provenance end_cut=True'})")
     if manifest["contact_wrist_outside_image"]:
         print(f"Note: {manifest['contact_wrist_outside_image']} records have the acting wrist outside the image at "

@@ -35,17 +35,25 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     src = p.add_argument_group("prediction")
     src.add_argument("--prediction", type=Path, help="official EgoMAN prediction pickle (*_result.pkl or a batch file)")
     src.add_argument("--example", type=int, default=None, help="record index in a batch file (default: 0, or the one matching --intent)")
-    src.add_argument("--intent", help="intent text; without --prediction, a built-in scripted demonstration of it is used")
-    src.add_argument("--samples", type=int, default=10, help="K for the built-in demonstration (default 10)")
-    src.add_argument("--seed", type=int, default=0, help="seed for the built-in demonstration and IK start seeds")
+    src.add_argument("--intent", help="intent text; without --prediction, the built-in predictor runs on the scene of the task "
+                                      "this intent names (or --task), or --source scripted demonstrates it")
+    src.add_argument("--source", default="model", choices=["model", "scripted"],
+                     help="without --prediction: the EgoMAN predictor (default) or a scripted demonstration")
+    src.add_argument("--checkpoint", type=Path, help="predictor checkpoint (default: the shipped assets/checkpoints/egoman_small.pt)")
+    src.add_argument("--samples", type=int, default=10, help="K trajectories predicted / demonstrated (default 10)")
+    src.add_argument("--flow-steps", type=int, default=150, help="Euler steps of the predictor's flow (default 150)")
+    src.add_argument("--seed", type=int, default=0, help="scene seed; also seeds sampling and IK starts")
     rob = p.add_argument_group("robot and frames")
     rob.add_argument("--robot", default=None, help="robot spec name or YAML path (see `egoman-robot robots`; default panda)")
     rob.add_argument("--task", help="plan for a simulated task's scene (see `egoman-robot tasks`): its ego camera is the "
                                     "calibration, its grasp site the anchor, its scripted demonstration the default prediction")
-    rob.add_argument("--calib", default=DEFAULT_CALIBRATION, help=f"calibration preset or YAML file (default {DEFAULT_CALIBRATION})")
+    rob.add_argument("--calib", default=None, help=f"calibration preset or YAML file (default {DEFAULT_CALIBRATION}; a task "
+                                                  "scene brings its own)")
     rob.add_argument("--hand", choices=["left", "right", "both"], help="acting hand (default: from the intent text, else right)")
     ret = p.add_argument_group("retargeting")
-    ret.add_argument("--mode", default="rigid", choices=["rigid", "anchored"])
+    ret.add_argument("--mode", default=None, choices=["rigid", "anchored", "snap"],
+                     help="default: snap in a task scene (the predicted CONTACT picks the nearest known grasp site, "
+                          "which anchors the plan), rigid otherwise")
     ret.add_argument("--anchor", help="anchored mode: X,Y,Z target in the robot base frame (metres) for the acting hand's CONTACT")
     ret.add_argument("--fit-workspace", action="store_true", help="shift the trajectory into the robot's reachable space if needed")
     ret.add_argument("--close-at", default="contact", choices=STAGE_EVENTS, help="stage at which the gripper closes")
@@ -59,6 +67,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     out = p.add_argument_group("output")
     out.add_argument("--out", type=Path, default=Path("out/plan"), help="plan file (.npz); with --sample all, a prefix")
     out.add_argument("--rerun", type=Path, help="write a rerun recording (.rrd) of the best plan")
+    out.add_argument("--no-rollout", action="store_true", help="in a task scene: plan only, do not execute the plan")
+    out.add_argument("--video", type=Path, help="rollout video (default: the plan path with .mp4)")
 
 
 def _parse_anchor(text: str | None) -> np.ndarray | None:
@@ -76,7 +86,7 @@ def _parse_anchor(text: str | None) -> np.ndarray | None:
 def _load_prediction(args: argparse.Namespace, calibration):
     if args.prediction is None:
         if not args.intent:
-            raise EgomanError("give --prediction FILE or --intent TEXT")
+            raise EgomanError("give --prediction FILE, --intent TEXT or --task T")
         return scripted_prediction(args.intent, calibration, samples=args.samples, seed=args.seed)
     predictions = read_predictions(args.prediction)
     if args.example is not None:
@@ -89,6 +99,62 @@ def _load_prediction(args: argparse.Namespace, calibration):
             raise EgomanError(f"no prediction in {args.prediction} has an intent containing {args.intent!r}")
         return matches[0]
     return predictions[0]
+
+
+def _uses_scene(args: argparse.Namespace) -> bool:
+    """A task scene is built for --task, and for --intent alone unless a calibration-only
+    scripted demonstration was asked for (--source scripted without --task)."""
+    if args.task:
+        return True
+    return args.prediction is None and args.source == "model"
+
+
+def _predict_in_scene(args: argparse.Namespace, task, intent: str):
+    """The built-in predictor on the scene's ego image and the person's past motion."""
+    from egoman_robot.predictor.predict import Predictor
+    from egoman_robot.predictor.scene_input import scene_input
+
+    t0 = time.perf_counter()
+    query = scene_input(task, args.seed, intent)
+    predictor = Predictor.load(args.checkpoint)
+    prediction = predictor.predict([query], args.samples, args.flow_steps, args.seed)[0]
+    print(f"predicted '{query.intent}' with {predictor.source}: K={args.samples}, {args.flow_steps} flow steps, "
+          f"{time.perf_counter() - t0:.2f} s", file=sys.stderr)
+    path = args.out.with_name(f"{args.out.stem}_ego.png")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(query.image).save(path)
+    return dataclasses.replace(prediction, image_path=path,
+                               intrinsics=Pinhole.from_fovy(task.ego_fovy_deg, *query.image.shape[1::-1]))
+
+
+def _plan_for_task(args: argparse.Namespace, ik: IKConfig):
+    """A task scene supplies calibration, grasp sites, gripper schedule and the prediction's inputs."""
+    from egoman_robot.predictor.scene_input import task_for_intent
+    from egoman_robot.sim.registry import MUJOCO_TASKS
+    from egoman_robot.sim.render import RenderOptions
+
+    name = args.task or task_for_intent(args.intent, {k: v for k, v in MUJOCO_TASKS.items() if k != "kitchen"})
+    task = make_task(name, render_options=RenderOptions(hide_robot_in=("ego",)))  # the person's view, no robot
+    if args.robot not in (None, task.info.robot):
+        raise EgomanError(f"task {name} runs robot {task.info.robot!r}, not {args.robot!r}")
+    intent = args.intent or task.info.intents[0]
+    mode = args.mode or ("snap" if args.prediction is None and args.source == "model" else "anchored")
+    config = EpisodeConfig(mode=mode, samples=args.samples, selection=args.sample,
+                           planning=PlanningConfig(ik=ik, timing=args.timing, torque_limits=args.torque_limits))
+    if args.prediction:
+        prediction = _load_prediction(args, None)
+    elif args.source == "model":
+        prediction = _predict_in_scene(args, task, intent)
+    else:
+        print(f"--source scripted: using the scripted demonstration of {name} (seed {args.seed})", file=sys.stderr)
+        prediction = None
+    prediction, ranked = plan_for_task(task, args.seed, config, prediction)
+    calibration = task.ego_calibration()
+    if prediction.image_path is None:  # the scene's ego view, for the recording's projected trajectories
+        prediction = _with_ego_image(prediction, task, args.out.with_name(f"{args.out.stem}_ego.png"))
+    for planned in ranked:
+        planned.plan.header["task"] = {"name": name, "seed": args.seed}
+    return task, prediction, ranked, calibration, load_robot(task.info.robot)
 
 
 def _failure_runs(failures: list[dict]) -> list[str]:
@@ -127,26 +193,6 @@ def print_summary(path: Path, planned, rank: int, total: int) -> None:
         print(f"    ... {len(runs) - 6} more runs (all listed in the plan file header)")
 
 
-def _plan_for_task(args: argparse.Namespace, ik: IKConfig):
-    """--task: the scene supplies calibration, anchor, gripper schedule and (by default) the prediction."""
-    task = make_task(args.task)
-    if args.robot not in (None, task.info.robot):
-        raise EgomanError(f"task {args.task} runs robot {task.info.robot!r}, not {args.robot!r}")
-    prediction = _load_prediction(args, None) if args.prediction else None
-    config = EpisodeConfig(mode=args.mode, samples=args.samples, selection=args.sample,
-                           planning=PlanningConfig(ik=ik, timing=args.timing, torque_limits=args.torque_limits))
-    if prediction is None:
-        print(f"no --prediction given: using the scripted demonstration of {args.task} (seed {args.seed})", file=sys.stderr)
-    prediction, ranked = plan_for_task(task, args.seed, config, prediction)
-    calibration = task.ego_calibration()
-    if prediction.image_path is None:  # the scene's ego view, for the recording's projected trajectories
-        prediction = _with_ego_image(prediction, task, args.out.with_name(f"{args.out.stem}_ego.png"))
-    task.close()
-    for planned in ranked:
-        planned.plan.header["task"] = {"name": args.task, "seed": args.seed}
-    return prediction, ranked, calibration, load_robot(task.info.robot)
-
-
 def _with_ego_image(prediction, task, path: Path):
     """Render the ego camera (the upright image EgoMAN would see) and attach it with its pinhole model."""
     size = EGO_IMAGE_SIZE
@@ -155,35 +201,79 @@ def _with_ego_image(prediction, task, path: Path):
     return dataclasses.replace(prediction, image_path=path, intrinsics=Pinhole.from_fovy(task.ego_fovy_deg, size, size))
 
 
+def _roll_out(args: argparse.Namespace, task, plan, robot, plan_path: Path) -> tuple[bool, dict]:
+    """Execute the plan in the scene it was made for; video of the front camera, rerun of all three."""
+    from egoman_robot.cli.rollout_cmd import VIDEO_FPS
+    from egoman_robot.sim.rollout import RolloutConfig, rollout
+    from egoman_robot.timing.limits import JointLimits
+    from egoman_robot.viz.rerun_log import write_rollout_recording
+    from egoman_robot.viz.video import write_video
+
+    every = max(1, int(round(1.0 / (VIDEO_FPS * task.control_dt))))
+    cameras = tuple(dict.fromkeys(("front",) + (tuple(task.camera_names) if args.rerun else ())))
+
+    def progress(step: int, total: int) -> None:
+        if step % 100 == 0 or step == total:
+            print(f"\r  simulating {step}/{total} steps", end="" if step < total else "\n", file=sys.stderr, flush=True)
+
+    result = rollout(task, plan, JointLimits.from_spec(robot), seed=args.seed,
+                     config=RolloutConfig(cameras=cameras, image_size=(360, 480), image_every=every, progress=progress))
+    error = result.tracking_error()
+    print(f"rollout {task.info.name} seed {args.seed}: {'SUCCESS' if result.success else 'FAILURE'} "
+          f"({task.info.success_rule}; final value {result.progress:.3f}); tracking mean {1000 * error['mean_m']:.1f} mm, "
+          f"peak contact force {result.peak_contact_force:.1f} N; {result.sim_s:.1f} s simulated in {result.wall_s:.1f} s")
+    t = time.perf_counter()
+    video = write_video(args.video or plan_path.with_suffix(".mp4"), result.images["front"],
+                        fps=1.0 / (every * task.control_dt))
+    print(f"video: {video}")
+    times = {"rollout": result.wall_s, "video": time.perf_counter() - t}
+    if args.rerun:
+        t = time.perf_counter()
+        rrd = args.rerun.with_name(f"{args.rerun.stem}_rollout.rrd")
+        print(f"rerun recording of the rollout: {write_rollout_recording(rrd, result, plan.header['joint_names'])}")
+        times["rerun"] = time.perf_counter() - t
+    return result.success, times
+
+
 def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     ik = IKConfig(rate_hz=args.rate, flip=args.flip, seed=args.seed)
-    if args.task:
+    task = None
+    if args.mode == "snap" and not _uses_scene(args):
+        raise EgomanError("--mode snap needs a scene's grasp sites: give --task (or --intent alone)")
+    if _uses_scene(args):
         if args.anchor:
-            raise EgomanError("--anchor and --task exclude each other: the task's grasp site is the anchor")
-        prediction, ranked, calibration, robot = _plan_for_task(args, ik)
+            raise EgomanError("--anchor and a task scene exclude each other: the scene's grasp site is the anchor")
+        if args.calib:
+            raise EgomanError("--calib and a task scene exclude each other: the scene's ego camera is the calibration")
+        task, prediction, ranked, calibration, robot = _plan_for_task(args, ik)
         read_s = 0.0
     else:
         robot = load_robot(args.robot or "panda")
-        calibration = load_calibration(args.calib)
+        calibration = load_calibration(args.calib or DEFAULT_CALIBRATION)
         prediction = _load_prediction(args, calibration)
         read_s = time.perf_counter() - t0
         anchor = _parse_anchor(args.anchor)
-        if args.mode == "anchored" and anchor is None:
+        mode = args.mode or "rigid"
+        if mode == "anchored" and anchor is None:
             raise EgomanError("--mode anchored needs --anchor X,Y,Z (or --task)")
         hands = resolve_acting_hands(prediction, args.hand)
         config = PlanningConfig(
-            retarget=RetargetConfig(mode=args.mode, anchors={hands[0]: Anchor(anchor)} if anchor is not None else {},
+            retarget=RetargetConfig(mode=mode, anchors={hands[0]: Anchor(anchor)} if anchor is not None else {},
                                     fit_workspace=args.fit_workspace, hand=args.hand,
                                     gripper=GripperSchedule(close_at=args.close_at, open_at=args.open_at)),
             ik=ik, timing=args.timing, torque_limits=args.torque_limits,
         )
         if prediction.meta.get("scripted"):
-            print("no --prediction given: using the built-in scripted demonstration of this intent", file=sys.stderr)
+            print("--source scripted: using the built-in scripted demonstration of this intent", file=sys.stderr)
         ranked = plan_prediction(prediction, robot, calibration, config, selection=args.sample, progress=_progress)
     k = prediction.trajectory.num_samples
     print(f"prediction {prediction.source}: '{prediction.intent}', K={k}, "
           f"{prediction.trajectory.num_steps} steps ({prediction.trajectory.times_s[-1]:.1f} s)", file=sys.stderr)
+    if "snap" in ranked[0].plan.header:
+        for hand, c in ranked[0].plan.header["snap"].items():
+            print(f"snap: the {hand} hand's predicted contact is {100 * c['distance_m']:.1f} cm from {c['site']}'s grasp "
+                  f"site (nearest of {len(c['distances_m'])})")
     kept = ranked[:1] if args.sample == "best" else ranked
     out = args.out
     written = []
@@ -198,7 +288,15 @@ def run(args: argparse.Namespace) -> int:
     for planned in ranked:
         for name, seconds in planned.stage_seconds.items():
             stages[name] = stages.get(name, 0.0) + seconds
+    success = True
+    if task is not None:
+        try:
+            if not args.no_rollout:
+                success, times = _roll_out(args, task, ranked[0].plan, robot, written[0])
+                stages.update(times)
+        finally:
+            task.close()
     print("stage times: " + ", ".join(f"{name} {s:.2f} s" for name, s in stages.items())
           + f"; total {time.perf_counter() - t0:.2f} s")
     print(f"wrote {len(written)} plan file(s): {', '.join(str(p) for p in written)}")
-    return 0
+    return 0 if success else 1

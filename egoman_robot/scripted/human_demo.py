@@ -13,7 +13,8 @@ Window: the K samples' timings differ (DemoConfig.timing_jitter), so the traject
 the slowest sample's END (at most LAST_TRUSTED_STEP); a sample that ends earlier holds its
 final pose, both hands, still from its own END to the window's end. The shared waypoints are
 the nominal demonstration's (its END may lie before the window's last step); meta holds each
-sample's own CONTACT and END. `cut_at_end` gives the official layout (END is the last step).
+sample's own CONTACT and END. `cut_at_end` gives EgoMAN's own layout (END is the last step),
+which `scripted_prediction` (the CLI's stand-in for a prediction) returns.
 """
 
 from __future__ import annotations
@@ -478,7 +479,11 @@ SCRIPTED_INTERACTIONS = {
 
 def scripted_prediction(intent: str, calibration: Calibration, samples: int = 10, seed: int = 0) -> Prediction:
     """A K-sample demonstration of a built-in scene whose key words all appear in `intent`
-    (e.g. "open the cabinet with left hand"); the intent's hand, if it names one, acts."""
+    (e.g. "open the cabinet with left hand"); the intent's hand, if it names one, acts.
+
+    It stands in for an EgoMAN prediction (the CLI plans it, and may write it), so it comes in
+    EgoMAN's own layout: cut at the nominal END, the last step (`cut_at_end`); the planner opens
+    the gripper there and releases on the last step. `demonstrate` gives the whole window."""
     words = set(re.findall(r"[a-z]+", intent.lower()))
     key = next((k for k in SCRIPTED_INTERACTIONS if set(k.split()) <= words), None)
     if key is None:
@@ -489,4 +494,4 @@ def scripted_prediction(intent: str, calibration: Calibration, samples: int = 10
         interaction = replace(interaction, hand=named[0])
     elif named is not None:
         raise EgomanError(f"the built-in demonstration of {key!r} is one-handed; intent {intent!r} names both hands")
-    return demonstrate(interaction, calibration, intent, samples=samples, seed=seed)
+    return cut_at_end(demonstrate(interaction, calibration, intent, samples=samples, seed=seed))

@@ -27,7 +27,8 @@ def _assert_one_line_error(code, err, needle):
 
 
 def test_builtin_demonstration_writes_a_plan(capsys, tmp_path):
-    code, out, err = _run(capsys, "retarget", "--intent", "open cabinet", "--samples", "2", "--out", str(tmp_path / "p"))
+    code, out, err = _run(capsys, "retarget", "--intent", "open cabinet", "--source", "scripted", "--samples", "2",
+                          "--out", str(tmp_path / "p"))
     assert code == 0, err
     plan = read_plan(tmp_path / "p.npz")
     assert plan.header["provenance"]["intent"] == "open cabinet with right hand"
@@ -78,7 +79,7 @@ def test_missing_file(capsys, tmp_path):
 
 
 def test_unknown_robot(capsys):
-    code, _, err = _run(capsys, "retarget", "--intent", "open cabinet", "--robot", "r2d2")
+    code, _, err = _run(capsys, "retarget", "--intent", "open cabinet", "--source", "scripted", "--robot", "r2d2")
     _assert_one_line_error(code, err, "r2d2")
 
 

@@ -9,7 +9,7 @@ def test_retarget_for_a_task_then_rollout_with_video_and_rerun(capsys, tmp_path)
     plan_path = tmp_path / "cab"
     plan_rrd = tmp_path / "plan.rrd"
     assert main(["retarget", "--task", "open-cabinet", "--seed", "2", "--mode", "anchored", "--samples", "3",
-                 "--out", str(plan_path), "--rerun", str(plan_rrd)]) == 0
+                 "--source", "scripted", "--no-rollout", "--out", str(plan_path), "--rerun", str(plan_rrd)]) == 0
     plan = read_plan(plan_path.with_suffix(".npz"))
     ego = iio.imread(tmp_path / "cab_ego.png")
     assert ego.shape == (448, 448, 3)  # the scene's ego view, saved beside the plan

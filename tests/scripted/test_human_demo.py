@@ -94,7 +94,7 @@ def test_the_last_centimetres_run_straight_along_the_approach_direction(calib, p
 
 
 def test_the_arc_keeps_the_tool_on_a_circle_about_the_hinge_and_turns_it_by_the_amount(calib, panda):
-    pred = scripted_prediction("open cabinet", calib, samples=10, seed=4)
+    pred = demonstrate(CABINET, calib, "open cabinet", samples=10, seed=4)
     quiet = demonstrate(CABINET, calib, "open cabinet", config=QUIET)
     axis = CABINET.hinge_axis
     approach_tool = axis_vector(panda.arms[0].tool_approach_axis)
@@ -189,12 +189,17 @@ def test_the_other_hand_moves_little(calib):
 
 
 def test_waypoints_and_horizon(calib):
-    pred = scripted_prediction("open cabinet", calib, samples=10, seed=9)
+    pred = demonstrate(CABINET, calib, "open cabinet", samples=10, seed=9)
     wps = pred.waypoints
     assert 0 == wps["start"].step < wps["contact"].step < wps["end"].step <= pred.trajectory.num_steps - 1
     # The window runs to the slowest sample's END (here later than the nominal END).
     assert pred.trajectory.num_steps - 1 == max(pred.meta["sample_end_step"]) > wps["end"].step
     assert pred.trajectory.num_steps <= LAST_TRUSTED_STEP + 1
+    # The built-in prediction comes in EgoMAN's layout: the same, cut at the nominal END.
+    official = scripted_prediction("open cabinet", calib, samples=10, seed=9)
+    assert official.trajectory.num_steps == wps["end"].step + 1
+    np.testing.assert_array_equal(official.trajectory.pos_cam, pred.trajectory.pos_cam[:, :wps["end"].step + 1])
+    np.testing.assert_array_equal(official.trajectory.times_s, pred.trajectory.times_s[:wps["end"].step + 1])
     for wp in wps.values():
         assert wp.time_s == pytest.approx(wp.step / 10) and wp.pos_cam.shape == (2, 3)
     np.testing.assert_allclose(pred.trajectory.times_s, np.arange(pred.trajectory.num_steps) / 10, atol=1e-12)
@@ -274,8 +279,13 @@ def test_bimanual_window_runs_to_the_slowest_sample(calib):
 
 
 def test_round_trip_through_the_official_pickle(calib, tmp_path):
-    pred = cut_at_end(scripted_prediction("open cabinet", calib, samples=10, seed=11))  # the official layout
+    pred = scripted_prediction("open cabinet", calib, samples=10, seed=11)  # EgoMAN's layout: cut at END
     assert pred.trajectory.num_steps == pred.end_step + 1
+    window = demonstrate(CABINET, calib, "open cabinet", samples=10, seed=11)
+    assert window.trajectory.num_steps > pred.trajectory.num_steps  # a slower sample: the whole window is longer
+    with pytest.raises(EgomanError, match="END step"):  # which the official layout cannot hold
+        write_predictions([window], tmp_path / "window.pkl")
+    assert cut_at_end(window).trajectory.num_steps == pred.trajectory.num_steps
     write_predictions([pred], tmp_path / "demo.pkl")
     (back,) = read_predictions(tmp_path / "demo.pkl")
     assert back.intent == pred.intent == "open cabinet with right hand" and back.acting_hands == ("right",)

@@ -113,10 +113,10 @@ def test_contact_lands_on_the_grasp_site_as_demonstrated(gen, generated):
             h = ("left", "right").index(task.interaction().hand)
             for r in sorted(by_scene[(task_name, seed)], key=lambda r: r.sample):
                 k, c = r.sample, r.waypoints["contact"]
-                # Each sample keeps its own timing.
+                # Each sample keeps its own timing, and its future runs to its own END (never cut).
                 assert c.step == pred.meta["sample_contact_step"][k]
-                assert r.num_future_steps - 1 == min(pred.meta["sample_end_step"][k], pred.end_step)
-                assert r.end_cut == (pred.meta["sample_end_step"][k] > pred.end_step)
+                assert r.num_future_steps - 1 == pred.meta["sample_end_step"][k] <= pred.trajectory.num_steps - 1
+                assert not r.end_cut
                 np.testing.assert_allclose(r.future_pos, pred.trajectory.pos_cam[k, :r.num_future_steps], atol=5e-4 + 1e-9)
                 np.testing.assert_allclose(r.past.pos_cam, pred.meta["sample_past_motion"][k].pos_cam, atol=5e-4 + 1e-9)
                 # Visible, and its stored pixel is the wrist's projection.
@@ -132,7 +132,7 @@ def test_contact_lands_on_the_grasp_site_as_demonstrated(gen, generated):
                 assert np.linalg.norm(tcp_uv - grasp_uv) < 2.0, r.name
             kept = gen.records_of_scene(pred, camera, task=task_name, seed=seed, split="x", image="i.png",
                                         image_root=out, drop_cut=True)
-            assert [r.sample for r in kept] == [k for k in range(K) if pred.meta["sample_end_step"][k] <= pred.end_step]
+            assert [r.sample for r in kept] == list(range(K))  # nothing to drop
             # The PNG is the ego view without the robot, as rendered now.
             with Image.open(out / f"images/{task_name}_{seed}.png") as im:
                 np.testing.assert_array_equal(np.asarray(im), task.render("ego", SIZE, SIZE))
@@ -140,6 +140,83 @@ def test_contact_lands_on_the_grasp_site_as_demonstrated(gen, generated):
             robot = task.subtree_geoms("base")
             assert not robot[seen[seen >= 0]].any(), "the robot is visible in the ego image"
         task.close()
+
+
+def test_no_record_is_cut_and_slower_samples_end_later(gen, generated):
+    """The demonstration's window runs to the slowest sample: every record ends at its own END
+    (some after the nominal END), and the manifest counts no cut samples."""
+    out, records, printed = generated
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["samples_end_cut"] == 0 and "cut at the window end" not in printed
+    task = make_task("open-cabinet")
+    later = 0
+    for seed in SEEDS:
+        task.reset(seed)
+        pred = gen.scene_demonstration(task, seed, 6)
+        ends = pred.meta["sample_end_step"]
+        later += int((ends > pred.end_step).sum())
+        assert not any(gen.sample_steps(pred, k)[2] for k in range(6))
+        assert [gen.sample_steps(pred, k)[1] for k in range(6)] == list(ends)
+    task.close()
+    assert later > 0  # the case the old nominal window cut short
+
+
+def test_cut_samples_are_still_flagged_and_dropped(gen):
+    """The end_cut machinery for an END past the window (only possible beyond step 43)."""
+    from egoman_robot.scripted.human_demo import cut_at_end
+
+    task = make_task("open-cabinet")
+    pred = cut_at_end(gen.scene_demonstration(task, 3, 6))  # the nominal window: slower samples cut
+    task.close()
+    cut = [k for k in range(6) if pred.meta["sample_end_step"][k] > pred.end_step]
+    assert cut and all(gen.sample_steps(pred, k)[2] for k in cut)
+    camera = gen.ego_camera(task, SIZE)
+    recs = gen.records_of_scene(pred, camera, task="t", seed=3, split="x", image="i.png", image_root=Path("."))
+    assert [r.sample for r in recs if r.end_cut] == cut
+    kept = gen.records_of_scene(pred, camera, task="t", seed=3, split="x", image="i.png", image_root=Path("."),
+                                drop_cut=True)
+    assert [r.sample for r in kept] == [k for k in range(6) if k not in cut]
+
+
+def test_the_kitchen_makes_records_for_every_target_on_one_image(gen, tmp_path):
+    from egoman_robot.sim.registry import MUJOCO_TASKS
+
+    targets = MUJOCO_TASKS["kitchen"].targets
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        rc = gen.main(["--tasks", "kitchen", "--seeds", "2", "--first-seed", "0", "--samples-per-scene", "1",
+                       "--image-size", str(SIZE), "--out", str(tmp_path)])
+    assert rc == 0
+    records = {split: read_records(tmp_path / f"records_{split}.pkl", image_root=tmp_path) for split in gen.SPLITS}
+    manifest = json.loads((tmp_path / "manifest.json").read_text())
+    assert sorted(p.name for p in (tmp_path / "images").iterdir()) == ["kitchen_0.png", "kitchen_1.png"]
+    for seed, split in ((0, "test"), (1, "val")):
+        recs = [r for r in records[split] if r.seed == seed]
+        assert sorted(r.task for r in recs) == sorted(f"kitchen:{t}" for t in targets)  # K=1: one record per target
+        assert {r.image for r in recs} == {f"images/kitchen_{seed}.png"}
+        assert manifest["scene_seeds"][split]["kitchen"] == [seed]
+        for r in recs:
+            target = r.task.split(":", 1)[1]
+            intents = MUJOCO_TASKS[target].info.intents
+            assert r.intent.startswith(intents[seed % len(intents)]) and not r.end_cut
+            assert manifest["counts"][split][r.task] == 1
+            assert r.acting_hands == (("left",) if target == "open-fridge" else ("right",))
+    assert records["train"] == [] and manifest["records_total"] == 2 * len(targets)
+    # Each target's CONTACT lands on its own grasp site in the shared image.
+    kitchen = make_task("kitchen")
+    kitchen.reset(1)
+    camera = gen.ego_camera(kitchen, SIZE)
+    T_cam_base = np.linalg.inv(kitchen.ego_calibration().T_base_cam_raw)
+    sites = kitchen.grasp_sites()
+    for r in records["val"]:
+        target = r.task.split(":", 1)[1]
+        h = ("left", "right").index(r.acting_hands[0])
+        c = r.waypoints["contact"]
+        tcp_cam = c.pos_cam[h] + r.future_rot[c.step, h] @ TCP
+        site_cam = T_cam_base[:3, :3] @ sites[target] + T_cam_base[:3, 3]
+        assert np.linalg.norm(tcp_cam - site_cam) < 0.015, r.name
+        assert c.uv[h] is not None and camera.project_upright(site_cam)[1]
+    kitchen.close()
 
 
 def test_unknown_task_is_an_error(gen, tmp_path, capsys):

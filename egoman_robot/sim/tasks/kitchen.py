@@ -51,9 +51,9 @@ from egoman_robot.sim.tasks.pick_bottle import PickBottle
 OBJECTS: dict[str, tuple[type[MujocoTask], float, float]] = {
     "open-cabinet": (OpenCabinet, 6.0, 0.76),
     "open-drawer": (OpenDrawer, -32.0, 0.76),
-    "open-fridge": (OpenFridge, 46.0, 0.76),
+    "open-fridge": (OpenFridge, 46.0, 0.70),
     "close-laptop": (CloseLaptop, -75.0, 0.42),
-    "pick-bottle": (PickBottle, 70.0, 0.40),
+    "pick-bottle": (PickBottle, 78.0, 0.40),
 }
 TARGETS = tuple(OBJECTS)
 JITTER = {"x": (-0.02, 0.02), "y": (-0.02, 0.02), "yaw": (np.radians(-3.0), np.radians(3.0))}
