@@ -145,7 +145,7 @@ def test_contact_lands_on_the_grasp_site_as_demonstrated(gen, generated):
 def test_no_record_is_cut_and_slower_samples_end_later(gen, generated):
     """The demonstration's window runs to the slowest sample: every record ends at its own END
     (some after the nominal END), and the manifest counts no cut samples."""
-    out, records, printed = generated
+    out, _, printed = generated
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["samples_end_cut"] == 0 and "cut at the window end" not in printed
     task = make_task("open-cabinet")

@@ -1,5 +1,5 @@
 """kitchen: the five task objects in one scene, around the Panda like a small kitchen: the
-fridge on the left, the cabinet ahead, the chest of drawers ahead right, the open laptop on the
+fridge ahead left, the cabinet ahead, the chest of drawers ahead right, the open laptop on the
 right beside the robot and the bottle on the left beside it. One of them is the current
 target (`set_target`); interaction(), success() and progress() are the target's.
 
@@ -10,17 +10,21 @@ only its root body is moved to its kitchen slot. After compiling, each delegate 
 the kitchen's model and data. The sizes are drawn per seed from each task's own ranges.
 
 Slots (fixed furniture, per-seed jitter): each object's frame (its front face's middle on the
-table for cabinet, chest and fridge; the laptop base's middle; the bottle's bottom) stands at
-azimuth / distance from the base, its front turned to the base (yaw = azimuth):
-    open-fridge   +46 deg, 0.76 m     open-cabinet   +6 deg, 0.76 m     open-drawer  -32 deg, 0.76 m
-    close-laptop  -75 deg, 0.42 m     pick-bottle   +70 deg, 0.40 m
-plus uniform jitter per seed: x, y +-2 cm, yaw +-3 deg (JITTER). The furniture's fronts stand
-6..12 cm apart at the front and diverge backwards; the doors open (cabinet, fridge) and the
-drawer pulls out into free table: the bottle stands where the cabinet door would only reach it
-past ~70 deg and the fridge door past ~75 deg (targets 45 and 40 deg), the laptop clear of the
-drawer's 0.25 m travel. The grasp sites (handles, the lid's back, the bottle's neck) lie
-0.40..0.72 m from the base horizontally (all within 0.8 m in 3D), pairwise > 0.25 m apart,
-inside the ego image with a margin and unhidden by the other objects (tests/sim/test_kitchen.py).
+table for cabinet, chest and fridge; the laptop base's middle; the bottle's bottom) stands at an
+azimuth and distance from the base (OBJECTS), its front turned to the base (yaw = azimuth):
+    open-cabinet   +3 deg, 0.76 m        open-drawer  -34 deg, 0.76 m
+    open-fridge   +42 deg, 0.68 m, turned 12 deg to the right (yaw 30 deg), so that its back
+                  corner stays on the table (the table ends at y = +-1.0 m)
+    close-laptop  -78 deg, 0.40 m        pick-bottle  +78 deg, 0.40 m
+plus uniform jitter per seed (JITTER): x, y +-2 cm, yaw +-3 deg. The sizes are the single tasks'
+draws. Measured over 40 seeds (tests/sim/test_kitchen.py checks 8): the objects' outlines stay
+>= 4.8 cm apart (>= 3.9 cm with one door at its interaction's end angle or the drawer pulled
+0.15 m) and >= 6.5 cm inside the table's edges; a door or the drawer would first touch another
+object only at cabinet 71 deg, fridge 53 deg (the bottle), drawer 0.22 m (the laptop), against
+interaction ends of 45 deg, 40 deg and 0.15 m. The grasp sites (handles, the lid's back, the
+bottle's neck) are >= 0.29 m apart, 0.43..0.79 m from the base (the Panda's IK tracks every
+target's interaction within 1 cm on seeds 0..15), inside the 224 px ego image >= 25 px from its border, and no other
+object hides them from the ego camera.
 
 The task's info reflects the target: name "kitchen", intents the union of the five tasks'
 (the target's first, so `info.intents[0]` is the target's first intent, as for a single
@@ -47,13 +51,14 @@ from egoman_robot.sim.tasks.open_fridge import OpenFridge
 from egoman_robot.sim.tasks.parts import panda_task_info, table_pose
 from egoman_robot.sim.tasks.pick_bottle import PickBottle
 
-# target -> (task class, slot azimuth (deg), slot distance (m) of the object's frame from the base)
-OBJECTS: dict[str, tuple[type[MujocoTask], float, float]] = {
-    "open-cabinet": (OpenCabinet, 6.0, 0.76),
-    "open-drawer": (OpenDrawer, -32.0, 0.76),
-    "open-fridge": (OpenFridge, 46.0, 0.70),
-    "close-laptop": (CloseLaptop, -75.0, 0.42),
-    "pick-bottle": (PickBottle, 78.0, 0.40),
+# target -> (task class, slot azimuth (deg) and distance (m) of the object's frame from the base,
+# yaw minus azimuth (deg): 0 = the front faces the base)
+OBJECTS: dict[str, tuple[type[MujocoTask], float, float, float]] = {
+    "open-cabinet": (OpenCabinet, 3.0, 0.76, 0.0),
+    "open-drawer": (OpenDrawer, -34.0, 0.76, 0.0),
+    "open-fridge": (OpenFridge, 42.0, 0.68, -12.0),  # turned right: its back corner stays on the table
+    "close-laptop": (CloseLaptop, -78.0, 0.40, 0.0),
+    "pick-bottle": (PickBottle, 78.0, 0.40, 0.0),
 }
 TARGETS = tuple(OBJECTS)
 JITTER = {"x": (-0.02, 0.02), "y": (-0.02, 0.02), "yaw": (np.radians(-3.0), np.radians(3.0))}
@@ -88,10 +93,10 @@ def task_info_for(target: str) -> TaskInfo:
 
 def slot_pose(target: str, jitter: dict[str, float] | None = None) -> tuple[float, float, float]:
     """(x, y, yaw) of the target's object frame on the table: its slot plus a jitter draw."""
-    _, azimuth, distance = OBJECTS[target]
+    _, azimuth, distance, turn = OBJECTS[target]
     a = np.radians(azimuth)
     j = jitter or {"x": 0.0, "y": 0.0, "yaw": 0.0}
-    return distance * np.cos(a) + j["x"], distance * np.sin(a) + j["y"], a + j["yaw"]
+    return distance * np.cos(a) + j["x"], distance * np.sin(a) + j["y"], a + np.radians(turn) + j["yaw"]
 
 
 class Kitchen(MujocoTask):
@@ -152,7 +157,7 @@ class Kitchen(MujocoTask):
     def build_objects(self, world: mujoco.MjSpec, rng: np.random.Generator) -> None:
         self._delegates: dict[str, MujocoTask] = {}
         self.layout: dict[str, float] = {}
-        for target, (cls, _, _) in OBJECTS.items():
+        for target, (cls, *_) in OBJECTS.items():
             delegate = object.__new__(cls)  # no __init__: it builds into our spec and reads our model
             delegate.robot, delegate.calibration = self.robot, self.calibration
             delegate.build_objects(world, rng)
