@@ -99,7 +99,7 @@ def kitchen(predictor: Predictor, seeds: list[int], samples: int, flow_steps: in
             distances = []
             for seed in seeds:
                 task.set_target(target)
-                intent = task.intents_of(target)[0] if hasattr(task, "intents_of") else target
+                intent = task.info.intents[0]  # the target's first intent
                 q = scene_input(task, seed, intent)
                 pred = predictor.predict([q], samples, flow_steps, seed)[0]
                 cal = task.ego_calibration()

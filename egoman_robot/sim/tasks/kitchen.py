@@ -1,5 +1,5 @@
 """kitchen: the five task objects in one scene, around the Panda like a small kitchen: the
-fridge ahead left, the cabinet ahead, the chest of drawers ahead right, the open laptop on the
+cabinet ahead left, the fridge ahead, the chest of drawers ahead right, the open laptop on the
 right beside the robot and the bottle on the left beside it. One of them is the current
 target (`set_target`); interaction(), success() and progress() are the target's.
 
@@ -11,19 +11,23 @@ the kitchen's model and data. The sizes are drawn per seed from each task's own 
 
 Slots (fixed furniture, per-seed jitter): each object's frame (its front face's middle on the
 table for cabinet, chest and fridge; the laptop base's middle; the bottle's bottom) stands at an
-azimuth and distance from the base (OBJECTS), its front turned to the base (yaw = azimuth):
-    open-cabinet   +3 deg, 0.76 m        open-drawer  -34 deg, 0.76 m
-    open-fridge   +42 deg, 0.68 m, turned 12 deg to the right (yaw 30 deg), so that its back
-                  corner stays on the table (the table ends at y = +-1.0 m)
-    close-laptop  -78 deg, 0.40 m        pick-bottle  +78 deg, 0.40 m
-plus uniform jitter per seed (JITTER): x, y +-2 cm, yaw +-3 deg. The sizes are the single tasks'
-draws. Measured over 40 seeds (tests/sim/test_kitchen.py checks 8): the objects' outlines stay
->= 4.8 cm apart (>= 3.9 cm with one door at its interaction's end angle or the drawer pulled
-0.15 m) and >= 6.5 cm inside the table's edges; a door or the drawer would first touch another
-object only at cabinet 71 deg, fridge 53 deg (the bottle), drawer 0.22 m (the laptop), against
-interaction ends of 45 deg, 40 deg and 0.15 m. The grasp sites (handles, the lid's back, the
-bottle's neck) are >= 0.29 m apart, 0.43..0.79 m from the base (the Panda's IK tracks every
-target's interaction within 1 cm on seeds 0..15), inside the 224 px ego image >= 25 px from its border, and no other
+azimuth and distance from the base (OBJECTS), its front turned to the base (yaw = azimuth, plus
+a turn where noted):
+    open-cabinet  +52 deg, 0.70 m        open-fridge   +5 deg, 0.64 m, turned 5 deg right (yaw 0)
+    open-drawer   -42 deg, 0.78 m, turned 8 deg left (yaw -34 deg: the drawer pulls out clear
+                  of the fridge and the laptop)
+    close-laptop  -80 deg, 0.38 m        pick-bottle  +78 deg, 0.40 m
+plus uniform jitter per seed (JITTER): x, y +-2 cm, yaw +-3 deg. Both doors are hinged on their
+left and the arm's forearm swings left while it opens one, so left of each door there is room:
+the cabinet has only the low bottle there, the fridge the cabinet's front corner 10 cm away.
+
+Measured over 40 seeds (tests/sim/test_kitchen.py checks 8): the objects' outlines stay >= 6 cm
+apart (>= 3.8 cm with one door at its interaction's end angle or the drawer pulled 0.15 m) and
+>= 3.5 cm inside the table's edges (the fridge's back); a door or the drawer would first touch
+another object at cabinet 69 deg (the bottle), fridge 90 deg (the cabinet), drawer 0.195 m (the
+laptop), against interaction ends of 45 deg, 40 deg and 0.15 m. The grasp sites (handles, the
+lid's back, the bottle's neck) are >= 0.35 m apart, 0.42..0.76 m from the base, inside the
+224 px ego image >= 25 px from its border (the laptop's; the others >= 41 px), and no other
 object hides them from the ego camera.
 
 The task's info reflects the target: name "kitchen", intents the union of the five tasks'
@@ -54,10 +58,10 @@ from egoman_robot.sim.tasks.pick_bottle import PickBottle
 # target -> (task class, slot azimuth (deg) and distance (m) of the object's frame from the base,
 # yaw minus azimuth (deg): 0 = the front faces the base)
 OBJECTS: dict[str, tuple[type[MujocoTask], float, float, float]] = {
-    "open-cabinet": (OpenCabinet, 3.0, 0.76, 0.0),
-    "open-drawer": (OpenDrawer, -34.0, 0.76, 0.0),
-    "open-fridge": (OpenFridge, 42.0, 0.68, -12.0),  # turned right: its back corner stays on the table
-    "close-laptop": (CloseLaptop, -78.0, 0.40, 0.0),
+    "open-cabinet": (OpenCabinet, 52.0, 0.70, 0.0),
+    "open-drawer": (OpenDrawer, -42.0, 0.78, 8.0),  # turned: pulls out clear of the fridge and laptop
+    "open-fridge": (OpenFridge, 5.0, 0.64, -5.0),  # turned square to the table: its back stays on it
+    "close-laptop": (CloseLaptop, -80.0, 0.38, 0.0),
     "pick-bottle": (PickBottle, 78.0, 0.40, 0.0),
 }
 TARGETS = tuple(OBJECTS)
