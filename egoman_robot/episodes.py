@@ -18,7 +18,7 @@ from egoman_robot.retarget.retarget import Anchor, RetargetConfig
 from egoman_robot.retarget.snap import SnapChoice, predicted_contact_point, snap_to_site
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.robots.spec import ArmSpec, RobotSpec, axis_vector
-from egoman_robot.scripted.human_demo import demonstrate, demonstrate_bimanual
+from egoman_robot.scripted.human_demo import cut_at_end, demonstrate, demonstrate_bimanual
 from egoman_robot.sim.interface import Interaction, SimTask
 from egoman_robot.sim.rollout import Rollout, RolloutConfig, rollout
 from egoman_robot.timing.limits import JointLimits
@@ -119,12 +119,14 @@ def task_planning_config(task: SimTask, robot: RobotSpec, config: EpisodeConfig,
 
 
 def demonstrate_task(task: SimTask, calibration: Calibration, samples: int, seed: int) -> Prediction:
-    """The scripted demonstration of the task's first intent: one hand, or both on one timeline."""
+    """The scripted demonstration of the task's first intent: one hand, or both on one timeline;
+    cut at its END waypoint as EgoMAN predictions are (the gripper schedule keys on END)."""
     interactions = task_interactions(task)
     intent = task.info.intents[0]
     if len(interactions) > 1:
-        return demonstrate_bimanual(interactions, calibration, intent=intent, samples=samples, seed=seed)
-    return demonstrate(next(iter(interactions.values())), calibration, intent=intent, samples=samples, seed=seed)
+        return cut_at_end(demonstrate_bimanual(interactions, calibration, intent=intent, samples=samples, seed=seed))
+    return cut_at_end(demonstrate(next(iter(interactions.values())), calibration, intent=intent, samples=samples,
+                                  seed=seed))
 
 
 def plan_for_task(task: SimTask, seed: int, config: EpisodeConfig = EpisodeConfig(),

@@ -68,6 +68,22 @@ class TrainConfig:
             raise EgomanError("batch size and steps must be >= 1")
 
 
+# The modules each stage trains: what its checkpoint contributes when it is loaded. Other
+# modules in a stage file are copies from when it ran (a stage run in a second process may
+# hold stale ones) and are never loaded from it.
+STAGE_MODULES = {"reason": ("reasoning.",), "motion": ("motion.",), "joint": ("reasoning.", "motion."),
+                 "fm-base": ("fm_base.",)}
+
+
+def load_stage_weights(model: nn.Module, name: str, weights: dict) -> None:
+    prefixes = STAGE_MODULES[name]
+    own = {k: v for k, v in weights.items() if k.startswith(prefixes)}
+    expected = {k for k in model.state_dict() if k.startswith(prefixes)}
+    if set(own) != expected:
+        raise EgomanError(f"stage {name!r} checkpoint does not match this model's configuration")
+    model.load_state_dict(own, strict=False)
+
+
 def _freeze(module: nn.Module, frozen: bool) -> None:
     for p in module.parameters():
         p.requires_grad_(not frozen)
@@ -169,11 +185,11 @@ def train(model: EgomanModel, train_data: EncodedRecords, out: Path, cfg: TrainC
         path = out / f"stage_{name}.pt"
         state = load_stage(path) if path.exists() else None
         if name not in cfg.stages:
-            if state is not None:  # an earlier run's weights of a stage we skip now
-                model.load_state_dict(state["model"])
+            if state is not None and state["done"]:  # an earlier run's weights of a stage we skip now
+                load_stage_weights(model, name, state["model"])
             continue
         if state is not None and state["done"]:
-            model.load_state_dict(state["model"])
+            load_stage_weights(model, name, state["model"])
             log(f"stage {name}: done earlier ({state['step']} steps), loaded {path}")
             summary["stages"][name] = {"skipped": True, "steps": state["step"]}
             continue
@@ -203,7 +219,7 @@ def _run_stage(name: str, model: EgomanModel, data: EncodedRecords, val: Encoded
     noise = torch.Generator().manual_seed(cfg.seed + 100 + STAGES.index(name))
     step, perm, cursor = 0, None, 0
     if state is not None:
-        model.load_state_dict(state["model"])
+        load_stage_weights(model, name, state["model"])
         opt.load_state_dict(state["optimizer"])
         order.set_state(state["order_rng"])
         noise.set_state(state["noise_rng"])

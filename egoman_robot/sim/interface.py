@@ -75,7 +75,7 @@ class SimTask(Protocol):
     # A task with it is demonstrated with both hands on one timeline, anchored on every hand's
     # grasp_pos and closes every acting arm's gripper; interaction() then names one of the two.
 
-    # Optional (retargeting looks it up with getattr): every known grasp site in the scene,
+    # Optional (callers look it up with getattr; MujocoTask has it): every known grasp site in the scene,
     #     def grasp_sites(self) -> dict[str, np.ndarray]: ...  # task name -> (3,) position, base frame
     # one entry for a single-object task, one per object for a multi-object scene (the kitchen).
     # A "snap" retargeting mode lets the predicted CONTACT choose the nearest of them.

@@ -51,10 +51,13 @@ def test_an_interrupted_stage_resumes_bit_for_bit(encoded, tmp_path):
         train(new_model(CONFIG), encoded, run, _cfg(reason=12), progress=stop_at_7, **QUIET)
     with pytest.raises(EgomanError, match="unfinished"):
         train(new_model(CONFIG), encoded, run, _cfg(reason=12), **QUIET)
-    resumed = new_model(CONFIG, seed=7)  # different init: everything must come from the checkpoint
+    resumed = new_model(CONFIG, seed=7)  # different init: what the stage trains must come from the checkpoint
     train(resumed, encoded, run, _cfg(reason=12), resume=True, **QUIET)
     for (k, a), b in zip(straight.state_dict().items(), resumed.state_dict().values()):
-        assert torch.equal(a, b), k
+        if k.startswith("reasoning."):
+            assert torch.equal(a, b), k
+        else:  # a stage file never overrides modules it does not train
+            assert not torch.equal(a, b), k
     steps = [e["step"] for e in _log(run)]
     assert steps == sorted(set(steps))  # no step logged twice
 

@@ -31,8 +31,9 @@ def _hold_home(task, seconds: float) -> None:
 
 
 def test_registry_lists_the_tasks_and_rejects_unknown_names():
-    assert [info.name for info in list_tasks()][:len(NAMES)] == NAMES == list(MUJOCO_TASKS)
-    assert list(TASKS)[len(NAMES):] == ["robosuite-door", "robosuite-lift", "robosuite-two-arm-lift"]
+    assert [info.name for info in list_tasks()][:len(NAMES)] == NAMES == list(MUJOCO_TASKS)[:len(NAMES)]
+    assert list(MUJOCO_TASKS)[len(NAMES):] == ["kitchen"]  # the five objects in one scene
+    assert list(TASKS)[len(MUJOCO_TASKS):] == ["robosuite-door", "robosuite-lift", "robosuite-two-arm-lift"]
     assert all(TASKS[name].info.robot == "panda" and TASKS[name].info.simulator == "mujoco" for name in NAMES)
     with pytest.raises(EgomanError, match="open-cabinet.*pick-bottle"):
         make_task("open-oven")

@@ -190,3 +190,8 @@ class Kitchen(MujocoTask):
 
     def grasp_sites(self) -> dict[str, np.ndarray]:
         return {t: d.site_pose(d.grasp_site)[0] for t, d in self._delegates.items()}
+
+    def interaction_of(self, site: str) -> Interaction:
+        """The interaction of the object a grasp site (named as in grasp_sites) belongs to: snap
+        retargeting anchors there, whichever object is the target."""
+        return self.delegate(site).interaction()
