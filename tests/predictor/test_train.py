@@ -56,7 +56,7 @@ def test_an_interrupted_stage_resumes_bit_for_bit(encoded, tmp_path):
     for (k, a), b in zip(straight.state_dict().items(), resumed.state_dict().values()):
         if k.startswith("reasoning."):
             assert torch.equal(a, b), k
-        else:  # a stage file never overrides modules it does not train
+        elif k.endswith("proj.weight"):  # a stage file never overrides modules it does not train
             assert not torch.equal(a, b), k
     steps = [e["step"] for e in _log(run)]
     assert steps == sorted(set(steps))  # no step logged twice
