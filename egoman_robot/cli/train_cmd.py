@@ -31,6 +31,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    + ",".join(f"{k}={v:g}" for k, v in DEFAULT_LR.items()) + ")")
     p.add_argument("--batch-size", type=int, default=64)
     p.add_argument("--image-size", type=int, default=96, help="square image size the CNN sees")
+    p.add_argument("--image-features", type=Path,
+                   help="precomputed image vectors instead of the CNN: a pickle {image: vector}, e.g. the official "
+                        "egoman_dinov3_features.pkl (read without running code)")
+    p.add_argument("--qwen", type=Path, help="a local Qwen2.5-VL / Qwen3-VL folder as the reasoning backbone (full size)")
+    p.add_argument("--motion", default="small", choices=["small", "paper"],
+                   help="motion expert size: small (128 wide, 2+2 layers) or the paper's (768 wide, 6+6)")
     p.add_argument("--seed", type=int, default=42)
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1: fastest on 2 shared cores)")
     p.add_argument("--resume", action="store_true", help="continue an unfinished stage in --out")
@@ -47,6 +53,17 @@ def _per_stage(text: str, kind: type, defaults: dict) -> dict:
         except ValueError:
             raise EgomanError(f"{item!r}: {value!r} is not a {kind.__name__}") from None
     return values
+
+
+def _features(path: Path | None) -> dict | None:
+    if path is None:
+        return None
+    from egoman_robot.egoman.safe_pickle import safe_load_pickle
+
+    data = safe_load_pickle(path)
+    if not isinstance(data, dict) or not data:
+        raise EgomanError(f"{path}: expected a non-empty dict {{image: feature vector}}")
+    return data
 
 
 def _read(folder: Path, split: str, required: bool):
@@ -66,11 +83,17 @@ def run(args: argparse.Namespace) -> int:
                       batch_size=args.batch_size, seed=args.seed)
     train_records, val_records = _read(args.records, "train", True), _read(args.records, "val", False)
     print(f"records: {len(train_records)} train, {len(val_records or [])} val from {args.records}")
-    data = encode_records(train_records, args.image_size)
-    val = encode_records(val_records, args.image_size, uv_scale=data.uv_scale) if val_records else None
+    features = _features(args.image_features)
+    data = encode_records(train_records, args.image_size, image_features=features)
+    val = (encode_records(val_records, args.image_size, uv_scale=data.uv_scale, image_features=features)
+           if val_records else None)
     load_s = time.perf_counter() - t0
     print(f"encoded in {load_s:.1f} s ({len(data.images)} images at {args.image_size} px, text embeddings)")
-    model = new_model(PredictorConfig(backbone=SmallBackboneConfig(image_size=args.image_size)), seed=args.seed)
+    feature_dim = len(next(iter(features.values()))) if features else None
+    backbone = SmallBackboneConfig(image_size=args.image_size, feature_dim=feature_dim)
+    model = new_model(PredictorConfig(backbone=backbone, motion_size=args.motion,
+                                      qwen_path=str(args.qwen) if args.qwen else None,
+                                      head_hidden=512 if args.qwen else 128), seed=args.seed)
     bars: dict[str, tqdm] = {}
 
     def progress(stage: str, step: int, total: int, info: dict) -> None:

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 import torch
@@ -108,8 +108,11 @@ class EncodedRecords:
 
 
 def encode_records(records: Sequence[TrainingRecord], image_size: int, text: TextEncoder | None = None,
-                   uv_scale: float | None = None) -> EncodedRecords:
-    """Stack a list of records into training tensors (images loaded once per file)."""
+                   uv_scale: float | None = None, image_features: Mapping[str, np.ndarray] | None = None
+                   ) -> EncodedRecords:
+    """Stack a list of records into training tensors (images loaded once per file).
+    `image_features`: precomputed per-image vectors (e.g. the official DINOv3 dict, keyed by the
+    record's `image`), given to the backbone as batch["image_feature"]."""
     if not records:
         raise EgomanError("no training records given")
     text = text or TextEncoder()
@@ -149,6 +152,12 @@ def encode_records(records: Sequence[TrainingRecord], image_size: int, text: Tex
         "intent_embedding": torch.from_numpy(text.encode(intents)),
         "target_act": torch.from_numpy(text.encode([action_caption(a) for a in actions])),
     }
+    if image_features is not None:
+        missing = next((r.image for r in records if r.image not in image_features), None)
+        if missing is not None:
+            raise EgomanError(f"no precomputed image feature for {missing!r}")
+        tensors["image_feature"] = torch.from_numpy(
+            np.stack([np.asarray(image_features[r.image], dtype=np.float32).reshape(-1) for r in records]))
     strings = {"intent": intents, "question": [question_for(i) for i in intents], "action": actions,
                "name": [r.name for r in records]}
     return EncodedRecords(tensors, strings, torch.stack(list(images.values())), image_size, uv_scale)

@@ -25,28 +25,45 @@ VARIANTS = ("full", "fm-base", "static")
 WAYPOINT_SLOTS = slice(6, 9)  # the START/CONTACT/END slots of the motion expert's 9-token context
 
 
-def default_motion_config(image_dim: int) -> MotionExpertConfig:
+def default_motion_config(image_dim: int, size: str = "small") -> MotionExpertConfig:
+    """small: 128 wide, 2+2 layers (trains here); paper: 768 wide, 6+6 layers (§2.2)."""
+    if size == "paper":
+        return MotionExpertConfig.paper(image_dim=image_dim, act_emb_dim=TEXT_DIM)
+    if size != "small":
+        raise EgomanError(f"motion expert size must be small or paper, not {size!r}")
     return MotionExpertConfig.small(cond_dim=128, image_dim=image_dim, act_emb_dim=TEXT_DIM)
 
 
 @dataclass(frozen=True)
 class PredictorConfig:
     backbone: SmallBackboneConfig = field(default_factory=SmallBackboneConfig)
-    head_hidden: int = 128
+    head_hidden: int = 128  # the paper's heads are 512 wide over a 3584-wide LLM
     act_dim: int = TEXT_DIM
-    motion: MotionExpertConfig | None = None  # None: default_motion_config(backbone's image_dim)
+    motion: MotionExpertConfig | None = None  # None: default_motion_config(backbone's image_dim, motion_size)
+    motion_size: str = "small"
+    qwen_path: str | None = None  # a local Qwen2.5-VL / Qwen3-VL folder: the reasoning backbone instead of `backbone`
 
     def to_dict(self) -> dict:
         return {"backbone": self.backbone.to_dict(), "head_hidden": self.head_hidden, "act_dim": self.act_dim,
-                "motion": asdict(self.motion) if self.motion else None}
+                "motion": asdict(self.motion) if self.motion else None, "motion_size": self.motion_size,
+                "qwen_path": self.qwen_path}
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> "PredictorConfig":
         try:
             return cls(backbone=SmallBackboneConfig.from_dict(d["backbone"]), head_hidden=int(d["head_hidden"]),
-                       act_dim=int(d["act_dim"]), motion=MotionExpertConfig(**d["motion"]) if d.get("motion") else None)
+                       act_dim=int(d["act_dim"]), motion=MotionExpertConfig(**d["motion"]) if d.get("motion") else None,
+                       motion_size=d.get("motion_size", "small"), qwen_path=d.get("qwen_path"))
         except (KeyError, TypeError, ValueError) as e:
             raise EgomanError(f"bad predictor configuration: {e}") from None
+
+
+def build_backbone(cfg: PredictorConfig) -> nn.Module:
+    if cfg.qwen_path:
+        from egoman_robot.predictor.backbones.qwen_vl import QwenVLBackbone
+
+        return QwenVLBackbone.from_pretrained(cfg.qwen_path)
+    return SmallBackbone(cfg.backbone)
 
 
 def waypoint_tokens(rows: Tensor) -> tuple[Tensor, Tensor]:
@@ -67,11 +84,14 @@ def fm_base_valid(batch_size: int, context_len: int, device: torch.device) -> Te
 
 
 class EgomanModel(nn.Module):
-    def __init__(self, cfg: PredictorConfig = PredictorConfig()) -> None:
+    """`backbone`: an already built ReasoningBackbone (e.g. a tiny Qwen-VL in tests); default
+    from the configuration (the small CPU backbone, or Qwen-VL from cfg.qwen_path)."""
+
+    def __init__(self, cfg: PredictorConfig = PredictorConfig(), backbone: nn.Module | None = None) -> None:
         super().__init__()
-        backbone = SmallBackbone(cfg.backbone)
+        backbone = backbone if backbone is not None else build_backbone(cfg)
         if cfg.motion is None:
-            cfg = replace(cfg, motion=default_motion_config(backbone.image_dim))
+            cfg = replace(cfg, motion=default_motion_config(backbone.image_dim, cfg.motion_size))
         self.cfg = cfg
         self.reasoning = ReasoningModule(backbone, act_dim=cfg.act_dim, head_hidden=cfg.head_hidden)
         self.motion = MotionExpert(cfg.motion)
@@ -82,6 +102,13 @@ class EgomanModel(nn.Module):
         waypoints, steps = waypoint_tokens(tokens.waypoints)
         return {"past": pre_to_fm(past), "waypoints": waypoints, "waypoint_steps": steps,
                 "image_feature": image_feature, "action_embedding": tokens.action_embedding}
+
+    def image_feature(self, batch: Mapping[str, Any]) -> Tensor:
+        """The context token's image feature alone (the small backbone skips its transformer)."""
+        backbone = self.reasoning.backbone
+        if hasattr(backbone, "image_tokens"):
+            return backbone.image_tokens(batch)[1]
+        return backbone(batch).image_feature
 
     @torch.no_grad()
     def trajectories(self, batch: Mapping[str, Any], variant: str = "full", samples: int = 10, steps: int = 150,

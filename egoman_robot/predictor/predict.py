@@ -35,6 +35,7 @@ class PredictorInput:
     intent: str
     past: PastMotion | None = None
     image_name: str = ""
+    image_feature: np.ndarray | None = None  # a precomputed vector (e.g. DINOv3) for a model trained on them
 
 
 def with_hand(intent: str, hand: str | None) -> str:
@@ -51,13 +52,16 @@ def make_batch(inputs: Sequence[PredictorInput], image_size: int, text: TextEnco
         raise EgomanError("nothing to predict")
     intents = [q.intent for q in inputs]
     past = [past_vector(q.past) if q.past is not None else np.zeros((5, 18), np.float32) for q in inputs]
-    return {
+    batch = {
         "image": torch.stack([image_tensor(q.image, image_size) for q in inputs]),
         "past": torch.from_numpy(np.stack(past)),
         "intent_embedding": torch.from_numpy(text.encode(intents)),
         "intent": intents,
         "question": [question_for(i) for i in intents],
     }
+    if all(q.image_feature is not None for q in inputs):
+        batch["image_feature"] = torch.from_numpy(np.stack([np.asarray(q.image_feature, np.float32) for q in inputs]))
+    return batch
 
 
 def _row19(row23: np.ndarray) -> list[float]:

@@ -128,7 +128,7 @@ class _Stage:
             return reasoning_loss(tokens, out, batch["target_waypoints"], batch["target_act"], self.uv_scale)
         if self.name in ("motion", "fm-base"):
             with torch.no_grad():
-                feature = m.reasoning.backbone.image_tokens(batch)[1]
+                feature = m.image_feature(batch)
             fm = {"future": batch["future"], "future_valid": batch["future_valid"], "past": pre_to_fm(batch["past"]),
                   "waypoints": batch["waypoints"], "waypoint_steps": batch["waypoint_steps"],
                   "image_feature": feature, "action_embedding": batch["target_act"]}
