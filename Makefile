@@ -24,14 +24,13 @@ $(STAMP): pyproject.toml Makefile
 
 demo: setup
 	$(VENV)/bin/egoman-robot retarget --intent "open cabinet" --out $(OUT)/open_cabinet --rerun $(OUT)/open_cabinet.rrd
-	$(VENV)/bin/egoman-robot retarget --task open-cabinet --seed 0 --mode anchored --out $(OUT)/open_cabinet_scene
-	$(VENV)/bin/egoman-robot rollout --task open-cabinet --plan $(OUT)/open_cabinet_scene.npz --video $(OUT)/open_cabinet_scene.mp4 --rerun $(OUT)/open_cabinet_scene.rrd
 
 test: setup
 	$(PY) -m pytest -q
 
 bench: setup
 	$(PY) sim_eval/benchmarks/bench_retarget.py
+	$(PY) sim_eval/benchmarks/bench_predictor.py
 
 clean:
 	rm -rf $(OUT) .pytest_cache
