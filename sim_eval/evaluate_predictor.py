@@ -10,10 +10,10 @@ table     ADE/FDE/DTW/Rot best-of-K (K = 1, 5, 10) and Contact/Traj on records_t
           waypoint tokens) and the full model (egoman-format.md §3). The table's flow uses
           --table-flow-steps Euler steps (50, as the official motion-pretraining validation;
           the paper's inference uses 150) to keep it within minutes on a CPU.
-kitchen   for held-out kitchen seeds (seed % 5 == 0) and each of its five objects: predict with
-          that object's intent on the one kitchen image; count the seeds on which the acting
-          wrist's predicted CONTACT (and the tool point it implies) is nearer the intended
-          object's grasp site than any other object's.
+kitchen   for held-out kitchen seeds (seed % 5 == 0): one observation per scene (the image, and
+          the past motion with both hands at rest), predicted once per object's intent; count
+          the seeds on which the acting wrist's predicted CONTACT (and the tool point it
+          implies) is nearer the intended object's grasp site than any other object's.
 rollouts  for each single-object task and held-out seed: predict from the scene's ego image and
           the person's past motion, retarget (snap: the nearest known grasp site anchors the
           contact; rigid: the prediction alone places it), plan, choose the sample by planning
@@ -26,6 +26,7 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -84,6 +85,7 @@ def table(predictor: Predictor, records_dir: Path, samples: int, flow_steps: int
 def kitchen(predictor: Predictor, seeds: list[int], samples: int, flow_steps: int, log=print) -> dict:
     from egoman_robot.episodes import arm_for_hand
     from egoman_robot.egoman.types import HANDS
+    from egoman_robot.predictor.predict import with_hand
     from egoman_robot.predictor.scene_input import scene_input
     from egoman_robot.retarget.snap import predicted_contact_point, snap_to_site
     from egoman_robot.robots.registry import load_robot
@@ -92,32 +94,35 @@ def kitchen(predictor: Predictor, seeds: list[int], samples: int, flow_steps: in
 
     task = make_task("kitchen", render_options=RenderOptions(hide_robot_in=("ego",)))
     robot = load_robot(task.info.robot)
-    per_target: dict[str, dict] = {}
+    per_target = {t: {"seeds": 0, "nearest_by_wrist": 0, "nearest_by_tool": 0, "distances": []} for t in task.targets}
     try:
-        for target in task.targets:
-            hits_wrist = hits_tool = 0
-            distances = []
-            for seed in seeds:
+        for seed in seeds:
+            # One observation per scene: the same image and the same past motion (both hands at rest)
+            # for all five intents, as in the paper's multi-intent result; only the intent differs.
+            task.set_target(task.targets[0])
+            shared = scene_input(task, seed, task.info.intents[0])
+            sites = task.grasp_sites()
+            cal = task.ego_calibration()
+            T = cal.T_base_cam_raw
+            for target in task.targets:
                 task.set_target(target)
-                intent = task.info.intents[0]  # the target's first intent
-                q = scene_input(task, seed, intent)
-                pred = predictor.predict([q], samples, flow_steps, seed)[0]
-                cal = task.ego_calibration()
                 hand = task.interaction().hand
-                sites = task.grasp_sites()
-                T = cal.T_base_cam_raw
+                q = replace(shared, intent=with_hand(task.info.intents[0], hand))
+                pred = predictor.predict([q], samples, flow_steps, seed)[0]
                 wrist = T[:3, :3] @ pred.waypoints["contact"].pos_cam[HANDS.index(hand)] + T[:3, 3]
                 tool = predicted_contact_point(pred, hand, cal, arm_for_hand(robot, hand).hand_to_tool)
                 by_wrist, by_tool = snap_to_site(wrist, sites), snap_to_site(tool, sites)
-                hits_wrist += by_wrist.site == target
-                hits_tool += by_tool.site == target
-                distances.append(by_tool.distances[target])
+                r = per_target[target]
+                r["seeds"] += 1
+                r["nearest_by_wrist"] += by_wrist.site == target
+                r["nearest_by_tool"] += by_tool.site == target
+                r["distances"].append(by_tool.distances[target])
                 log(f"  kitchen seed {seed} '{q.intent}': nearest by wrist {by_wrist.site}, by tool point "
                     f"{by_tool.site} ({100 * by_tool.distances[target]:.1f} cm from the intended site)")
-            per_target[target] = {"seeds": len(seeds), "nearest_by_wrist": hits_wrist, "nearest_by_tool": hits_tool,
-                                  "tool_distance_mean_m": float(np.mean(distances))}
     finally:
         task.close()
+    for r in per_target.values():
+        r["tool_distance_mean_m"] = float(np.mean(r.pop("distances")))
     log("\nKitchen, held-out seeds: predicted CONTACT nearest the intended object's grasp site")
     log(f"{'target':16s} {'wrist':>8s} {'tool pt':>8s} {'dist cm':>8s}")
     for target, r in per_target.items():

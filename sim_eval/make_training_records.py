@@ -53,7 +53,7 @@ from egoman_robot.egoman.records import (
 )
 from egoman_robot.egoman.types import STAGES, Prediction
 from egoman_robot.errors import EgomanError
-from egoman_robot.scripted.human_demo import demonstrate
+from egoman_robot.scripted.human_demo import DemoConfig, demonstrate
 from egoman_robot.sim.registry import MUJOCO_TASKS, make_task
 from egoman_robot.sim.render import RenderOptions
 
@@ -93,7 +93,9 @@ def ego_camera(task, size: int) -> Pinhole:
 def scene_demonstration(task, seed: int, samples: int) -> Prediction:
     """The scripted demonstration of the task's current scene (call after task.reset(seed));
     for the kitchen, of its current target."""
-    return demonstrate(task.interaction(), task.ego_calibration(), intent_for(task, seed), samples=samples, seed=seed)
+    config = getattr(task, "demo_config", DemoConfig())  # the kitchen: the person waits at rest until t0
+    return demonstrate(task.interaction(), task.ego_calibration(), intent_for(task, seed), samples=samples, seed=seed,
+                       config=config)
 
 
 def scene_demonstrations(task, name: str, seed: int, samples: int) -> list[tuple[str, Prediction]]:

@@ -8,7 +8,7 @@ import re
 
 from egoman_robot.errors import EgomanError
 from egoman_robot.predictor.predict import PredictorInput, with_hand
-from egoman_robot.scripted.human_demo import demonstrate
+from egoman_robot.scripted.human_demo import DemoConfig, demonstrate
 from egoman_robot.sim.interface import SimTask
 
 EGO = "ego"
@@ -38,7 +38,8 @@ def scene_input(task: SimTask, seed: int, intent: str, image_size: int = IMAGE_S
     without the robot (RenderOptions(hide_robot_in=("ego",))), as the training images were."""
     task.reset(seed)
     interaction = task.interaction()
-    demo = demonstrate(interaction, task.ego_calibration(), intent, samples=1, seed=seed)
+    config = getattr(task, "demo_config", DemoConfig())  # the kitchen: the person waits at rest until t0
+    demo = demonstrate(interaction, task.ego_calibration(), intent, samples=1, seed=seed, config=config)
     if demo.past_motion is None:
         raise EgomanError(f"{task.info.name} seed {seed}: no past motion")
     return PredictorInput(task.render(EGO, image_size, image_size), with_hand(intent, interaction.hand),

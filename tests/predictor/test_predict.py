@@ -77,3 +77,26 @@ def test_intents_name_their_hand_and_task():
     assert task_for_intent("close the laptop", tasks) == "close-laptop"
     with pytest.raises(EgomanError, match="no single built-in task"):
         task_for_intent("juggle three oranges", tasks)
+
+
+def test_kitchen_observations_do_not_give_the_target_away():
+    """In the kitchen the person waits at rest until t0: the past motion is the same for every
+    target (up to noise), so only the intent can tell the predictor which object is meant."""
+    from egoman_robot.predictor.scene_input import scene_input
+    from egoman_robot.sim.registry import make_task
+
+    task = make_task("kitchen")
+    try:
+        pasts, images = [], []
+        for target in task.targets:
+            task.set_target(target)
+            q = scene_input(task, 10, task.info.intents[0])
+            pasts.append(q.past)
+            images.append(q.image)
+    finally:
+        task.close()
+    for p in pasts[1:]:
+        assert np.abs(p.pos_cam - pasts[0].pos_cam).max() < 0.01
+        angles = np.degrees(np.arccos(np.clip((np.einsum("fhij,fhij->fh", p.rot_cam, pasts[0].rot_cam) - 1) / 2, -1, 1)))
+        assert angles.max() < 5.0
+    assert all(np.array_equal(im, images[0]) for im in images)

@@ -45,6 +45,7 @@ import numpy as np
 
 from egoman_robot.errors import EgomanError
 from egoman_robot.retarget.calibration import DEFAULT_CALIBRATION, Calibration
+from egoman_robot.scripted.human_demo import DemoConfig
 from egoman_robot.sim.interface import Interaction, TaskInfo
 from egoman_robot.sim.mujoco_task import MujocoTask
 from egoman_robot.sim.render import RenderOptions
@@ -103,9 +104,15 @@ def slot_pose(target: str, jitter: dict[str, float] | None = None) -> tuple[floa
     return distance * np.cos(a) + j["x"], distance * np.sin(a) + j["y"], a + np.radians(turn) + j["yaw"]
 
 
+# How the person is demonstrated here: both hands wait at rest, palms relaxed, until t0, so the
+# past motion says nothing about which object they will reach for; the intent has to.
+KITCHEN_DEMO = DemoConfig(lead_s=0.0, max_start_turn_deg=180.0, start_pos=DemoConfig().rest_pos)
+
+
 class Kitchen(MujocoTask):
     info: ClassVar[TaskInfo] = task_info_for(DEFAULT_TARGET)  # instances: the current target's (set_target)
     targets: ClassVar[tuple[str, ...]] = TARGETS
+    demo_config: ClassVar[DemoConfig] = KITCHEN_DEMO
 
     def __init__(self, seed: int | None = 0, target: str = DEFAULT_TARGET,
                  calibration: Calibration | str = DEFAULT_CALIBRATION,
