@@ -113,7 +113,8 @@ def task_planning_config(task: SimTask, robot: RobotSpec, config: EpisodeConfig,
     grip = any(ix.grip for ix in interactions.values())
     gripper = GripperSchedule(close_at="contact" if grip else "never", open_at=task.info.open_gripper_at)
     mode = "anchored" if config.mode == "snap" else config.mode
-    retarget = RetargetConfig(mode=mode, anchors=anchors, hand=hand, gripper=gripper)
+    retarget = RetargetConfig(mode=mode, anchors=anchors, hand=hand, gripper=gripper,
+                              contact_from="sample" if config.mode == "snap" else "waypoint")
     return PlanningConfig(retarget=retarget, ik=config.planning.ik, timing=config.planning.timing,
                           torque_limits=config.planning.torque_limits, return_home=task.info.return_home)
 

@@ -75,6 +75,21 @@ def _read(folder: Path, split: str, required: bool):
     return read_records(path, image_root=folder, split=split)
 
 
+def _write_summary(path: Path, summary: dict) -> None:
+    """summary.json keeps what earlier runs into the folder measured for stages skipped now."""
+    merged = dict(summary)
+    if path.is_file():
+        try:
+            old = json.loads(path.read_text()).get("stages", {})
+        except (OSError, ValueError, AttributeError):
+            old = {}
+        merged["stages"] = {name: old[name] if s.get("skipped") and name in old and not old[name].get("skipped")
+                            else s for name, s in summary["stages"].items()}
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(merged, indent=2) + "\n")
+    tmp.replace(path)
+
+
 def run(args: argparse.Namespace) -> int:
     torch.set_num_threads(max(1, args.threads))
     t0 = time.perf_counter()
@@ -109,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
                     log=lambda m: tqdm.write(m))
     summary["encode_s"] = round(load_s, 1)
     summary["total_s"] = round(time.perf_counter() - t0, 1)
-    (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    _write_summary(args.out / "summary.json", summary)
     print("stages: " + "; ".join(
         f"{name} " + ("done earlier" if s.get("skipped") else f"{s['steps']} steps {s['seconds']:.0f} s, loss "
                       f"{s['first_loss']:.3f} -> {s['last_loss']:.3f}, val {s['val_loss'] if s['val_loss'] is None else round(s['val_loss'], 3)}")

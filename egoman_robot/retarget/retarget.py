@@ -39,12 +39,19 @@ class RetargetConfig:
     fit_workspace: bool = False  # shift the trajectory into the reachable shell if needed
     hand: str | None = None  # override the acting hand: "left" | "right" | "both"
     gripper: GripperSchedule = GripperSchedule()
+    # Which step is CONTACT for a sample (anchoring and the gripper's close time): "waypoint" (the
+    # shared CONTACT waypoint's step) or "sample" (the step, near that one, where the sample's
+    # acting wrist comes closest to the CONTACT waypoint: flow samples keep their own pace, and
+    # anchoring a sample that is still on its way would push the tool on through the handle).
+    contact_from: str = "waypoint"
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
             raise EgomanError(f"unknown retargeting mode {self.mode!r} (use one of: {', '.join(MODES)})")
         if self.mode == "anchored" and not self.anchors:
             raise EgomanError("anchored mode needs a target pose (--anchor X,Y,Z)")
+        if self.contact_from not in ("waypoint", "sample"):
+            raise EgomanError(f"contact_from must be 'waypoint' or 'sample', not {self.contact_from!r}")
         if self.hand not in (None, "left", "right", "both"):
             raise EgomanError(f"--hand must be left, right or both, not {self.hand!r}")
 
@@ -65,6 +72,23 @@ def wrist_poses_in_base(prediction: Prediction, sample: int, calibration: Calibr
     pos = traj.pos_cam[sample] @ T[:3, :3].T + T[:3, 3]
     rot = np.einsum("ij,thjk->thik", T[:3, :3], traj.rot_cam[sample])
     return pos, rot
+
+
+CONTACT_SEARCH_STEPS = 10  # 1 s either side of the waypoint's step
+
+
+def sample_contact_step(prediction: Prediction, sample: int, hand: str, window: int = CONTACT_SEARCH_STEPS) -> int:
+    """The step within `window` of the CONTACT waypoint's where sample's `hand` wrist is nearest
+    the waypoint's position (kept before END)."""
+    wp = prediction.waypoints["contact"]
+    h = HANDS.index(hand)
+    pos = prediction.trajectory.pos_cam[sample, :, h]
+    last = max(0, prediction.end_step - 1)
+    lo, hi = max(0, wp.step - window), min(last, wp.step + window)
+    if hi < lo:
+        return min(wp.step, last)
+    d = np.linalg.norm(pos[lo: hi + 1] - wp.pos_cam[h], axis=-1)
+    return lo + int(np.argmin(d))
 
 
 def minimum_jerk_weight(num_steps: int, contact_step: int) -> np.ndarray:
@@ -100,6 +124,8 @@ def retarget(prediction: Prediction, sample: int, robot: RobotSpec, calibration:
     wrist_pos, wrist_rot = wrist_poses_in_base(prediction, sample, calibration)
     times = prediction.trajectory.times_s
     contact, end = prediction.contact_step, prediction.end_step
+    if config.contact_from == "sample":
+        contact = sample_contact_step(prediction, sample, acting[-1])
     stage_times = {"start": 0.0, "contact": float(times[contact]), "end": float(times[end])}
     gripper_acting = config.gripper.commands(times, stage_times)
 

@@ -4,6 +4,7 @@ import json
 
 from egoman_robot.cli.main import main
 from egoman_robot.egoman.readers import read_predictions
+from egoman_robot.plan.plan_file import read_plan
 
 
 def _err_line(err):
@@ -53,3 +54,35 @@ def test_bad_inputs(capsys, tmp_path):
     assert main(["predict", "--intent", "open cabinet", "--task", "open-cabinet",
                  "--checkpoint", str(tmp_path / "none.pt")]) == 2
     assert "does not exist" in _err_line(capsys.readouterr().err)
+
+
+def test_predict_on_the_official_example_files(capsys, tmp_path, egoman_examples_dir):
+    """A real Aria image (1408 px, fisheye), its past motion and intrinsics, through the shipped model."""
+    stem = "close_the_laptop_with_right_hand"
+    out = tmp_path / f"{stem}_result.pkl"
+    code = main(["predict", "--intent", "close the laptop with right hand", "--image", str(egoman_examples_dir / f"{stem}.jpg"),
+                 "--past-motion", str(egoman_examples_dir / f"{stem}+past_motion.npy"),
+                 "--intrinsics", str(egoman_examples_dir / f"{stem}+cam_intri.json"), "--samples", "2",
+                 "--flow-steps", "5", "--out", str(out)])
+    assert code == 0, capsys.readouterr().err
+    pred = read_predictions(out)[0]
+    assert pred.intrinsics is not None  # the copied intrinsics sit beside the pickle, as the reader expects
+    assert pred.past_motion is not None and pred.trajectory.num_samples == 2
+    assert pred.acting_hands == ("right",)
+
+
+def test_retarget_intent_alone_is_the_whole_pipeline(capsys, tmp_path):
+    """The README's main job: scene -> ego view -> shipped predictor -> snap -> plan -> rollout."""
+    out = tmp_path / "open_cabinet"
+    code = main(["retarget", "--intent", "open cabinet", "--seed", "5", "--samples", "5", "--flow-steps", "50",
+                 "--out", str(out), "--rerun", str(tmp_path / "oc.rrd")])
+    printed = capsys.readouterr()
+    assert code == 0, printed.out + printed.err
+    assert "SUCCESS" in printed.out and "snap:" in printed.out and "open-cabinet" in printed.out
+    plan = read_plan(out.with_suffix(".npz"))
+    assert plan.header["task"] == {"name": "open-cabinet", "seed": 5}
+    assert plan.header["snap"]["right"]["site"] == "open-cabinet"
+    assert plan.header["snap"]["right"]["distance_m"] < 0.1  # the prediction itself lands near the handle
+    for path in (out.with_suffix(".mp4"), tmp_path / "open_cabinet_ego.png", tmp_path / "oc.rrd",
+                 tmp_path / "oc_rollout.rrd"):
+        assert path.is_file(), path

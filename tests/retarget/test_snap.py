@@ -30,3 +30,26 @@ def test_the_demonstrations_contact_tool_point_is_the_grasp_site():
         assert np.linalg.norm(off - point) == pytest.approx(0.08, abs=1e-6)  # the palm preset's 8 cm offset
     finally:
         task.close()
+
+
+def test_each_sample_contacts_at_its_own_pace():
+    """Flow samples reach the handle at their own times: a sample running 4 steps late gets its
+    CONTACT 4 steps later (the step where its wrist is nearest the CONTACT waypoint)."""
+    from dataclasses import replace
+
+    from egoman_robot.egoman.types import WristTrajectory
+    from egoman_robot.retarget.retarget import sample_contact_step
+
+    task = make_task("open-cabinet")
+    try:
+        task.reset(4)
+        demo = demonstrate(task.interaction(), task.ego_calibration(), "open cabinet", samples=1, seed=4)
+    finally:
+        task.close()
+    tr = demo.trajectory
+    late = lambda a: np.concatenate([np.repeat(a[:, :1], 4, axis=1), a[:, :-4]], axis=1)  # noqa: E731
+    two = replace(demo, trajectory=WristTrajectory(tr.times_s, np.concatenate([tr.pos_cam, late(tr.pos_cam)]),
+                                                   np.concatenate([tr.rot_cam, late(tr.rot_cam)])))
+    on_time, delayed = sample_contact_step(two, 0, "right"), sample_contact_step(two, 1, "right")
+    assert abs(on_time - demo.contact_step) <= 1
+    assert delayed - on_time == 4
