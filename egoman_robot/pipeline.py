@@ -218,12 +218,23 @@ def plan_prediction(prediction: Prediction, robot: RobotSpec, calibration: Calib
     robot_model = build_robot_model(robot)
     hands = resolve_acting_hands(prediction, config.retarget.hand)
     samples = select_samples(prediction, selection, hands)
-    planned = []
+    planned, unplannable = [], []
     for i, sample in enumerate(samples):
-        planned.append(plan_sample(prediction, sample, robot_model, calibration, config))
+        try:
+            planned.append(plan_sample(prediction, sample, robot_model, calibration, config))
+        except EgomanError as e:  # one sample that cannot be timed or tracked costs that sample only
+            if len(samples) == 1:
+                raise
+            unplannable.append({"sample": int(sample), "reason": str(e)})
+            continue
         if progress:
             progress(i + 1, len(samples), planned[-1])
+    if not planned:
+        first = unplannable[0]
+        raise EgomanError(f"no sample could be planned (sample {first['sample']}: {first['reason']})")
     planned.sort(key=lambda p: p.score)
+    for p in planned:
+        p.plan.header["unplannable_samples"] = unplannable
     if all(p.plan.feasibility["ik_within_tolerance_fraction"] == 0.0 for p in planned):
         reasons = sorted({f["reason"] for p in planned for f in p.plan.header["failures"]})
         raise EgomanError(f"nothing reachable: no step of any sample is within tolerance ({'; '.join(reasons[:3])}); "

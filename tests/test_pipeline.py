@@ -98,3 +98,24 @@ def test_medoid_is_the_sample_nearest_the_others():
     far = type(prediction.trajectory)(prediction.trajectory.times_s, pos, prediction.trajectory.rot_cam)
     outlier = type(prediction)(**{**prediction.__dict__, "trajectory": far})
     assert medoid_sample(outlier, ("right",)) != 1
+
+
+def test_a_sample_that_cannot_be_planned_costs_only_itself(demo, monkeypatch):
+    import egoman_robot.pipeline as pipeline
+
+    prediction, calib = demo
+    real = pipeline.plan_sample
+
+    def flaky(pred, sample, *args, **kwargs):
+        if sample == 1:
+            raise EgomanError("sample 1: timing failed: TOPP-RA found no valid timing")
+        return real(pred, sample, *args, **kwargs)
+
+    monkeypatch.setattr(pipeline, "plan_sample", flaky)
+    ranked = plan_prediction(prediction, load_robot("panda"), calib, PlanningConfig(), selection="all")
+    assert sorted(p.sample for p in ranked) == [0, 2]
+    assert ranked[0].plan.header["unplannable_samples"] == [
+        {"sample": 1, "reason": "sample 1: timing failed: TOPP-RA found no valid timing"}]
+    monkeypatch.setattr(pipeline, "plan_sample", lambda *a, **k: (_ for _ in ()).throw(EgomanError("no timing")))
+    with pytest.raises(EgomanError, match="no sample could be planned.*no timing"):
+        plan_prediction(prediction, load_robot("panda"), calib, PlanningConfig(), selection="all")
