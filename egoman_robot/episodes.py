@@ -15,6 +15,7 @@ from egoman_robot.pipeline import PlannedSample, PlanningConfig, plan_prediction
 from egoman_robot.retarget.calibration import Calibration, perturbed
 from egoman_robot.retarget.gripper import GripperSchedule
 from egoman_robot.retarget.retarget import Anchor, RetargetConfig
+from egoman_robot.retarget.constraint import Articulation
 from egoman_robot.retarget.snap import SnapChoice, predicted_contact_point, snap_to_site
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.robots.spec import ArmSpec, RobotSpec, axis_vector
@@ -69,6 +70,15 @@ def task_interactions(task: SimTask) -> dict[str, Interaction]:
     return {interaction.hand: interaction}
 
 
+def articulation_of(ix: Interaction) -> Articulation | None:
+    """The grasped object's joint as a retargeting constraint (none for a push: no grasp)."""
+    if ix.motion == "arc":
+        return Articulation("arc", np.asarray(ix.hinge_axis, float), np.asarray(ix.hinge_pos, float), ix.amount)
+    if ix.motion in ("line", "lift") and ix.direction is not None:
+        return Articulation("line", np.asarray(ix.direction, float), amount=abs(ix.amount))
+    return None
+
+
 def task_grasp_sites(task: SimTask) -> dict[str, np.ndarray]:
     """The scene's known grasp sites by name: the optional grasp_sites(), else the interaction's."""
     sites = getattr(task, "grasp_sites", None)
@@ -113,8 +123,12 @@ def task_planning_config(task: SimTask, robot: RobotSpec, config: EpisodeConfig,
     grip = any(ix.grip for ix in interactions.values())
     gripper = GripperSchedule(close_at="contact" if grip else "never", open_at=task.info.open_gripper_at)
     mode = "anchored" if config.mode == "snap" else config.mode
+    articulations = {}
+    if config.mode == "snap":
+        articulations = {h: a for h, ix in snapped.items() if (a := articulation_of(ix)) is not None}
     retarget = RetargetConfig(mode=mode, anchors=anchors, hand=hand, gripper=gripper,
-                              contact_from="sample" if config.mode == "snap" else "waypoint")
+                              contact_from="sample" if config.mode == "snap" else "waypoint",
+                              articulations=articulations)
     return PlanningConfig(retarget=retarget, ik=config.planning.ik, timing=config.planning.timing,
                           torque_limits=config.planning.torque_limits, return_home=task.info.return_home)
 

@@ -16,6 +16,7 @@ from scipy.spatial.transform import Rotation
 from egoman_robot.egoman.types import HANDS, Prediction
 from egoman_robot.errors import EgomanError
 from egoman_robot.retarget.calibration import Calibration
+from egoman_robot.retarget.constraint import Articulation, constrain_tool_path
 from egoman_robot.retarget.gripper import GripperSchedule
 from egoman_robot.retarget.tool_trajectory import ArmToolTrajectory, ToolTrajectory
 from egoman_robot.retarget.workspace import check_workspace, fit_workspace
@@ -44,6 +45,8 @@ class RetargetConfig:
     # acting wrist comes closest to the CONTACT waypoint: flow samples keep their own pace, and
     # anchoring a sample that is still on its way would push the tool on through the handle).
     contact_from: str = "waypoint"
+    # Per hand: the grasped object's joint; from CONTACT to END the tool follows it (snap mode).
+    articulations: dict[str, Articulation] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -142,6 +145,8 @@ def retarget(prediction: Prediction, sample: int, robot: RobotSpec, calibration:
 
     if config.mode == "anchored":
         arms = _anchor_arms(arms, contact, config.anchors)
+    arms = [_follow_articulation(a, contact, end, config.articulations[a.hand])
+            if a.acting and a.hand in config.articulations else a for a in arms]
 
     workspace = check_workspace(robot, arms)
     if config.fit_workspace and workspace.inside_fraction < 1.0:
@@ -152,6 +157,11 @@ def retarget(prediction: Prediction, sample: int, robot: RobotSpec, calibration:
         provenance={"prediction": prediction.source, "intent": prediction.intent, "acting_hands": list(acting),
                     "calibration": calibration.name, "sample": sample},
     )
+
+
+def _follow_articulation(arm: ArmToolTrajectory, contact: int, end: int, art: Articulation) -> ArmToolTrajectory:
+    pos, rot = constrain_tool_path(arm.pos_base, arm.rot_base, contact, end, art)
+    return ArmToolTrajectory(arm.arm, arm.hand, arm.acting, pos, rot, arm.gripper)
 
 
 def _anchor_arms(arms: list[ArmToolTrajectory], contact: int, anchors: dict[str, Anchor]) -> list[ArmToolTrajectory]:
