@@ -111,9 +111,12 @@ def _uses_scene(args: argparse.Namespace) -> bool:
 
 def _predict_in_scene(args: argparse.Namespace, task, intent: str):
     """The built-in predictor on the scene's ego image and the person's past motion."""
+    import torch
+
     from egoman_robot.predictor.predict import Predictor
     from egoman_robot.predictor.scene_input import scene_input
 
+    torch.set_num_threads(1)  # the small model is fastest on one thread here (two threads: many times slower)
     t0 = time.perf_counter()
     query = scene_input(task, args.seed, intent)
     predictor = Predictor.load(args.checkpoint)
