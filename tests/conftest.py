@@ -25,7 +25,7 @@ def egoman_examples_dir() -> Path:
 SCRIPT = Path(__file__).resolve().parents[1] / "sim_eval" / "make_training_records.py"
 TASKS = ("open-cabinet", "open-fridge")
 SEEDS = 10  # 6 train, 2 val, 2 test scenes per task
-K = 10  # records per scene: 120 train records in all
+K = 17  # records per scene: 204 train records in all ("a few hundred")
 
 
 @pytest.fixture(scope="session", autouse=True)

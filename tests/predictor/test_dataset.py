@@ -10,7 +10,7 @@ from egoman_robot.predictor.layouts import fm_to_positions_rotations
 
 def test_shapes_and_image_sharing(encoded, train_records):
     n = len(train_records)
-    assert len(encoded) == n >= 100
+    assert len(encoded) == n >= 200
     b = encoded.batch(range(5))
     assert b["image"].shape == (5, 3, 32, 32) and 0.0 <= float(b["image"].min()) and float(b["image"].max()) <= 1.0
     assert b["past"].shape == (5, 5, 18) and b["target_waypoints"].shape == (5, 3, 23)
