@@ -14,7 +14,8 @@ kitchen   for held-out kitchen seeds (seed % 5 == 0): one observation per scene 
           the past motion with both hands at rest), predicted once per object's intent; count
           the seeds on which the acting wrist's predicted CONTACT (and the tool point it
           implies) is nearer the intended object's grasp site than any other object's.
-rollouts  for each single-object task and held-out seed: predict from the scene's ego image and
+rollouts  for each task (--tasks; `kitchen` runs each of its five objects) and held-out seed:
+          predict from the scene's ego image and
           the person's past motion, retarget (snap: the nearest known grasp site anchors the
           contact; rigid: the prediction alone places it), plan, choose the sample by planning
           feasibility only (--sample best), roll out, count successes.
@@ -141,31 +142,36 @@ def rollouts(predictor: Predictor, tasks: list[str], seeds: list[int], samples: 
     results: dict[str, dict] = {}
     for name in tasks:
         task = make_task(name, render_options=RenderOptions(hide_robot_in=("ego",)))
-        results[name] = {m: {"success": 0, "episodes": 0, "failures": []} for m in modes}
+        targets = getattr(task, "targets", (None,))  # the kitchen: every object in turn, snap among all five
         try:
-            for seed in seeds:
-                q = scene_input(task, seed, task.info.intents[0])
-                pred = predictor.predict([q], samples, flow_steps, seed)[0]
-                for mode in modes:
-                    t0 = time.perf_counter()
-                    try:
-                        ep = run_episode(task, seed, EpisodeConfig(mode=mode, samples=samples), prediction=pred)
-                        ok, why = ep.rollout.success, f"progress {ep.rollout.progress:.2f}" if hasattr(ep.rollout, "progress") else ""
-                    except EgomanError as e:
-                        ok, why = False, str(e)[:120]
-                    r = results[name][mode]
-                    r["episodes"] += 1
-                    r["success"] += int(ok)
-                    if not ok:
-                        r["failures"].append({"seed": seed, "why": why})
-                    log(f"  {name} seed {seed} {mode}: {'success' if ok else 'failure'} {why} "
-                        f"({time.perf_counter() - t0:.1f} s)")
+            for target in targets:
+                if target is not None:
+                    task.set_target(target)
+                key = name if target is None else f"{name}:{target}"
+                results[key] = {m: {"success": 0, "episodes": 0, "failures": []} for m in modes}
+                for seed in seeds:
+                    q = scene_input(task, seed, task.info.intents[0])
+                    pred = predictor.predict([q], samples, flow_steps, seed)[0]
+                    for mode in modes:
+                        t0 = time.perf_counter()
+                        try:
+                            ep = run_episode(task, seed, EpisodeConfig(mode=mode, samples=samples), prediction=pred)
+                            ok, why = ep.rollout.success, f"progress {ep.rollout.progress:.2f}"
+                        except EgomanError as e:
+                            ok, why = False, str(e)[:120]
+                        r = results[key][mode]
+                        r["episodes"] += 1
+                        r["success"] += int(ok)
+                        if not ok:
+                            r["failures"].append({"seed": seed, "why": why})
+                        log(f"  {key} seed {seed} {mode}: {'success' if ok else 'failure'} {why} "
+                            f"({time.perf_counter() - t0:.1f} s)")
         finally:
             task.close()
     log("\nRollouts on held-out seeds (predicted by the shipped model, sample chosen by planning feasibility):")
-    log(f"{'task':14s} " + " ".join(f"{m:>8s}" for m in modes))
+    log(f"{'task':26s} " + " ".join(f"{m:>8s}" for m in modes))
     for name, r in results.items():
-        log(f"{name:14s} " + " ".join(f"{r[m]['success']:>5d}/{r[m]['episodes']:<2d}" for m in modes))
+        log(f"{name:26s} " + " ".join(f"{r[m]['success']:>5d}/{r[m]['episodes']:<2d}" for m in modes))
     return results
 
 

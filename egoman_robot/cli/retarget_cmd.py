@@ -140,6 +140,8 @@ def _plan_for_task(args: argparse.Namespace, ik: IKConfig):
     task = make_task(name, render_options=RenderOptions(hide_robot_in=("ego",)))  # the person's view, no robot
     if args.robot not in (None, task.info.robot):
         raise EgomanError(f"task {name} runs robot {task.info.robot!r}, not {args.robot!r}")
+    if hasattr(task, "set_target") and args.intent:  # a multi-object scene: the intent names the target
+        task.set_target(task_for_intent(args.intent, {t: MUJOCO_TASKS[t] for t in task.targets}))
     intent = args.intent or task.info.intents[0]
     mode = args.mode or ("snap" if args.prediction is None and args.source == "model" else "anchored")
     config = EpisodeConfig(mode=mode, samples=args.samples, selection=args.sample,
