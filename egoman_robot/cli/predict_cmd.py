@@ -30,6 +30,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     files.add_argument("--image", type=Path, help="upright egocentric RGB image at t0")
     files.add_argument("--past-motion", type=Path, help="official +past_motion.npy (5, 2, 7); without it the past is zeros")
     files.add_argument("--intrinsics", type=Path, help="official +cam_intri.json, copied beside --out for the reader")
+    files.add_argument("--image-feature", type=Path,
+                       help="a precomputed image vector (.npy, e.g. DINOv3) for a model trained with --image-features")
     p.add_argument("--hand", choices=["left", "right", "both"], help="acting hand if the intent names none")
     p.add_argument("--samples", type=int, default=10, help="K trajectories (default 10)")
     p.add_argument("--flow-steps", type=int, default=150, help="Euler steps of the flow (default 150, as the paper)")
@@ -46,7 +48,16 @@ def _file_input(args: argparse.Namespace) -> PredictorInput:
     except (OSError, ValueError) as e:
         raise EgomanError(f"cannot read image {args.image}: {e}") from None
     past = read_past_motion(args.past_motion) if args.past_motion else None
-    return PredictorInput(rgb, with_hand(args.intent, args.hand), past, image_name=args.image.name)
+    feature = None
+    if args.image_feature:
+        try:
+            feature = np.load(args.image_feature, allow_pickle=False).astype(np.float32).reshape(-1)
+        except (OSError, ValueError) as e:
+            raise EgomanError(f"cannot read image feature {args.image_feature}: {e}") from None
+        if not np.all(np.isfinite(feature)):
+            raise EgomanError(f"{args.image_feature} contains NaN or inf")
+    return PredictorInput(rgb, with_hand(args.intent, args.hand), past, image_name=args.image.name,
+                          image_feature=feature)
 
 
 def _scene_input(args: argparse.Namespace) -> PredictorInput:

@@ -68,3 +68,22 @@ def test_waypoint_tokens_use_the_official_steps():
     tok, steps = waypoint_tokens(rows)
     assert steps.tolist() == [[0, 9, 22], [0, 0, 45]]  # round(45 clip(tau, 0, 1)); START = 0
     assert torch.all(tok[..., 0:3] == 1.0) and tok.shape == (2, 3, 18)
+
+
+def test_a_feature_model_predicts_from_given_vectors_and_asks_for_them_otherwise():
+    import numpy as np
+    import pytest
+
+    from egoman_robot.errors import EgomanError
+    from egoman_robot.predictor.predict import Predictor, PredictorInput
+
+    torch.manual_seed(0)
+    cfg = PredictorConfig(backbone=SmallBackboneConfig(hidden_dim=32, layers=1, feature_dim=16), head_hidden=32)
+    predictor = Predictor(EgomanModel(cfg))
+    image = np.zeros((32, 32, 3), np.uint8)
+    a = PredictorInput(image, "open cabinet with right hand", image_feature=np.ones(16, np.float32))
+    b = PredictorInput(image, "open cabinet with right hand", image_feature=-np.ones(16, np.float32))
+    pa, pb = predictor.predict([a, b], samples=1, steps=2)
+    assert not np.allclose(pa.waypoints["contact"].pos_cam, pb.waypoints["contact"].pos_cam)  # the vector is read
+    with pytest.raises(EgomanError, match="precomputed 16-d image features"):
+        predictor.predict([PredictorInput(image, "open cabinet with right hand")], samples=1, steps=2)

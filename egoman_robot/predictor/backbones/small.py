@@ -20,6 +20,7 @@ from typing import Any, Mapping
 import torch
 from torch import Tensor, nn
 
+from egoman_robot.errors import EgomanError
 from egoman_robot.predictor.reasoning import TOKENS, BackboneOutput, PastMotionEncoder
 from egoman_robot.predictor.text import TEXT_DIM
 
@@ -98,7 +99,10 @@ class SmallBackbone(nn.Module):
     def image_tokens(self, batch: Mapping[str, Any]) -> tuple[Tensor, Tensor]:
         """(tokens (B, n, D), image feature (B, image_dim))."""
         if self.cfg.feature_dim is not None:
-            feature = batch["image_feature"]
+            feature = batch.get("image_feature")
+            if feature is None or feature.shape[-1] != self.cfg.feature_dim:
+                raise EgomanError(f"this model reads precomputed {self.cfg.feature_dim}-d image features "
+                                  "(e.g. DINOv3); give them (predict --image-feature, train --image-features)")
             return self.image_proj(feature)[:, None], feature
         grid = self.image_encoder(batch["image"])
         return self.image_proj(grid) + self.image_pos, grid.mean(dim=1)
