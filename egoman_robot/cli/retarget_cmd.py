@@ -121,8 +121,10 @@ def _predict_in_scene(args: argparse.Namespace, task, intent: str):
     query = scene_input(task, args.seed, intent)
     predictor = Predictor.load(args.checkpoint)
     prediction = predictor.predict([query], args.samples, args.flow_steps, args.seed)[0]
+    seconds = time.perf_counter() - t0
     print(f"predicted '{query.intent}' with {predictor.source}: K={args.samples}, {args.flow_steps} flow steps, "
-          f"{time.perf_counter() - t0:.2f} s", file=sys.stderr)
+          f"{seconds:.2f} s", file=sys.stderr)
+    prediction = dataclasses.replace(prediction, meta={**prediction.meta, "predict_s": seconds})
     path = args.out.with_name(f"{args.out.stem}_ego.png")
     path.parent.mkdir(parents=True, exist_ok=True)
     Image.fromarray(query.image).save(path)
@@ -290,6 +292,8 @@ def run(args: argparse.Namespace) -> int:
         rrd = write_recording(args.rerun, prediction, ranked[0].plan, build_robot_model(robot), calibration)
         print(f"rerun recording: {rrd}")
     stages = {"read": read_s}
+    if "predict_s" in prediction.meta:
+        stages["predict"] = prediction.meta["predict_s"]
     for planned in ranked:
         for name, seconds in planned.stage_seconds.items():
             stages[name] = stages.get(name, 0.0) + seconds
