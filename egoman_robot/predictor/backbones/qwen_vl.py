@@ -43,7 +43,6 @@ Workarounds for transformers 4.57.6 behaviour:
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -188,15 +187,11 @@ class QwenVLBackbone(nn.Module):
         settings.update(kwargs)
         model = model_cls.from_pretrained(p, local_files_only=True, dtype=dtype)
         tokenizer = AutoTokenizer.from_pretrained(p, local_files_only=True)
-        use_fast = importlib.util.find_spec("torchvision") is not None
-        image_processor = AutoImageProcessor.from_pretrained(p, local_files_only=True, use_fast=use_fast)
+        # Always the slow (PIL) image processor and our own input assembly (verified equal to the
+        # processors' __call__): the fast one, picked when torchvision is installed, gives pixel
+        # values ~1e-4 apart, so a checkpoint would not reproduce across environments.
+        image_processor = AutoImageProcessor.from_pretrained(p, local_files_only=True, use_fast=False)
         processor = None
-        if use_fast:  # the full processor needs torchvision (its video processor)
-            try:
-                from transformers import AutoProcessor
-                processor = AutoProcessor.from_pretrained(p, local_files_only=True)
-            except Exception:  # noqa: BLE001 - the tokenizer + image processor path is equivalent
-                processor = None
         backbone = cls(model, processor, tokenizer=tokenizer, image_processor=image_processor,
                        freeze_vision=freeze_vision, **settings)
         enc = p / PAST_ENCODER_FILE
