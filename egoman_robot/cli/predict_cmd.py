@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import argparse
-import os
 import pickle
-import tempfile
 import time
 from pathlib import Path
 
@@ -13,6 +11,7 @@ import numpy as np
 import torch
 from PIL import Image
 
+from egoman_robot.atomic_write import atomic_write
 from egoman_robot.egoman.readers import read_past_motion, read_predictions
 from egoman_robot.errors import EgomanError
 from egoman_robot.predictor.model import VARIANTS
@@ -75,15 +74,8 @@ def _scene_input(args: argparse.Namespace) -> PredictorInput:
 
 def write_records_atomic(records: list[dict], path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            pickle.dump(records, fh, protocol=4)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_write(path) as fh:
+        pickle.dump(records, fh, protocol=4)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -31,6 +31,7 @@ from egoman_robot.egoman.types import (
     Waypoint,
     WristTrajectory,
 )
+from egoman_robot.atomic_write import atomic_write
 from egoman_robot.errors import EgomanError
 
 NUM_FUTURE_STEPS = 50  # the motion expert always emits 50 steps; the tail is garbage
@@ -309,7 +310,7 @@ def write_predictions(predictions: list[Prediction], path: str | Path) -> None:
             )
     records = [_record_of(pred) for pred in predictions]
     try:
-        with open(path, "wb") as fh:
+        with atomic_write(path) as fh:  # a failed write never leaves half a file
             pickle.dump(records, fh, protocol=4)
     except OSError as e:
         raise EgomanError(f"cannot write {path}: {e.strerror or e}") from None

@@ -37,15 +37,14 @@ sample's true contact step, which is self-consistent in the same way.
 
 from __future__ import annotations
 
-import os
 import pickle
 import re
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from egoman_robot.atomic_write import atomic_write
 from egoman_robot.egoman.readers import acting_hands_from_text
 from egoman_robot.egoman.rotations import R_UPRIGHT_RAW, matrix_to_quat_xyzw, quat_xyzw_to_matrix
 from egoman_robot.egoman.safe_pickle import safe_load_pickle
@@ -456,21 +455,11 @@ def write_records(records: list[TrainingRecord], path: str | Path) -> None:
     only), through a temporary file renamed into place: readers never see half a file."""
     path = Path(path)
     dicts = [record_to_official(rec) for rec in records]
-    tmp = None
     try:
-        with tempfile.NamedTemporaryFile("wb", dir=path.parent, prefix=f".{path.name}.", suffix=".tmp",
-                                         delete=False) as fh:
-            tmp = fh.name
+        with atomic_write(path) as fh:
             pickle.dump(dicts, fh, protocol=4)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-        tmp = None
     except OSError as e:
         raise EgomanError(f"cannot write {path}: {e.strerror or e}") from None
-    finally:
-        if tmp is not None:
-            Path(tmp).unlink(missing_ok=True)
 
 
 def read_records(path: str | Path, image_root: str | Path | None = None, split: str = "") -> list[TrainingRecord]:

@@ -15,14 +15,13 @@ Arrays (M control samples, A arms, n joints over all arms):
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 import zipfile
 from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
 
+from egoman_robot.atomic_write import atomic_write
 from egoman_robot.errors import EgomanError
 
 PLAN_FORMAT_VERSION = 1
@@ -66,17 +65,8 @@ def write_plan(plan: Plan, path: str | Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     header = dict(plan.header, format_version=PLAN_FORMAT_VERSION)
     arrays = {name: np.asarray(getattr(plan, name)) for name in ARRAY_FIELDS}
-    fd, tmp = tempfile.mkstemp(prefix=".plan-", suffix=".npz", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            np.savez_compressed(handle, header=np.array(json.dumps(header)), **arrays)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600: give the plan the user's usual permissions
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_write(path) as handle:
+        np.savez_compressed(handle, header=np.array(json.dumps(header)), **arrays)
     return path
 
 
