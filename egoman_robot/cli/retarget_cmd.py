@@ -125,11 +125,7 @@ def _predict_in_scene(args: argparse.Namespace, task, intent: str):
     print(f"predicted '{query.intent}' with {predictor.source}: K={args.samples}, {args.flow_steps} flow steps, "
           f"{seconds:.2f} s", file=sys.stderr)
     prediction = dataclasses.replace(prediction, meta={**prediction.meta, "predict_s": seconds})
-    path = args.out.with_name(f"{args.out.stem}_ego.png")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    Image.fromarray(query.image).save(path)
-    return dataclasses.replace(prediction, image_path=path,
-                               intrinsics=Pinhole.from_fovy(task.ego_fovy_deg, *query.image.shape[1::-1]))
+    return _with_ego_image(prediction, query.image, task.ego_fovy_deg, _ego_image_path(args))
 
 
 def _plan_for_task(args: argparse.Namespace, ik: IKConfig):
@@ -158,7 +154,8 @@ def _plan_for_task(args: argparse.Namespace, ik: IKConfig):
     prediction, ranked = plan_for_task(task, args.seed, config, prediction)
     calibration = task.ego_calibration()
     if prediction.image_path is None:  # the scene's ego view, for the recording's projected trajectories
-        prediction = _with_ego_image(prediction, task, args.out.with_name(f"{args.out.stem}_ego.png"))
+        prediction = _with_ego_image(prediction, task.render("ego", EGO_IMAGE_SIZE, EGO_IMAGE_SIZE), task.ego_fovy_deg,
+                                     _ego_image_path(args))
     for planned in ranked:
         planned.plan.header["task"] = {"name": name, "seed": args.seed}
     return task, prediction, ranked, calibration, load_robot(task.info.robot)
@@ -200,46 +197,27 @@ def print_summary(path: Path, planned, rank: int, total: int) -> None:
         print(f"    ... {len(runs) - 6} more runs (all listed in the plan file header)")
 
 
-def _with_ego_image(prediction, task, path: Path):
-    """Render the ego camera (the upright image EgoMAN would see) and attach it with its pinhole model."""
-    size = EGO_IMAGE_SIZE
+def _ego_image_path(args: argparse.Namespace) -> Path:
+    return args.out.with_name(f"{args.out.stem}_ego.png")
+
+
+def _with_ego_image(prediction, rgb, fovy_deg: float, path: Path):
+    """Save the scene's ego image (the upright image EgoMAN sees) and attach it with its pinhole model."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    Image.fromarray(task.render("ego", size, size)).save(path)
-    return dataclasses.replace(prediction, image_path=path, intrinsics=Pinhole.from_fovy(task.ego_fovy_deg, size, size))
+    Image.fromarray(rgb).save(path)
+    height, width = rgb.shape[:2]
+    return dataclasses.replace(prediction, image_path=path, intrinsics=Pinhole.from_fovy(fovy_deg, width, height))
 
 
 def _roll_out(args: argparse.Namespace, task, plan, robot, plan_path: Path) -> tuple[bool, dict]:
     """Execute the plan in the scene it was made for; video of the front camera, rerun of all three."""
-    from egoman_robot.cli.rollout_cmd import VIDEO_FPS
-    from egoman_robot.sim.rollout import RolloutConfig, rollout
-    from egoman_robot.timing.limits import JointLimits
-    from egoman_robot.viz.rerun_log import write_rollout_recording
-    from egoman_robot.viz.video import write_video
+    from egoman_robot.cli.rollout_cmd import simulate
 
-    every = max(1, int(round(1.0 / (VIDEO_FPS * task.control_dt))))
     cameras = tuple(dict.fromkeys(("front",) + (tuple(task.camera_names) if args.rerun else ())))
-
-    def progress(step: int, total: int) -> None:
-        if step % 100 == 0 or step == total:
-            print(f"\r  simulating {step}/{total} steps", end="" if step < total else "\n", file=sys.stderr, flush=True)
-
-    result = rollout(task, plan, JointLimits.from_spec(robot), seed=args.seed,
-                     config=RolloutConfig(cameras=cameras, image_size=(360, 480), image_every=every, progress=progress))
-    error = result.tracking_error()
-    print(f"rollout {task.info.name} seed {args.seed}: {'SUCCESS' if result.success else 'FAILURE'} "
-          f"({task.info.success_rule}; final value {result.progress:.3f}); tracking mean {1000 * error['mean_m']:.1f} mm, "
-          f"peak contact force {result.peak_contact_force:.1f} N; {result.sim_s:.1f} s simulated in {result.wall_s:.1f} s")
-    t = time.perf_counter()
-    video = write_video(args.video or plan_path.with_suffix(".mp4"), result.images["front"],
-                        fps=1.0 / (every * task.control_dt))
-    print(f"video: {video}")
-    times = {"rollout": result.wall_s, "video": time.perf_counter() - t}
-    if args.rerun:
-        t = time.perf_counter()
-        rrd = args.rerun.with_name(f"{args.rerun.stem}_rollout.rrd")
-        print(f"rerun recording of the rollout: {write_rollout_recording(rrd, result, plan.header['joint_names'])}")
-        times["rerun"] = time.perf_counter() - t
-    return result.success, times
+    rrd = args.rerun.with_name(f"{args.rerun.stem}_rollout.rrd") if args.rerun else None
+    result, stages = simulate(task, plan, robot, args.seed, cameras, (360, 480), args.video or plan_path.with_suffix(".mp4"),
+                              "front", rrd)
+    return result.success, stages
 
 
 def run(args: argparse.Namespace) -> int:

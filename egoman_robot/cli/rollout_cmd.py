@@ -40,6 +40,36 @@ def _size(text: str) -> tuple[int, int]:
     return h, w
 
 
+def simulate(task, plan, robot, seed, cameras: tuple[str, ...], size: tuple[int, int], video: Path | None,
+             video_camera: str, rerun: Path | None):
+    """Roll the plan out with progress, print what happened, write the video and the recording;
+    returns (the rollout, seconds per stage)."""
+    every = max(1, int(round(1.0 / (VIDEO_FPS * task.control_dt))))
+
+    def progress(step: int, total: int) -> None:
+        if step % 100 == 0 or step == total:
+            print(f"\r  simulating {step}/{total} steps", end="" if step < total else "\n", file=sys.stderr, flush=True)
+
+    result = rollout(task, plan, JointLimits.from_spec(robot), seed=seed,
+                     config=RolloutConfig(cameras=cameras, image_size=size, image_every=every, progress=progress))
+    error = result.tracking_error()
+    print(f"task {task.info.name} seed {seed}: {'SUCCESS' if result.success else 'FAILURE'} ({task.info.success_rule}; "
+          f"final value {result.progress:.3f})")
+    print(f"  tool tracking error planned vs simulated: mean {1000 * error['mean_m']:.1f} mm, max {1000 * error['max_m']:.1f} mm; "
+          f"peak contact force {result.peak_contact_force:.1f} N")
+    print(f"  simulated {result.sim_s:.2f} s in {result.wall_s:.2f} s wall ({result.sim_s / max(result.wall_s, 1e-9):.1f}x real time)")
+    stages = {"rollout": result.wall_s}
+    if video:
+        t = time.perf_counter()
+        print(f"video: {write_video(video, result.images[video_camera], fps=1.0 / (every * task.control_dt))}")
+        stages["video"] = time.perf_counter() - t
+    if rerun:
+        t = time.perf_counter()
+        print(f"rerun recording: {write_rollout_recording(rerun, result, plan.header['joint_names'])}")
+        stages["rerun"] = time.perf_counter() - t
+    return result, stages
+
+
 def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     plan = read_plan(args.plan)
@@ -48,10 +78,8 @@ def run(args: argparse.Namespace) -> int:
     robot = load_robot(task.info.robot)
     if plan.header.get("robot") != robot.name:
         raise EgomanError(f"plan {args.plan} is for robot {plan.header.get('robot')!r}; task {args.task} runs {robot.name!r}")
-    limits = JointLimits.from_spec(robot)
     cameras: tuple[str, ...] = ()
     size = (128, 128)
-    every = max(1, int(round(1.0 / (VIDEO_FPS * task.control_dt))))
     if args.rerun:
         cameras = tuple(task.camera_names)
     if args.video:
@@ -60,28 +88,8 @@ def run(args: argparse.Namespace) -> int:
         size = _size(args.video_size)
         cameras = tuple(dict.fromkeys(cameras + (args.video_camera,)))
 
-    def progress(step: int, total: int) -> None:
-        if step % 100 == 0 or step == total:
-            print(f"\r  simulating {step}/{total} steps", end="" if step < total else "\n", file=sys.stderr, flush=True)
-
     load_s = time.perf_counter() - t0
-    result = rollout(task, plan, limits, seed=seed,
-                     config=RolloutConfig(cameras=cameras, image_size=size, image_every=every, progress=progress))
+    result, stages = simulate(task, plan, robot, seed, cameras, size, args.video, args.video_camera, args.rerun)
     task.close()
-    error = result.tracking_error()
-    print(f"task {args.task} seed {seed}: {'SUCCESS' if result.success else 'FAILURE'} ({task.info.success_rule}; "
-          f"final value {result.progress:.3f})")
-    print(f"  tool tracking error planned vs simulated: mean {1000 * error['mean_m']:.1f} mm, max {1000 * error['max_m']:.1f} mm; "
-          f"peak contact force {result.peak_contact_force:.1f} N")
-    print(f"  simulated {result.sim_s:.2f} s in {result.wall_s:.2f} s wall ({result.sim_s / max(result.wall_s, 1e-9):.1f}x real time)")
-    stages = {"load": load_s, "rollout": result.wall_s}
-    if args.video:
-        t = time.perf_counter()
-        print(f"video: {write_video(args.video, result.images[args.video_camera], fps=1.0 / (every * task.control_dt))}")
-        stages["video"] = time.perf_counter() - t
-    if args.rerun:
-        t = time.perf_counter()
-        print(f"rerun recording: {write_rollout_recording(args.rerun, result, plan.header['joint_names'])}")
-        stages["rerun"] = time.perf_counter() - t
-    print("stage times: " + ", ".join(f"{k} {v:.2f} s" for k, v in stages.items()))
+    print("stage times: " + ", ".join(f"{k} {v:.2f} s" for k, v in {"load": load_s, **stages}.items()))
     return 0 if result.success else 1

@@ -36,7 +36,6 @@ from egoman_robot.predictor.layouts import pre_to_fm
 from egoman_robot.predictor.text import TextEncoder, action_caption
 
 FUTURE_STEPS = 50
-STRING_KEYS = ("intent", "question", "action", "name")
 
 
 def image_tensor(rgb: np.ndarray, size: int) -> torch.Tensor:

@@ -8,7 +8,6 @@ MiniLM space), ori_pred_wrist_pose (K, 50, 18) FM layout, pre_wrist_pose (5, 18)
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Sequence
@@ -128,9 +127,3 @@ class Predictor:
             preds.append(replace(pred, past_motion=q.past, meta={**pred.meta, "variant": variant}))
         return preds
 
-
-_SAFE = re.compile(r"[^A-Za-z0-9_.-]+")
-
-
-def safe_name(text: str) -> str:
-    return _SAFE.sub("_", text).strip("_") or "prediction"
