@@ -87,13 +87,11 @@ def kitchen(predictor: Predictor, seeds: list[int], samples: int, flow_steps: in
     from egoman_robot.episodes import arm_for_hand
     from egoman_robot.egoman.types import HANDS
     from egoman_robot.predictor.predict import with_hand
-    from egoman_robot.predictor.scene_input import scene_input
+    from egoman_robot.predictor.scene_input import person_view_task, scene_input
     from egoman_robot.retarget.snap import predicted_contact_point, snap_to_site
     from egoman_robot.robots.registry import load_robot
-    from egoman_robot.sim.registry import make_task
-    from egoman_robot.sim.render import RenderOptions
 
-    task = make_task("kitchen", render_options=RenderOptions(hide_robot_in=("ego",)))
+    task = person_view_task("kitchen")
     robot = load_robot(task.info.robot)
     per_target = {t: {"seeds": 0, "nearest_by_wrist": 0, "nearest_by_tool": 0, "distances": []} for t in task.targets}
     try:
@@ -135,13 +133,11 @@ def kitchen(predictor: Predictor, seeds: list[int], samples: int, flow_steps: in
 def rollouts(predictor: Predictor, tasks: list[str], seeds: list[int], samples: int, flow_steps: int,
              modes: tuple[str, ...] = ("snap", "rigid"), log=print) -> dict:
     from egoman_robot.episodes import EpisodeConfig, run_episode
-    from egoman_robot.predictor.scene_input import scene_input
-    from egoman_robot.sim.registry import make_task
-    from egoman_robot.sim.render import RenderOptions
+    from egoman_robot.predictor.scene_input import person_view_task, scene_input
 
     results: dict[str, dict] = {}
     for name in tasks:
-        task = make_task(name, render_options=RenderOptions(hide_robot_in=("ego",)))
+        task = person_view_task(name)
         targets = getattr(task, "targets", (None,))  # the kitchen: every object in turn, snap among all five
         try:
             for target in targets:

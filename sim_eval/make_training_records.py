@@ -53,9 +53,9 @@ from egoman_robot.egoman.records import (
 )
 from egoman_robot.egoman.types import STAGES, Prediction
 from egoman_robot.errors import EgomanError
-from egoman_robot.scripted.human_demo import DemoConfig, demonstrate
+from egoman_robot.scripted.human_demo import demo_config_for, demonstrate
 from egoman_robot.sim.registry import MUJOCO_TASKS, make_task
-from egoman_robot.sim.render import RenderOptions
+from egoman_robot.sim.render import PERSON_VIEW
 
 SPLITS = ("train", "val", "test")
 SPLIT_RULE = "seed % 5 == 0 -> test, seed % 5 == 1 -> val, otherwise train (by scene seed: unseen placements in test)"
@@ -93,9 +93,8 @@ def ego_camera(task, size: int) -> Pinhole:
 def scene_demonstration(task, seed: int, samples: int) -> Prediction:
     """The scripted demonstration of the task's current scene (call after task.reset(seed));
     for the kitchen, of its current target."""
-    config = getattr(task, "demo_config", DemoConfig())  # the kitchen: the person waits at rest until t0
     return demonstrate(task.interaction(), task.ego_calibration(), intent_for(task, seed), samples=samples, seed=seed,
-                       config=config)
+                       config=demo_config_for(task))
 
 
 def scene_demonstrations(task, name: str, seed: int, samples: int) -> list[tuple[str, Prediction]]:
@@ -170,7 +169,7 @@ def make_records(tasks: list[str], seeds: list[int], samples: int, image_size: i
     camera = None
     for name in tasks:
         t = time.perf_counter()
-        task = make_task(name, render_options=RenderOptions(hide_robot_in=(EGO,)))
+        task = make_task(name, render_options=PERSON_VIEW)
         timings["scene"] += time.perf_counter() - t
         try:
             for seed in seeds:

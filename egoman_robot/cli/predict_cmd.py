@@ -61,10 +61,9 @@ def _file_input(args: argparse.Namespace) -> PredictorInput:
 
 def _scene_input(args: argparse.Namespace) -> PredictorInput:
     from egoman_robot.predictor.scene_input import scene_input
-    from egoman_robot.sim.registry import make_task
-    from egoman_robot.sim.render import RenderOptions
+    from egoman_robot.predictor.scene_input import person_view_task
 
-    task = make_task(args.task, render_options=RenderOptions(hide_robot_in=("ego",)))
+    task = person_view_task(args.task)
     try:
         query = scene_input(task, args.seed, args.intent)
     finally:

@@ -24,7 +24,6 @@ from egoman_robot.retarget.retarget import Anchor, RetargetConfig, resolve_actin
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.robots.model import build_robot_model
 from egoman_robot.scripted.human_demo import scripted_prediction
-from egoman_robot.sim.registry import make_task
 from egoman_robot.viz.rerun_log import write_recording
 
 HELP = "retarget an EgoMAN prediction into robot plan files"
@@ -130,12 +129,11 @@ def _predict_in_scene(args: argparse.Namespace, task, intent: str):
 
 def _plan_for_task(args: argparse.Namespace, ik: IKConfig):
     """A task scene supplies calibration, grasp sites, gripper schedule and the prediction's inputs."""
-    from egoman_robot.predictor.scene_input import task_for_intent
+    from egoman_robot.predictor.scene_input import person_view_task, task_for_intent
     from egoman_robot.sim.registry import MUJOCO_TASKS
-    from egoman_robot.sim.render import RenderOptions
 
     name = args.task or task_for_intent(args.intent, {k: v for k, v in MUJOCO_TASKS.items() if k != "kitchen"})
-    task = make_task(name, render_options=RenderOptions(hide_robot_in=("ego",)))  # the person's view, no robot
+    task = person_view_task(name)
     if args.robot not in (None, task.info.robot):
         raise EgomanError(f"task {name} runs robot {task.info.robot!r}, not {args.robot!r}")
     if hasattr(task, "set_target") and args.intent:  # a multi-object scene: the intent names the target

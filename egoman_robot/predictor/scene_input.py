@@ -8,8 +8,10 @@ import re
 
 from egoman_robot.errors import EgomanError
 from egoman_robot.predictor.predict import PredictorInput, with_hand
-from egoman_robot.scripted.human_demo import DemoConfig, demonstrate
+from egoman_robot.scripted.human_demo import demo_config_for, demonstrate
 from egoman_robot.sim.interface import SimTask
+from egoman_robot.sim.registry import make_task
+from egoman_robot.sim.render import PERSON_VIEW
 
 EGO = "ego"
 IMAGE_SIZE = 224  # what the training records are rendered at (sim_eval/make_training_records.py)
@@ -33,13 +35,17 @@ def task_for_intent(intent: str, tasks: dict[str, type]) -> str:
     return winners[0]
 
 
+def person_view_task(name: str, **kwargs) -> SimTask:
+    """A task whose ego camera renders without the robot, as the training images were made."""
+    return make_task(name, render_options=PERSON_VIEW, **kwargs)
+
+
 def scene_input(task: SimTask, seed: int, intent: str, image_size: int = IMAGE_SIZE) -> PredictorInput:
     """Reset the scene and return what the predictor sees. The task should render its ego camera
-    without the robot (RenderOptions(hide_robot_in=("ego",))), as the training images were."""
+    without the robot (person_view_task), as the training images were."""
     task.reset(seed)
     interaction = task.interaction()
-    config = getattr(task, "demo_config", DemoConfig())  # the kitchen: the person waits at rest until t0
-    demo = demonstrate(interaction, task.ego_calibration(), intent, samples=1, seed=seed, config=config)
+    demo = demonstrate(interaction, task.ego_calibration(), intent, samples=1, seed=seed, config=demo_config_for(task))
     if demo.past_motion is None:
         raise EgomanError(f"{task.info.name} seed {seed}: no past motion")
     return PredictorInput(task.render(EGO, image_size, image_size), with_hand(intent, interaction.hand),

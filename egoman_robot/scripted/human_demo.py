@@ -365,6 +365,12 @@ def _times(last_step: int) -> np.ndarray:
     return np.arange(-PAST_FRAMES, last_step + 1) / FPS  # past frames, then steps 0 .. the window's last
 
 
+def demo_config_for(task) -> DemoConfig:
+    """The task's own demonstration settings (`demo_config`, e.g. the kitchen's: the person waits
+    at rest until t0), else the defaults."""
+    return getattr(task, "demo_config", DemoConfig())
+
+
 def cut_at_end(pred: Prediction) -> Prediction:
     """The prediction in EgoMAN's own layout, its trajectory cut at the END waypoint (the last
     step there; egoman.readers.write_predictions requires it). Samples slower than the nominal

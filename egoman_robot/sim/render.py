@@ -42,6 +42,11 @@ class RenderOptions:
             raise EgomanError(f"robot_meshes must be 'visual' or 'collision', not {self.robot_meshes!r}")
 
 
+# What the person sees: the ego camera without the robot (the arm at home hides the table from
+# behind); the training images, and the predictor's inputs, are made with it.
+PERSON_VIEW = RenderOptions(hide_robot_in=("ego",))
+
+
 def _gl_context_class() -> type:
     headless = sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
     if headless and not os.environ.get("MUJOCO_GL"):
