@@ -85,10 +85,9 @@ def table(predictor: Predictor, records_dir: Path, samples: int, flow_steps: int
 
 def kitchen(predictor: Predictor, seeds: list[int], samples: int, flow_steps: int, log=print) -> dict:
     from egoman_robot.episodes import arm_for_hand
-    from egoman_robot.egoman.types import HANDS
     from egoman_robot.predictor.predict import with_hand
     from egoman_robot.predictor.scene_input import person_view_task, scene_input
-    from egoman_robot.retarget.snap import predicted_contact_point, snap_to_site
+    from egoman_robot.retarget.snap import predicted_contact_point, predicted_contact_wrist, snap_to_site
     from egoman_robot.robots.registry import load_robot
 
     task = person_view_task("kitchen")
@@ -102,13 +101,12 @@ def kitchen(predictor: Predictor, seeds: list[int], samples: int, flow_steps: in
             shared = scene_input(task, seed, task.info.intents[0])
             sites = task.grasp_sites()
             cal = task.ego_calibration()
-            T = cal.T_base_cam_raw
             for target in task.targets:
                 task.set_target(target)
                 hand = task.interaction().hand
                 q = replace(shared, intent=with_hand(task.info.intents[0], hand))
                 pred = predictor.predict([q], samples, flow_steps, seed)[0]
-                wrist = T[:3, :3] @ pred.waypoints["contact"].pos_cam[HANDS.index(hand)] + T[:3, 3]
+                wrist = predicted_contact_wrist(pred, hand, cal)[0]
                 tool = predicted_contact_point(pred, hand, cal, arm_for_hand(robot, hand).hand_to_tool)
                 by_wrist, by_tool = snap_to_site(wrist, sites), snap_to_site(tool, sites)
                 r = per_target[target]

@@ -25,14 +25,19 @@ class SnapChoice:
     distances: dict[str, float]  # to every known site
 
 
-def predicted_contact_point(prediction: Prediction, hand: str, calibration: Calibration,
-                            hand_to_tool: HandToTool) -> np.ndarray:
-    """Where the predicted CONTACT puts the tool centre point, in the robot base frame."""
+def predicted_contact_wrist(prediction: Prediction, hand: str, calibration: Calibration
+                            ) -> tuple[np.ndarray, np.ndarray]:
+    """The predicted CONTACT wrist pose in the robot base frame: position (3,), R_base_wrist."""
     wp = prediction.waypoints["contact"]
     h = HANDS.index(hand)
     T = calibration.T_base_cam_raw
-    wrist = T[:3, :3] @ wp.pos_cam[h] + T[:3, 3]
-    R_base_wrist = T[:3, :3] @ wp.rot_cam[h]
+    return T[:3, :3] @ wp.pos_cam[h] + T[:3, 3], T[:3, :3] @ wp.rot_cam[h]
+
+
+def predicted_contact_point(prediction: Prediction, hand: str, calibration: Calibration,
+                            hand_to_tool: HandToTool) -> np.ndarray:
+    """Where the predicted CONTACT puts the tool centre point, in the robot base frame."""
+    wrist, R_base_wrist = predicted_contact_wrist(prediction, hand, calibration)
     return wrist + R_base_wrist @ np.asarray(hand_to_tool.tcp_offset_wrist, dtype=float)
 
 

@@ -36,15 +36,19 @@ def unseen(tmp_path_factory):
     return read_records(out / "records_test.pkl", image_root=out, split="test")
 
 
+@pytest.fixture(scope="module")
+def unseen_batch(predictor, unseen):
+    return encode_records(unseen, predictor.image_size, predictor.text).batch(range(len(unseen)))
+
+
 def test_the_checkpoint_is_small_and_complete(predictor):
     assert ASSET_CHECKPOINT.stat().st_size < 10e6
     info = predictor.model.training_info
     assert info["data"]["train_records"] >= 1000 and set(info["train_config"]["stages"]) >= {"reason", "motion", "joint", "fm-base"}
 
 
-def test_full_model_beats_fm_base_and_static_on_unseen_scenes(predictor, unseen):
-    data = encode_records(unseen, predictor.image_size, predictor.text)
-    batch = data.batch(range(len(unseen)))
+def test_full_model_beats_fm_base_and_static_on_unseen_scenes(predictor, unseen, unseen_batch):
+    batch = unseen_batch
     ade = {}
     for variant in ("static", "fm-base", "full"):
         _, futures = predictor.model.trajectories(batch, variant, samples=5, steps=30,
@@ -56,9 +60,8 @@ def test_full_model_beats_fm_base_and_static_on_unseen_scenes(predictor, unseen)
     assert ade["full"] < 0.06, ade
 
 
-def test_contact_waypoint_lands_near_the_handle(predictor, unseen):
-    data = encode_records(unseen, predictor.image_size, predictor.text)
-    tokens, _ = predictor.model.reasoning(data.batch(range(len(unseen))))
+def test_contact_waypoint_lands_near_the_handle(predictor, unseen, unseen_batch):
+    tokens, _ = predictor.model.reasoning(unseen_batch)
     errors = []
     for i, rec in enumerate(unseen):
         hand = ("left", "right").index(rec.acting_hands[0])
