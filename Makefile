@@ -19,7 +19,10 @@ $(STAMP): pyproject.toml Makefile
 	$(PIP) install --quiet --upgrade pip
 	$(PIP) install --quiet -e ".[test]"
 	# robosuite's metadata pins an old mink (and numpy<2); we only use its MJCF assets.
-	$(PIP) install --quiet --no-deps "robosuite==1.5.2"
+	$(PIP) install --quiet --no-deps "robosuite==1.5.2" "lerobot==0.4.4"
+	# torch's CUDA build brings triton; importing it after MuJoCo made its EGL context segfaults,
+	# and on the CPU torch does not need it.
+	$(PIP) uninstall --quiet --yes triton
 	@touch $(STAMP)
 
 demo: setup

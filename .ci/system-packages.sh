@@ -2,7 +2,9 @@
 # System packages the project needs, installed only when missing (Debian; needs root).
 set -euo pipefail
 # libegl1 + Mesa (libegl-mesa0, libgl1-mesa-dri): offscreen MuJoCo rendering through EGL.
-needed=(python3-venv libegl1 libegl-mesa0 libgl1-mesa-dri libgl1)
+# The FFmpeg 5 libraries: torchcodec decodes LeRobot dataset videos with them.
+needed=(python3-venv libegl1 libegl-mesa0 libgl1-mesa-dri libgl1
+        libavutil57 libavcodec59 libavformat59 libavdevice59 libavfilter8 libswscale6 libswresample4)
 missing=()
 for pkg in "${needed[@]}"; do
   dpkg -s "$pkg" >/dev/null 2>&1 || missing+=("$pkg")
