@@ -51,6 +51,7 @@ class Rollout:
     image_steps: np.ndarray = field(default_factory=lambda: np.zeros(0, int))  # (F,) step index of each frame
     peak_contact_force: float = 0.0
     wall_s: float = 0.0
+    render_s: float = 0.0  # of wall_s, the time spent rendering camera images
 
     @property
     def sim_s(self) -> float:
@@ -103,15 +104,18 @@ def rollout(task: SimTask, plan: Plan, limits: JointLimits, seed: int | None = N
     force = np.empty(steps)
     frames: dict[str, list[np.ndarray]] = {c: [] for c in config.cameras}
     frame_steps = []
+    render_s = 0.0
     for k in range(steps):
         task.step(targets[k], gripper[k])
         q[k], qd[k], g_state[k] = task.joint_positions(), task.joint_velocities(), task.gripper_state()
         tool[k] = np.array([p for p, _ in task.tool_poses()])
         force[k] = task.step_contact_force()
         if config.cameras and k % config.image_every == 0:
+            t_render = time.perf_counter()
             for camera in config.cameras:
                 frames[camera].append(task.render(camera, config.image_size[1], config.image_size[0]))
             frame_steps.append(k)
+            render_s += time.perf_counter() - t_render
         if config.progress:
             config.progress(k + 1, steps)
     return Rollout(
@@ -119,5 +123,5 @@ def rollout(task: SimTask, plan: Plan, limits: JointLimits, seed: int | None = N
         t=(np.arange(steps) + 1) * task.control_dt, q=q, qd=qd, gripper_state=g_state, action_q=targets,
         action_gripper=gripper, tool_pos=tool, tool_pos_plan=plan_tool, segment=segment, contact_force=force,
         images={c: np.array(f) for c, f in frames.items()}, image_steps=np.array(frame_steps, dtype=int),
-        peak_contact_force=float(task.peak_contact_force()), wall_s=time.perf_counter() - start,
+        peak_contact_force=float(task.peak_contact_force()), wall_s=time.perf_counter() - start, render_s=render_s,
     )

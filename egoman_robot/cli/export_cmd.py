@@ -1,0 +1,89 @@
+"""`egoman-robot export`: successful rollouts of predicted human motion as a LeRobot dataset."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from egoman_robot.errors import EgomanError
+from egoman_robot.export.generate import SOURCES, ExportSettings
+from egoman_robot.export.runner import RunConfig, export
+
+HELP = "export successful rollouts (scene -> prediction -> plan -> rollout) as a LeRobot v3.0 dataset"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--task", required=True, help="simulated task (see `egoman-robot tasks`); the kitchen cycles its objects")
+    p.add_argument("--episodes", type=int, required=True, help="successful episodes the dataset should hold")
+    p.add_argument("--out", type=Path, required=True, help="dataset folder (must not exist, unless --resume)")
+    p.add_argument("--resume", action="store_true", help="continue the export in --out (same settings) up to --episodes")
+    p.add_argument("--seed", type=int, default=0, help="first scene seed: attempt i uses seed + i (default 0)")
+    p.add_argument("--samples", type=int, default=10, help="K trajectories predicted per scene (default 10)")
+    src = p.add_argument_group("prediction")
+    src.add_argument("--source", default="model", choices=SOURCES,
+                     help="model: the built-in predictor (default); scripted: scripted demonstrations; "
+                          "file: official EgoMAN predictions (--predictions)")
+    src.add_argument("--predictions", type=Path, help="official prediction pickle; attempt i uses record i mod count")
+    src.add_argument("--checkpoint", type=Path, help="predictor checkpoint (default: the shipped one)")
+    src.add_argument("--flow-steps", type=int, default=150, help="Euler steps of the predictor's flow (default 150)")
+    src.add_argument("--mode", default="snap", choices=["snap", "anchored", "rigid"], help="retargeting mode (default snap)")
+    rec = p.add_argument_group("recording")
+    rec.add_argument("--fps", type=int, default=20, help="dataset frame rate; must divide the control rate (default 20)")
+    rec.add_argument("--cameras", default="ego,front,wrist", help="comma-separated cameras recorded as videos")
+    rec.add_argument("--image-size", default="128x128", help="HxW of the videos (default 128x128)")
+    rec.add_argument("--robot-meshes", default="visual", choices=["visual", "collision"],
+                     help="how cameras draw the robot: detailed meshes, or its collision meshes (about 5x faster)")
+    run = p.add_argument_group("workers")
+    run.add_argument("--workers", type=int, default=1, help="Ray worker processes (default 1; 0: no Ray, in this process)")
+    run.add_argument("--ray-address", help="join this Ray cluster (e.g. auto or HOST:6379) instead of a local instance")
+    run.add_argument("--episode-timeout", type=float, default=600.0, help="seconds before a hung episode's worker is killed")
+    run.add_argument("--max-attempts", type=int, help="give up after this many attempts in all (default 3 x episodes + 10)")
+    run.add_argument("--commit-every", type=int, default=1, help="successful episodes per commit to disk (default 1)")
+
+
+def _image_size(text: str) -> tuple[int, int]:
+    try:
+        h, w = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise EgomanError(f"--image-size must be HxW, e.g. 128x128, not {text!r}") from None
+    if not (16 <= h <= 1024 and 16 <= w <= 1024):
+        raise EgomanError(f"--image-size {text}: height and width must be 16..1024")
+    return h, w
+
+
+def settings_from(args: argparse.Namespace) -> ExportSettings:
+    from egoman_robot.sim.registry import TASKS
+
+    if args.task not in TASKS:
+        raise EgomanError(f"unknown task {args.task!r}; known tasks: {', '.join(TASKS)}")
+    cameras = tuple(c.strip() for c in args.cameras.split(",") if c.strip())
+    unknown = [c for c in cameras if c not in ("ego", "front", "wrist")]
+    if unknown or not cameras:
+        raise EgomanError(f"--cameras must list some of ego, front, wrist, not {args.cameras!r}")
+    if args.source == "file":
+        if args.predictions is None:
+            raise EgomanError("--source file needs --predictions FILE")
+        if not args.predictions.is_file():
+            raise EgomanError(f"--predictions {args.predictions}: no such file")
+    if args.checkpoint is not None and not args.checkpoint.is_file():
+        raise EgomanError(f"--checkpoint {args.checkpoint}: no such file")
+    return ExportSettings(
+        task=args.task, first_seed=args.seed, source=args.source,
+        predictions=str(args.predictions.resolve()) if args.predictions else None,
+        checkpoint=str(args.checkpoint.resolve()) if args.checkpoint else None, samples=args.samples,
+        flow_steps=args.flow_steps, mode=args.mode, fps=args.fps, cameras=cameras,
+        image_size=_image_size(args.image_size), robot_meshes=args.robot_meshes)
+
+
+def run(args: argparse.Namespace) -> int:
+    settings = settings_from(args)
+    config = RunConfig(episodes=args.episodes, workers=args.workers, ray_address=args.ray_address,
+                       episode_timeout_s=args.episode_timeout, max_attempts=args.max_attempts,
+                       commit_every=args.commit_every)
+    report = export(settings, config, args.out, resume=args.resume)
+    for line in report.lines():
+        print(line)
+    if report.interrupted:
+        print(f"interrupted: {report.episodes} episodes are saved in {report.path}; --resume continues the export")
+        return 130
+    return 0 if report.episodes >= args.episodes else 1

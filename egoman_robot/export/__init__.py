@@ -1,0 +1,1 @@
+"""Stage 6: successful rollouts of predicted human motion as LeRobot datasets (issue 5)."""

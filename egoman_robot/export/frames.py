@@ -1,0 +1,76 @@
+"""The dataset's features, and a rollout cut into frames at the dataset's rate.
+
+Frame j is the robot after control step j * stride (stride = control steps per frame):
+`observation.state` = measured joint positions and gripper states, the cameras' images of that
+moment, and `action` = the absolute joint targets and gripper commands of step (j + 1) * stride,
+the target the next `stride` control steps lead to. A policy that replays the actions, moving
+its target linearly from one to the next over `stride` steps (policies/evaluate_policy.py),
+reproduces the rollout's reference.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from egoman_robot.errors import EgomanError
+from egoman_robot.robots.spec import RobotSpec
+from egoman_robot.sim.rollout import Rollout
+
+STATE = "observation.state"
+ACTION = "action"
+IMAGE_PREFIX = "observation.images."
+PROVENANCE = ("provenance.seed", "provenance.sample", "provenance.attempt")  # per frame, int64 (1,)
+
+
+def stride_for(fps: int, control_dt: float) -> int:
+    """Control steps per dataset frame; the dataset rate must divide the control rate."""
+    stride = 1.0 / (fps * control_dt)
+    if fps <= 0 or abs(stride - round(stride)) > 1e-6 or round(stride) < 1:
+        raise EgomanError(f"--fps {fps} must divide the task's control rate {1.0 / control_dt:g} Hz")
+    return int(round(stride))
+
+
+def state_names(robot: RobotSpec) -> list[str]:
+    grippers = ["gripper"] if len(robot.arms) == 1 else [f"{arm.name}_gripper" for arm in robot.arms]
+    return list(robot.joint_names) + grippers
+
+
+def dataset_features(robot: RobotSpec, cameras: tuple[str, ...], image_size: tuple[int, int]) -> dict[str, dict]:
+    """lerobot feature specs: state and action vectors, one video per camera, provenance."""
+    names = state_names(robot)
+    features = {
+        STATE: {"dtype": "float32", "shape": (len(names),), "names": names},
+        ACTION: {"dtype": "float32", "shape": (len(names),), "names": names},
+    }
+    for camera in cameras:
+        features[IMAGE_PREFIX + camera] = {"dtype": "video", "shape": (image_size[0], image_size[1], 3),
+                                           "names": ["height", "width", "channels"]}
+    for key in PROVENANCE:
+        features[key] = {"dtype": "int64", "shape": (1,), "names": None}
+    return features
+
+
+@dataclass(frozen=True)
+class EpisodeFrames:
+    """One episode at the dataset's rate: what the writer turns into lerobot frames."""
+
+    state: np.ndarray  # (F, n + A) float32
+    action: np.ndarray  # (F, n + A) float32
+    images: dict[str, np.ndarray]  # camera -> (F, H, W, 3) uint8
+
+    def __len__(self) -> int:
+        return len(self.state)
+
+
+def frames_from_rollout(rollout: Rollout, stride: int) -> EpisodeFrames:
+    """Subsample a rollout recorded with image_every=stride into dataset frames."""
+    steps = len(rollout.t)
+    at = np.arange(0, steps, stride)
+    if rollout.images and not np.array_equal(rollout.image_steps, at):
+        raise EgomanError("rollout images were not recorded every `stride` steps")
+    target = np.minimum(at + stride, steps - 1)
+    state = np.hstack([rollout.q[at], rollout.gripper_state[at]]).astype(np.float32)
+    action = np.hstack([rollout.action_q[target], rollout.action_gripper[target]]).astype(np.float32)
+    return EpisodeFrames(state, action, dict(rollout.images))

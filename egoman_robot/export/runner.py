@@ -1,0 +1,244 @@
+"""An export run: attempts handed to workers, results written in attempt order, a report.
+
+Attempt i builds the scene of seed `first_seed + i`. Attempts go out in order, never more than
+the free workers and never more than could still be needed (successes so far plus attempts in
+flight stay at or below the episodes asked for), and results are written in attempt order. So
+the dataset holds the first N successful attempts, the same ones whatever the number of
+workers, and `--resume` continues at the first attempt the journal lacks.
+
+Workers are Ray tasks (a local instance, or a cluster joined with `ray_address`), one
+simulator per worker process; `workers=0` runs the attempts in this process. A Ray worker
+that crashes, or runs past `episode_timeout_s` (it is killed), costs that attempt, not the run.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from egoman_robot.errors import EgomanError
+from egoman_robot.export.frames import dataset_features
+from egoman_robot.export.generate import (EpisodeResult, EpisodeSpec, ExportSettings, close_worker_cache,
+                                          generate_episode, kitchen_target)
+from egoman_robot.export.writer import DatasetWriter
+from egoman_robot.robots.registry import load_robot
+from egoman_robot.sim.registry import TASKS
+
+STAGES = ("predict", "plan", "simulate", "render")  # measured in the workers; "encode" in the writer
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    episodes: int  # successful episodes the dataset should hold
+    workers: int = 1  # Ray worker processes; 0: in this process
+    ray_address: str | None = None  # join this Ray cluster instead of starting a local instance
+    episode_timeout_s: float = 600.0
+    max_attempts: int | None = None  # default 3 * episodes + 10
+    commit_every: int = 1  # successful episodes buffered before a commit
+    faults: dict[int, str] = field(default_factory=dict)  # tests: attempt -> injected fault
+
+    def __post_init__(self) -> None:
+        if self.episodes < 1:
+            raise EgomanError("--episodes must be at least 1")
+        if self.workers < 0:
+            raise EgomanError("--workers must be 0 (in this process) or more")
+        if self.episode_timeout_s <= 0:
+            raise EgomanError("--episode-timeout must be positive")
+
+
+@dataclass
+class ExportReport:
+    path: Path
+    episodes: int  # in the dataset now
+    new_episodes: int
+    frames: int  # new frames
+    attempts: int  # made by this run
+    failures: list[dict]  # this run's failed attempts: attempt, seed, reason
+    stage_s: dict[str, float]  # summed over workers
+    wall_s: float
+    cores: int
+    commits: int
+    interrupted: bool = False
+
+    @property
+    def per_hour_per_core(self) -> float:
+        return self.new_episodes / max(self.wall_s, 1e-9) * 3600.0 / max(self.cores, 1)
+
+    def failure_counts(self) -> dict[str, int]:
+        return dict(Counter(f["reason"].split(":")[0] for f in self.failures))
+
+    def lines(self) -> list[str]:
+        fails = ", ".join(f"{n} {why}" for why, n in self.failure_counts().items())
+        busy = sum(self.stage_s.values())
+        shares = ", ".join(f"{k} {v:.1f} s ({100 * v / busy:.0f}%)" for k, v in self.stage_s.items()) if busy else "-"
+        return [
+            f"dataset {self.path}: {self.episodes} episodes ({self.new_episodes} new, {self.frames} new frames)",
+            f"  attempts {self.attempts}, failed {len(self.failures)}" + (f" ({fails})" if fails else ""),
+            f"  stage times, summed over workers: {shares}",
+            f"  wall {self.wall_s:.1f} s on {self.cores} core(s): {self.per_hour_per_core:.0f} successful episodes "
+            f"per hour per core; {self.commits} commit(s)",
+        ]
+
+
+def _failed(spec: EpisodeSpec, reason: str) -> EpisodeResult:
+    return EpisodeResult(spec.attempt, spec.seed, False, reason, target=spec.target)
+
+
+class InlineExecutor:
+    """Attempts one at a time in this process (no timeout: nothing could stop a hung one)."""
+
+    capacity = 1
+
+    def __init__(self, settings: ExportSettings) -> None:
+        self.settings, self.queue = settings, []
+
+    def submit(self, spec: EpisodeSpec) -> None:
+        self.queue.append(spec)
+
+    def wait(self) -> list[EpisodeResult]:
+        spec = self.queue.pop(0)
+        try:
+            return [generate_episode(self.settings, spec)]
+        except EgomanError as exc:
+            return [_failed(spec, f"error: {exc}")]
+        except Exception as exc:  # one bad episode costs that episode
+            return [_failed(spec, f"error: {type(exc).__name__}: {exc}")]
+
+    def shutdown(self) -> None:
+        close_worker_cache()
+
+
+def _ray_generate(settings: ExportSettings, spec: EpisodeSpec) -> EpisodeResult:
+    return generate_episode(settings, spec)
+
+
+class RayExecutor:
+    def __init__(self, settings: ExportSettings, workers: int, address: str | None, timeout_s: float) -> None:
+        import ray
+
+        self.ray = ray
+        if address:
+            ray.init(address=address, log_to_driver=False, logging_level="WARNING")
+            self.capacity = workers or int(ray.cluster_resources().get("CPU", 1))
+        else:
+            ray.init(num_cpus=max(workers, 1), include_dashboard=False, log_to_driver=False, logging_level="WARNING")
+            self.capacity = max(workers, 1)
+        self.remote = ray.remote(num_cpus=1, max_retries=0)(_ray_generate)
+        self.settings = ray.put(settings)
+        self.timeout_s = timeout_s
+        self.running: dict = {}  # object ref -> (spec, submitted at)
+
+    def submit(self, spec: EpisodeSpec) -> None:
+        self.running[self.remote.remote(self.settings, spec)] = (spec, time.monotonic())
+
+    def wait(self) -> list[EpisodeResult]:
+        ready, _ = self.ray.wait(list(self.running), num_returns=1, timeout=1.0)
+        results = []
+        for ref in ready:
+            spec, _ = self.running.pop(ref)
+            results.append(self._get(ref, spec))
+        now = time.monotonic()
+        for ref, (spec, started) in list(self.running.items()):
+            if now - started > self.timeout_s:
+                self.ray.cancel(ref, force=True)  # kills the worker process; Ray starts a fresh one
+                del self.running[ref]
+                results.append(_failed(spec, f"timeout: no result after {self.timeout_s:.0f} s (worker killed)"))
+        return results
+
+    def _get(self, ref, spec: EpisodeSpec) -> EpisodeResult:
+        from ray.exceptions import RayTaskError, WorkerCrashedError
+
+        try:
+            return self.ray.get(ref)
+        except WorkerCrashedError:
+            return _failed(spec, "worker crashed: the process died during the episode")
+        except RayTaskError as exc:
+            cause = exc.cause if exc.cause is not None else exc
+            return _failed(spec, f"error: {type(cause).__name__}: {str(cause).splitlines()[0] if str(cause) else ''}")
+        except self.ray.exceptions.RayError as exc:
+            return _failed(spec, f"worker crashed: {type(exc).__name__}")
+
+    def shutdown(self) -> None:
+        for ref in self.running:
+            self.ray.cancel(ref, force=True)
+        self.ray.shutdown()
+
+
+def export(settings: ExportSettings, run: RunConfig, out: Path, resume: bool = False, progress: bool = True,
+           log=print) -> ExportReport:
+    """Generate and write episodes until the dataset at `out` holds run.episodes."""
+    if settings.task not in TASKS:
+        raise EgomanError(f"unknown task {settings.task!r}; known tasks: {', '.join(TASKS)}")
+    robot = load_robot(TASKS[settings.task].info.robot)
+    features = dataset_features(robot, settings.cameras, settings.image_size)
+    t_start = time.perf_counter()
+    stage_s = {k: 0.0 for k in STAGES}
+    failures: list[dict] = []
+    attempts = 0
+    max_attempts = run.max_attempts if run.max_attempts is not None else 3 * run.episodes + 10
+    interrupted = False
+    executor = None
+    with DatasetWriter(out, settings, features, robot.name, resume=resume) as writer:
+        start_episodes, start_attempts = writer.episodes, writer.next_attempt
+        if start_episodes >= run.episodes:
+            log(f"{out} already holds {start_episodes} episodes (asked for {run.episodes}): nothing to do")
+        bar = _progress_bar(run.episodes, start_episodes, progress)
+        try:
+            if start_episodes < run.episodes:
+                executor = (InlineExecutor(settings) if run.workers == 0 else
+                            RayExecutor(settings, run.workers, run.ray_address, run.episode_timeout_s))
+            next_attempt = writer.next_attempt
+            in_flight: set[int] = set()
+            done: dict[int, EpisodeResult] = {}
+            known = start_episodes
+            while executor is not None:
+                while (known + len(in_flight) < run.episodes and len(in_flight) < executor.capacity
+                       and next_attempt < max_attempts):
+                    seed = settings.first_seed + next_attempt
+                    executor.submit(EpisodeSpec(next_attempt, seed, kitchen_target(settings.task, next_attempt),
+                                                run.faults.get(next_attempt)))
+                    in_flight.add(next_attempt)
+                    next_attempt += 1
+                if not in_flight:
+                    break
+                for result in executor.wait():
+                    in_flight.discard(result.attempt)
+                    done[result.attempt] = result
+                    attempts += 1
+                    for stage, seconds in result.stage_s.items():
+                        stage_s[stage] = stage_s.get(stage, 0.0) + seconds
+                    if result.success:
+                        known += 1
+                    else:
+                        failures.append({"attempt": result.attempt, "seed": result.seed, "reason": result.reason})
+                    bar.update(int(result.success))
+                    bar.set_postfix_str(f"attempts {attempts}, failed {len(failures)}")
+                while writer.next_attempt in done:
+                    writer.add(done.pop(writer.next_attempt))
+                if sum(r.success for r in writer.pending) >= run.commit_every:
+                    writer.commit()
+            if start_episodes < run.episodes and writer.episodes < run.episodes:
+                log(f"stopped after {max_attempts} attempts with {writer.episodes}/{run.episodes} episodes "
+                    f"(raise --max-attempts)")
+        except KeyboardInterrupt:
+            interrupted = True
+        finally:
+            bar.close()
+            if executor is not None:
+                executor.shutdown()
+    # leaving the writer committed what was buffered (also after an exception or Ctrl-C)
+    stage_s["encode"] = writer.encode_s
+    stage_s["commit"] = writer.commit_s - writer.encode_s
+    wall = time.perf_counter() - t_start
+    frames = sum(a["frames"] for a in writer.journal["attempts"][start_attempts:])
+    cores = getattr(executor, "capacity", 1) if executor is not None else 1
+    return ExportReport(writer.root, writer.committed_episodes, writer.committed_episodes - start_episodes,
+                        frames, attempts, failures, stage_s, wall, cores, writer.commits, interrupted)
+
+
+def _progress_bar(total: int, initial: int, enabled: bool):
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, unit="episode", desc="export", disable=not enabled, dynamic_ncols=True)

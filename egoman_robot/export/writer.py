@@ -1,0 +1,213 @@
+"""Episodes into a LeRobot v3.0 dataset with lerobot's own writer, so that nothing is ever lost.
+
+The dataset at `root` is only ever replaced whole, by a finalized one. A commit builds the next
+version beside it (`<root>.next`): hard links to the committed data, video and episode-metadata
+files (lerobot never rewrites those when it continues a dataset: it starts new files), copies
+of the small metadata files it does rewrite (info, stats, tasks), then the new episodes through
+`LeRobotDataset`, `finalize()`, and the export journal. One atomic rename exchange puts it in
+place. A process killed at any moment leaves `root` as of its last commit, readable; a
+leftover `.next` is discarded when the export is opened again.
+
+The journal (meta/egoman_export.json) holds the export's settings and every attempt in order,
+failed ones too, with its provenance: `--resume` continues at the first attempt it lacks.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import os
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+
+from egoman_robot.atomic_write import atomic_write
+from egoman_robot.errors import EgomanError
+from egoman_robot.export.frames import ACTION, IMAGE_PREFIX, PROVENANCE, STATE
+from egoman_robot.export.generate import EpisodeResult, ExportSettings
+
+JOURNAL = Path("meta") / "egoman_export.json"
+LINKED = ("data", "videos", str(Path("meta") / "episodes"))  # files lerobot only ever adds to
+JOURNAL_FORMAT = 1
+
+
+def read_journal(root: Path) -> dict:
+    path = Path(root) / JOURNAL
+    if not path.is_file():
+        raise EgomanError(f"{root} is not an egoman-robot export (no {JOURNAL})")
+    try:
+        journal = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise EgomanError(f"{path}: unreadable export journal ({exc})") from None
+    if journal.get("format") != JOURNAL_FORMAT:
+        raise EgomanError(f"{path}: journal format {journal.get('format')!r}, expected {JOURNAL_FORMAT}")
+    return journal
+
+
+def _exchange(a: Path, b: Path) -> None:
+    """Swap two paths atomically (Linux renameat2 RENAME_EXCHANGE); elsewhere two renames."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        renameat2 = libc.renameat2
+    except (OSError, AttributeError):
+        renameat2 = None
+    if renameat2 is not None:
+        at_fdcwd, rename_exchange = -100, 2
+        if renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange) == 0:
+            return
+    old = a.with_name(a.name + ".old")
+    os.rename(a, old)  # a crash from here to the next line leaves `.old`: recover() puts it back
+    os.rename(b, a)
+    os.rename(old, b)
+
+
+def recover(root: Path) -> None:
+    """Undo what a killed commit left: a half-built `.next`, or a swap cut between its renames."""
+    root = Path(root)
+    old, nxt = root.with_name(root.name + ".old"), root.with_name(root.name + ".next")
+    if old.exists() and not root.exists():
+        os.rename(old, root)
+    for leftover in (old, nxt):
+        if leftover.exists():
+            shutil.rmtree(leftover)
+
+
+def _snapshot(root: Path, target: Path) -> None:
+    """`target` = `root`, with hard links for the files lerobot only adds to, copies for the rest."""
+    for path in sorted(root.rglob("*")):
+        dest = target / path.relative_to(root)
+        if path.is_dir():
+            dest.mkdir(parents=True, exist_ok=True)
+        elif any(path.relative_to(root).as_posix().startswith(p + "/") for p in LINKED):
+            os.link(path, dest)
+        else:
+            shutil.copy2(path, dest)
+
+
+class DatasetWriter:
+    """Buffer results in attempt order; `commit()` makes them durable. Use as a context manager:
+    leaving it (normally, on an exception or on Ctrl-C) commits what is buffered."""
+
+    def __init__(self, root: Path, settings: ExportSettings, features: dict, robot_type: str,
+                 resume: bool = False, repo_id: str | None = None) -> None:
+        self.root = Path(root).absolute()
+        self.next_root = self.root.with_name(self.root.name + ".next")
+        self.settings, self.features, self.robot_type = settings, features, robot_type
+        recover(self.root)
+        if self.root.exists():
+            if not resume:
+                raise EgomanError(f"{self.root} exists: --resume continues that export; or choose another --out")
+            self.journal = read_journal(self.root)
+            if self.journal["settings"] != settings.to_json():
+                raise EgomanError(f"{self.root} was exported with other settings: {_diff(self.journal['settings'], settings.to_json())}")
+        else:
+            self.journal = {"format": JOURNAL_FORMAT, "repo_id": repo_id or f"egoman/{settings.task}",
+                            "fps": settings.fps, "settings": settings.to_json(), "attempts": []}
+        self.repo_id = self.journal["repo_id"]
+        self.pending: list[EpisodeResult] = []
+        self.encode_s = 0.0  # lerobot writing: frames, video encoding, finalize
+        self.commit_s = 0.0  # snapshots and swaps
+        self.commits = 0
+
+    # -- what is there ------------------------------------------------------------------
+    @property
+    def next_attempt(self) -> int:
+        return len(self.journal["attempts"]) + len(self.pending)
+
+    @property
+    def committed_episodes(self) -> int:
+        return sum(1 for a in self.journal["attempts"] if a["success"])
+
+    @property
+    def episodes(self) -> int:
+        return self.committed_episodes + sum(1 for r in self.pending if r.success)
+
+    # -- writing ------------------------------------------------------------------------
+    def add(self, result: EpisodeResult) -> None:
+        if result.attempt != self.next_attempt:
+            raise EgomanError(f"attempt {result.attempt} out of order (expected {self.next_attempt})")
+        self.pending.append(result)
+
+    def commit(self) -> None:
+        """Write the buffered episodes and put the new dataset in place."""
+        if not self.pending:
+            return
+        records = [r.record() for r in self.pending]
+        successes = [r for r in self.pending if r.success]
+        if not successes:
+            if self.root.exists():  # only failures: the journal alone changes, atomically
+                self.journal["attempts"] += records
+                with atomic_write(self.root / JOURNAL) as fh:
+                    fh.write(json.dumps(self.journal, indent=1).encode())
+                self.pending.clear()
+            return  # before the first success there is no dataset: failures stay buffered
+        t0 = time.perf_counter()
+        try:
+            dataset = self._open_next()
+            t_write = time.perf_counter()
+            episode = dataset.meta.total_episodes
+            for result, record in zip(self.pending, records):
+                if result.success:
+                    self._write_episode(dataset, result)
+                    record["episode_index"] = episode
+                    episode += 1
+            dataset.finalize()
+            self.encode_s += time.perf_counter() - t_write
+            journal = {**self.journal, "attempts": self.journal["attempts"] + records}
+            (self.next_root / JOURNAL).write_text(json.dumps(journal, indent=1))
+            if self.root.exists():
+                _exchange(self.root, self.next_root)
+                shutil.rmtree(self.next_root)
+            else:
+                os.rename(self.next_root, self.root)
+        except BaseException:
+            if self.next_root.exists():
+                shutil.rmtree(self.next_root, ignore_errors=True)
+            raise
+        self.journal = journal
+        self.pending.clear()
+        self.commits += 1
+        self.commit_s += time.perf_counter() - t0
+
+    def _open_next(self):
+        import datasets
+        from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+        datasets.disable_progress_bars()  # one bar per episode otherwise; the export shows its own
+        os.environ.setdefault("SVT_LOG", "1")  # the AV1 encoder prints its whole configuration per video
+        import av.logging
+
+        av.logging.set_level(av.logging.ERROR)  # FFmpeg's notes on every video concatenation
+
+        if self.next_root.exists():
+            shutil.rmtree(self.next_root)
+        if not self.root.exists():
+            return LeRobotDataset.create(self.repo_id, fps=self.settings.fps, features=self.features, root=self.next_root,
+                                         robot_type=self.robot_type, use_videos=True, streaming_encoding=True)
+        _snapshot(self.root, self.next_root)
+        return LeRobotDataset(self.repo_id, root=self.next_root, streaming_encoding=True)
+
+    def _write_episode(self, dataset, result: EpisodeResult) -> None:
+        frames = result.frames
+        provenance = dict(zip(PROVENANCE, (result.seed, result.sample, result.attempt)))
+        for j in range(len(frames)):
+            frame = {STATE: frames.state[j], ACTION: frames.action[j], "task": result.intent}
+            for camera, images in frames.images.items():
+                frame[IMAGE_PREFIX + camera] = images[j]
+            for key, value in provenance.items():
+                frame[key] = np.array([value], dtype=np.int64)
+            dataset.add_frame(frame)
+        dataset.save_episode(parallel_encoding=False)
+
+    def __enter__(self) -> "DatasetWriter":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.commit()
+
+
+def _diff(old: dict, new: dict) -> str:
+    keys = [k for k in sorted(set(old) | set(new)) if old.get(k) != new.get(k)]
+    return ", ".join(f"{k} {old.get(k)!r} (now {new.get(k)!r})" for k in keys)
