@@ -5,11 +5,11 @@ from __future__ import annotations
 import argparse
 import sys
 
-from egoman_robot.cli import export_cmd, predict_cmd, retarget_cmd, robots_cmd, rollout_cmd, tasks_cmd, train_cmd
+from egoman_robot.cli import dataset_info_cmd, export_cmd, predict_cmd, retarget_cmd, robots_cmd, rollout_cmd, tasks_cmd, train_cmd
 from egoman_robot.errors import EgomanError
 
 COMMANDS = {"retarget": retarget_cmd, "predict": predict_cmd, "train": train_cmd, "export": export_cmd,
-            "rollout": rollout_cmd, "robots": robots_cmd, "tasks": tasks_cmd}
+            "rollout": rollout_cmd, "robots": robots_cmd, "tasks": tasks_cmd, "dataset-info": dataset_info_cmd}
 
 
 def build_parser() -> argparse.ArgumentParser:

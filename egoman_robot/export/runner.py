@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from egoman_robot.errors import EgomanError
-from egoman_robot.export.frames import dataset_features
+from egoman_robot.export.frames import dataset_features, stride_for
 from egoman_robot.export.generate import (EpisodeResult, EpisodeSpec, ExportSettings, close_worker_cache,
                                           generate_episode, kitchen_target)
 from egoman_robot.export.writer import DatasetWriter
@@ -171,6 +171,7 @@ def export(settings: ExportSettings, run: RunConfig, out: Path, resume: bool = F
     """Generate and write episodes until the dataset at `out` holds run.episodes."""
     if settings.task not in TASKS:
         raise EgomanError(f"unknown task {settings.task!r}; known tasks: {', '.join(TASKS)}")
+    stride_for(settings.fps, TASKS[settings.task].control_dt)  # a bad rate fails here, not in every attempt
     robot = load_robot(TASKS[settings.task].info.robot)
     features = dataset_features(robot, settings.cameras, settings.image_size)
     t_start = time.perf_counter()
@@ -185,13 +186,13 @@ def export(settings: ExportSettings, run: RunConfig, out: Path, resume: bool = F
         if start_episodes >= run.episodes:
             log(f"{out} already holds {start_episodes} episodes (asked for {run.episodes}): nothing to do")
         bar = _progress_bar(run.episodes, start_episodes, progress)
+        done: dict[int, EpisodeResult] = {}  # finished, waiting for the attempts before them
         try:
             if start_episodes < run.episodes:
                 executor = (InlineExecutor(settings) if run.workers == 0 else
                             RayExecutor(settings, run.workers, run.ray_address, run.episode_timeout_s))
             next_attempt = writer.next_attempt
             in_flight: set[int] = set()
-            done: dict[int, EpisodeResult] = {}
             known = start_episodes
             while executor is not None:
                 while (known + len(in_flight) < run.episodes and len(in_flight) < executor.capacity
@@ -215,8 +216,7 @@ def export(settings: ExportSettings, run: RunConfig, out: Path, resume: bool = F
                         failures.append({"attempt": result.attempt, "seed": result.seed, "reason": result.reason})
                     bar.update(int(result.success))
                     bar.set_postfix_str(f"attempts {attempts}, failed {len(failures)}")
-                while writer.next_attempt in done:
-                    writer.add(done.pop(writer.next_attempt))
+                _drain(done, writer)
                 if sum(r.success for r in writer.pending) >= run.commit_every:
                     writer.commit()
             if start_episodes < run.episodes and writer.episodes < run.episodes:
@@ -225,6 +225,7 @@ def export(settings: ExportSettings, run: RunConfig, out: Path, resume: bool = F
         except KeyboardInterrupt:
             interrupted = True
         finally:
+            _drain(done, writer)  # results already here are kept, whatever stopped the loop
             bar.close()
             if executor is not None:
                 executor.shutdown()
@@ -236,6 +237,12 @@ def export(settings: ExportSettings, run: RunConfig, out: Path, resume: bool = F
     cores = getattr(executor, "capacity", 1) if executor is not None else 1
     return ExportReport(writer.root, writer.committed_episodes, writer.committed_episodes - start_episodes,
                         frames, attempts, failures, stage_s, wall, cores, writer.commits, interrupted)
+
+
+def _drain(done: dict[int, EpisodeResult], writer: DatasetWriter) -> None:
+    """Hand the writer the finished results that continue its attempt sequence."""
+    while writer.next_attempt in done:
+        writer.add(done.pop(writer.next_attempt))
 
 
 def _progress_bar(total: int, initial: int, enabled: bool):

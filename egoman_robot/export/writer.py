@@ -19,6 +19,7 @@ import json
 import os
 import shutil
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -172,10 +173,8 @@ class DatasetWriter:
         self.commit_s += time.perf_counter() - t0
 
     def _open_next(self):
-        import datasets
         from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-        datasets.disable_progress_bars()  # one bar per episode otherwise; the export shows its own
         os.environ.setdefault("SVT_LOG", "1")  # the AV1 encoder prints its whole configuration per video
         import av.logging
 
@@ -190,6 +189,9 @@ class DatasetWriter:
         return LeRobotDataset(self.repo_id, root=self.next_root, streaming_encoding=True)
 
     def _write_episode(self, dataset, result: EpisodeResult) -> None:
+        import datasets
+
+        datasets.disable_progress_bars()  # a bar per episode otherwise (lerobot turns them on after loading)
         frames = result.frames
         provenance = dict(zip(PROVENANCE, (result.seed, result.sample, result.attempt)))
         for j in range(len(frames)):
@@ -199,7 +201,9 @@ class DatasetWriter:
             for key, value in provenance.items():
                 frame[key] = np.array([value], dtype=np.int64)
             dataset.add_frame(frame)
-        dataset.save_episode(parallel_encoding=False)
+        with warnings.catch_warnings():  # datasets' int() of lerobot's (1,)-shaped values, every frame
+            warnings.filterwarnings("ignore", "Conversion of an array with ndim > 0", DeprecationWarning)
+            dataset.save_episode(parallel_encoding=False)
 
     def __enter__(self) -> "DatasetWriter":
         return self

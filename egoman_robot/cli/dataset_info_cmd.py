@@ -1,0 +1,39 @@
+"""`egoman-robot dataset-info`: what a LeRobot dataset (an export or any other) holds, and previews."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from egoman_robot.errors import EgomanError
+from egoman_robot.export.info import summarize, write_previews
+
+HELP = "summarize a LeRobot dataset (episodes, features, tasks, export journal); optionally write preview PNGs"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("dir", type=Path, metavar="DIR", help="dataset folder (e.g. the --out of `egoman-robot export`)")
+    p.add_argument("--previews", type=Path, metavar="OUT_DIR",
+                   help="write PNGs of a few frames (cameras side by side) and a plot of action and state here")
+    p.add_argument("--episode", type=int, default=0, help="episode the previews show (default 0)")
+    p.add_argument("--frames", type=int, default=4, help="evenly spaced frames previewed (default 4)")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.frames < 1:
+        raise EgomanError("--frames must be at least 1")
+    summary = summarize(args.dir)  # validates DIR before anything is decoded
+    previews = write_previews(args.dir, args.previews, args.episode, args.frames) if args.previews else []
+    if args.json:
+        data = summary.to_json()
+        if args.previews:
+            data["previews"] = [str(p) for p in previews]
+        print(json.dumps(data, indent=1))
+        return 0
+    for line in summary.lines():
+        print(line)
+    if previews:
+        print(f"previews of episode {args.episode} in {args.previews}: " + ", ".join(p.name for p in previews))
+    return 0

@@ -1,0 +1,258 @@
+"""Evaluate a policy trained by policies/train_policy.py in the simulator, next to the
+plan-following baseline, on scenes the dataset never saw.
+
+    python policies/evaluate_policy.py --policy out/laptop_policy --episodes 10
+
+The policy runs in an EgomanTaskEnv of the dataset's task, rendered as the export rendered it.
+It is queried at the dataset's rate (every `stride` = 100 Hz / fps control steps) with the
+current state and camera images; the joint target then moves linearly from the previous action
+to the new one over the next `stride` control steps, as the dataset's actions were recorded
+(egoman_robot/export/frames.py). The baseline executes the export's own pipeline (prediction ->
+retargeted plan -> rollout, `generate_episode` with the dataset's settings) on the same seeds:
+the success of following the plans, without learning. Seeds: `--episodes` seeds from
+`--first-seed` (1000) on, skipping any the dataset's export attempted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+if __package__ in (None, ""):  # run as a script: make `policies` importable
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import numpy as np
+import torch
+
+from policies.common import (IMAGE_PREFIX, STATE, dataset_info, ensure_lerobot_importable, held_out_seeds, make_env,
+                             observation_batch)
+
+ensure_lerobot_importable()
+
+SUMMARY = "train_summary.json"
+RESULT = "eval.json"
+
+
+@dataclass
+class EvalConfig:
+    policy: str  # the folder train_policy.py wrote
+    dataset: str | None = None  # default: the dataset the policy was trained on (train_summary.json)
+    episodes: int = 10
+    first_seed: int = 1000
+    seeds: tuple[int, ...] | None = None  # explicit seeds (overrides episodes / first_seed)
+    max_episode_s: float | None = None  # default 1.5 x the dataset's longest episode, at least 8 s
+    max_steps: int | None = None  # cap on control steps per episode (tests)
+    baseline: bool = True
+    video: str | None = None  # an mp4 of the first policy episode
+    out: str | None = None  # eval.json; default POLICY/eval.json
+    threads: int = 1
+    progress: bool = True
+
+
+def load_policy(folder: str | Path):
+    """(policy in eval mode, preprocessor, postprocessor, train summary or {})."""
+    from lerobot.configs.policies import PreTrainedConfig
+    from lerobot.policies.factory import get_policy_class, make_pre_post_processors
+
+    folder = Path(folder)
+    cfg = PreTrainedConfig.from_pretrained(folder)
+    cfg.device = "cpu"
+    policy = get_policy_class(cfg.type).from_pretrained(folder, config=cfg)
+    policy.eval()
+    preprocessor, postprocessor = make_pre_post_processors(
+        cfg, pretrained_path=str(folder), preprocessor_overrides={"device_processor": {"device": "cpu"}})
+    summary_path = folder / SUMMARY
+    summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+    return policy, preprocessor, postprocessor, summary
+
+
+def policy_cameras(policy) -> tuple[str, ...]:
+    return tuple(k[len(IMAGE_PREFIX):] for k in policy.config.image_features)
+
+
+def _episode_target(task_name: str, index: int):
+    from egoman_robot.export.generate import kitchen_target
+
+    return kitchen_target(task_name, index)
+
+
+def run_policy_episode(env, policy, preprocessor, postprocessor, cameras: tuple[str, ...], seed: int, stride: int,
+                       target: str | None = None, max_steps: int | None = None, frames: list | None = None) -> dict:
+    """One episode; the policy acts every `stride` control steps, targets interpolated in between."""
+    task = env.unwrapped.task
+    if target is not None:
+        task.set_target(target)
+    start = time.perf_counter()
+    policy.reset()
+    obs, info = env.reset(seed=seed)
+    h, w = env.unwrapped.image_size
+    low, high = env.action_space.low, env.action_space.high
+    previous = np.concatenate([obs["qpos"], obs["gripper"]])
+    steps, queries, policy_s = 0, 0, 0.0
+    terminated = truncated = False
+    limit = max_steps if max_steps is not None else env.unwrapped.max_steps
+    while not (terminated or truncated) and steps < limit:
+        # The env renders no cameras itself (it would at every control step); the images come from
+        # the same task.render call the env and the export's rollout use, only when the policy looks.
+        obs = {**obs, "images": {c: task.render(c, w, h) for c in cameras}}
+        if frames is not None:
+            frames.append(env.render())
+        t0 = time.perf_counter()
+        with torch.inference_mode():
+            batch = preprocessor(observation_batch(obs, cameras, info["intent"]))
+            action = postprocessor(policy.select_action(batch))
+        policy_s += time.perf_counter() - t0
+        queries += 1
+        action = np.clip(action.squeeze(0).cpu().numpy().astype(np.float64), low, high)
+        for i in range(1, stride + 1):
+            obs, _, terminated, truncated, info = env.step(previous + (action - previous) * (i / stride))
+            steps += 1
+            if terminated or truncated or steps >= limit:
+                break
+        previous = action
+    return {"seed": seed, "target": target, "success": bool(info["success"]), "progress": round(info["progress"], 4),
+            "peak_contact_force_n": round(float(task.peak_contact_force()), 1), "control_steps": steps,
+            "policy_queries": queries, "sim_s": round(info["sim_time"], 3),
+            "capped": bool(not (terminated or truncated)), "policy_s": round(policy_s, 3),
+            "wall_s": round(time.perf_counter() - start, 3)}
+
+
+def run_baseline_episode(settings, seed: int, index: int, target: str | None) -> dict:
+    """The export's pipeline on one scene, without cameras: did executing the plan succeed?"""
+    from egoman_robot.export.generate import EpisodeSpec, generate_episode
+
+    start = time.perf_counter()
+    result = generate_episode(replace(settings, cameras=()), EpisodeSpec(attempt=index, seed=seed, target=target))
+    return {"seed": seed, "target": target, "success": bool(result.success), "reason": result.reason,
+            "progress": round(result.progress, 4),
+            "peak_contact_force_n": round(result.peak_contact_force_n, 1), "wall_s": round(time.perf_counter() - start, 3)}
+
+
+def evaluate(config: EvalConfig, log=print) -> dict:
+    from egoman_robot.export.frames import stride_for
+    from egoman_robot.export.generate import close_worker_cache
+
+    torch.set_num_threads(config.threads)
+    policy, preprocessor, postprocessor, summary = load_policy(config.policy)
+    dataset = config.dataset or summary.get("dataset")
+    if not dataset:
+        raise SystemExit(f"{config.policy} has no {SUMMARY}: pass --dataset")
+    info = dataset_info(dataset)
+    cameras = policy_cameras(policy)
+    seeds = list(config.seeds) if config.seeds is not None else held_out_seeds(info, config.episodes, config.first_seed)
+    used = sorted(set(seeds) & set(info.attempt_seeds))
+    if used:
+        log(f"warning: seeds {used} were attempted by the dataset's export (not held out)")
+    journal_frames = json.loads((Path(dataset) / "meta" / "egoman_export.json").read_text())["attempts"]
+    longest_s = max((a["frames"] for a in journal_frames), default=0) / info.fps
+    max_episode_s = config.max_episode_s or max(8.0, 1.5 * longest_s)
+
+    env = make_env(info, (), max_episode_s)
+    stride = stride_for(info.fps, env.unwrapped.task.control_dt)
+    log(f"evaluating {config.policy} ({policy.config.type}, cameras {', '.join(cameras)}) on {info.settings.task}, "
+        f"seeds {seeds[0]}..{seeds[-1]}, queried at {info.fps} Hz (every {stride} control steps), "
+        f"at most {max_episode_s:.1f} s per episode")
+    bar = None
+    if config.progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(seeds) * (2 if config.baseline else 1), desc="eval", unit="episode", dynamic_ncols=True)
+    say = bar.write if bar is not None else log
+    results, frames = [], ([] if config.video else None)
+    try:
+        for index, seed in enumerate(seeds):
+            target = _episode_target(info.settings.task, index)
+            r = run_policy_episode(env, policy, preprocessor, postprocessor, cameras, seed, stride, target,
+                                   config.max_steps, frames if index == 0 else None)
+            results.append(r)
+            say(f"policy   seed {seed}: {'success' if r['success'] else 'failure'} (progress {r['progress']}, "
+                f"peak contact {r['peak_contact_force_n']} N, {r['sim_s']} s simulated, {r['wall_s']} s)")
+            if bar is not None:
+                bar.update(1)
+    finally:
+        env.close()
+    baseline = []
+    if config.baseline:
+        try:
+            for index, seed in enumerate(seeds):
+                b = run_baseline_episode(info.settings, seed, index, _episode_target(info.settings.task, index))
+                baseline.append(b)
+                say(f"baseline seed {seed}: {'success' if b['success'] else 'failure: ' + b['reason']} "
+                    f"(progress {b['progress']}, peak contact {b['peak_contact_force_n']} N)")
+                if bar is not None:
+                    bar.update(1)
+        finally:
+            close_worker_cache()
+    if bar is not None:
+        bar.close()
+
+    video = None
+    if config.video and frames:
+        from egoman_robot.viz.video import write_video
+
+        video = str(write_video(config.video, np.stack(frames), fps=info.fps))
+    n = len(seeds)
+    result = {
+        "policy": str(Path(config.policy).resolve()), "policy_type": policy.config.type, "dataset": str(dataset),
+        "task": info.settings.task, "cameras": list(cameras), "seeds": seeds, "fps": info.fps, "stride": stride,
+        "max_episode_s": max_episode_s, "max_steps": config.max_steps,
+        "policy_successes": sum(r["success"] for r in results), "episodes": n,
+        "policy_success_rate": sum(r["success"] for r in results) / n if n else 0.0,
+        "baseline_successes": sum(b["success"] for b in baseline) if config.baseline else None,
+        "baseline_success_rate": (sum(b["success"] for b in baseline) / n if n else 0.0) if config.baseline else None,
+        "baseline": "export pipeline (generate_episode) with the dataset's settings" if config.baseline else None,
+        "training": {k: summary.get(k) for k in ("episodes", "frames", "steps", "wall_s", "s_per_step", "final_loss")},
+        "policy_episodes": results, "baseline_episodes": baseline, "video": video,
+    }
+    out = Path(config.out) if config.out else Path(config.policy) / RESULT
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(result, indent=1))
+    result["eval_json"] = str(out)
+    return result
+
+
+def table(result: dict) -> str:
+    t = result["training"]
+    n = result["episodes"]
+    rows = [("task", result["task"]),
+            ("held-out seeds", f"{result['seeds'][0]}..{result['seeds'][-1]} ({n})" if n else "-"),
+            (f"policy ({result['policy_type']}) success", f"{result['policy_successes']}/{n}"),
+            ("baseline (plan following) success",
+             f"{result['baseline_successes']}/{n}" if result["baseline_successes"] is not None else "not run"),
+            ("training episodes / frames", f"{t.get('episodes')} / {t.get('frames')}"),
+            ("training steps", str(t.get("steps"))),
+            ("training time", f"{t['wall_s']:.0f} s ({t['s_per_step']:.3f} s/step)" if t.get("wall_s") is not None else "-"),
+            ("final training loss", f"{t['final_loss']:.4f}" if t.get("final_loss") is not None else "-")]
+    width = max(len(k) for k, _ in rows)
+    return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--policy", required=True, help="the folder train_policy.py wrote")
+    parser.add_argument("--dataset", default=None, help="default: the one the policy was trained on")
+    parser.add_argument("--episodes", type=int, default=10)
+    parser.add_argument("--first-seed", type=int, default=1000)
+    parser.add_argument("--seeds", default=None, help="comma-separated seeds (instead of --episodes/--first-seed)")
+    parser.add_argument("--max-episode-s", type=float, default=None)
+    parser.add_argument("--no-baseline", action="store_true")
+    parser.add_argument("--video", default=None, help="write the first policy episode to this mp4")
+    parser.add_argument("--out", default=None, help="eval.json path (default POLICY/eval.json)")
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--no-progress", action="store_true")
+    args = parser.parse_args(argv)
+    config = EvalConfig(policy=args.policy, dataset=args.dataset, episodes=args.episodes, first_seed=args.first_seed,
+                        seeds=tuple(int(s) for s in args.seeds.split(",")) if args.seeds else None,
+                        max_episode_s=args.max_episode_s, baseline=not args.no_baseline, video=args.video,
+                        out=args.out, threads=args.threads, progress=not args.no_progress)
+    result = evaluate(config)
+    print(table(result))
+    print(f"wrote {result['eval_json']}" + (f" and {result['video']}" if result["video"] else ""))
+
+
+if __name__ == "__main__":
+    main()

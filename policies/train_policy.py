@@ -1,0 +1,262 @@
+"""Train a lerobot policy (diffusion by default, or ACT) on an exported dataset, on the CPU,
+from scratch (no pretrained weights).
+
+    python policies/train_policy.py --dataset out/laptop --steps 2000 --out out/laptop_policy
+
+The policy sees `observation.state` (7 joint positions + gripper) and the images of --cameras
+(default front + wrist), and predicts `action` chunks (absolute joint targets + gripper) at the
+dataset's rate. OUT gets the policy and its pre/post processors (lerobot's save_pretrained;
+load them with policies/evaluate_policy.py) and train_summary.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+if __package__ in (None, ""):  # run as a script: make `policies` importable
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import numpy as np
+import torch
+
+from policies.common import IMAGE_PREFIX, dataset_info, ensure_lerobot_importable, open_dataset, resolve_cameras
+
+ensure_lerobot_importable()
+
+POLICIES = ("diffusion", "act")
+SUMMARY = "train_summary.json"
+
+
+def cpu_policy_kwargs(policy: str, image_size: tuple[int, int]) -> dict:
+    """The CPU-sized default configuration of each policy type (no pretrained weights)."""
+    h, w = image_size
+    if policy == "diffusion":
+        return dict(n_obs_steps=2, horizon=16, n_action_steps=8, drop_n_last_frames=7,
+                    vision_backbone="resnet18", pretrained_backbone_weights=None, use_group_norm=True,
+                    crop_shape=(max(8, int(h * 0.9)), max(8, int(w * 0.9))), crop_is_random=True,
+                    spatial_softmax_num_keypoints=32, down_dims=(64, 128, 256), kernel_size=5, n_groups=8,
+                    diffusion_step_embed_dim=128, noise_scheduler_type="DDIM", num_train_timesteps=100,
+                    num_inference_steps=10, device="cpu", push_to_hub=False)
+    if policy == "act":
+        return dict(n_obs_steps=1, chunk_size=20, n_action_steps=10, vision_backbone="resnet18",
+                    pretrained_backbone_weights=None, dim_model=256, n_heads=8, dim_feedforward=1024,
+                    n_encoder_layers=4, n_decoder_layers=1, n_vae_encoder_layers=4, use_vae=True,
+                    device="cpu", push_to_hub=False)
+    raise ValueError(f"policy must be one of {', '.join(POLICIES)}, not {policy!r}")
+
+
+@dataclass
+class TrainConfig:
+    dataset: str
+    out: str | None = None  # None: don't save (tests of the loop alone)
+    policy: str = "diffusion"
+    steps: int = 2000
+    batch_size: int = 8
+    lr: float = 1e-4
+    cameras: tuple[str, ...] | None = None  # default front + wrist
+    seed: int = 0
+    log_every: int = 50
+    warmup_steps: int | None = None  # default min(500, steps // 10)
+    grad_clip_norm: float = 10.0
+    num_workers: int = 0  # DataLoader workers (video decoding); 0: in this process
+    threads: int = 1  # torch threads
+    overrides: dict = field(default_factory=dict)  # policy config fields over cpu_policy_kwargs
+    fixed_batch: bool = False  # train on one batch over and over (an overfitting check)
+    progress: bool = True
+
+
+def _policy_class(policy: str):
+    if policy == "diffusion":
+        from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
+        from lerobot.policies.diffusion.modeling_diffusion import DiffusionPolicy
+
+        return DiffusionConfig, DiffusionPolicy
+    if policy == "act":
+        from lerobot.policies.act.configuration_act import ACTConfig
+        from lerobot.policies.act.modeling_act import ACTPolicy
+
+        return ACTConfig, ACTPolicy
+    raise ValueError(f"policy must be one of {', '.join(POLICIES)}, not {policy!r}")
+
+
+def build(config: TrainConfig):
+    """(dataset info, policy config, policy, preprocessor, postprocessor, dataset, cameras)."""
+    from lerobot.configs.types import FeatureType
+    from lerobot.datasets.factory import resolve_delta_timestamps
+    from lerobot.datasets.utils import dataset_to_policy_features
+    from lerobot.policies.factory import make_pre_post_processors
+
+    info = dataset_info(config.dataset)
+    cameras = resolve_cameras(info, config.cameras)
+    config_cls, policy_cls = _policy_class(config.policy)
+    kwargs = {**cpu_policy_kwargs(config.policy, tuple(info.settings.image_size)), **config.overrides}
+    if config.policy == "act":
+        kwargs.setdefault("optimizer_lr_backbone", config.lr)  # no pretrained backbone: it learns at lr too
+    kwargs["optimizer_lr"] = config.lr
+    cfg = config_cls(**kwargs)
+
+    # Features from the dataset's metadata (only the chosen cameras).
+    from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
+
+    meta = LeRobotDatasetMetadata(info.repo_id, root=info.root)
+    features = dataset_to_policy_features(meta.features)
+    keep = {IMAGE_PREFIX + c for c in cameras}
+    features = {k: f for k, f in features.items() if f.type is not FeatureType.VISUAL or k in keep}
+    cfg.output_features = {k: f for k, f in features.items() if f.type is FeatureType.ACTION}
+    cfg.input_features = {k: f for k, f in features.items() if k not in cfg.output_features}
+
+    dataset = open_dataset(info, cameras, resolve_delta_timestamps(cfg, meta))
+    policy = policy_cls(cfg)
+    policy.train()
+    preprocessor, postprocessor = make_pre_post_processors(cfg, dataset_stats=dataset.meta.stats)
+    return info, cfg, policy, preprocessor, postprocessor, dataset, cameras
+
+
+def _loader(config: TrainConfig, cfg, dataset):
+    from lerobot.datasets.sampler import EpisodeAwareSampler
+
+    generator = torch.Generator().manual_seed(config.seed)
+    drop = getattr(cfg, "drop_n_last_frames", 0)
+    if drop:
+        sampler = EpisodeAwareSampler(dataset.meta.episodes["dataset_from_index"],
+                                      dataset.meta.episodes["dataset_to_index"], drop_n_last_frames=drop, shuffle=True)
+        return torch.utils.data.DataLoader(dataset, batch_size=config.batch_size, sampler=sampler,
+                                           num_workers=config.num_workers, drop_last=False,
+                                           persistent_workers=config.num_workers > 0)
+    return torch.utils.data.DataLoader(dataset, batch_size=config.batch_size, shuffle=True, generator=generator,
+                                       num_workers=config.num_workers, drop_last=False,
+                                       persistent_workers=config.num_workers > 0)
+
+
+def _batches(loader):
+    while True:
+        yield from loader
+
+
+def _lr_lambda(warmup: int, total: int):
+    def f(step: int) -> float:
+        if step < warmup:
+            return (step + 1) / warmup
+        progress = (step - warmup) / max(1, total - warmup)
+        return 0.5 * (1.0 + math.cos(math.pi * min(1.0, progress)))
+    return f
+
+
+def train(config: TrainConfig, log=print) -> dict:
+    """Train; save to config.out (when set); return the summary (also in OUT/train_summary.json)."""
+    torch.set_num_threads(config.threads)
+    torch.manual_seed(config.seed)
+    np.random.seed(config.seed)
+    info, cfg, policy, preprocessor, postprocessor, dataset, cameras = build(config)
+    params = sum(p.numel() for p in policy.parameters())
+    log(f"{config.policy} policy, {params / 1e6:.1f} M parameters; dataset {info.root}: {dataset.num_episodes} episodes, "
+        f"{dataset.num_frames} frames, cameras {', '.join(cameras)}, {tuple(info.settings.image_size)} images")
+
+    optimizer = torch.optim.AdamW(policy.get_optim_params(), lr=config.lr,
+                                  betas=getattr(cfg, "optimizer_betas", (0.9, 0.999)),
+                                  weight_decay=cfg.optimizer_weight_decay)
+    warmup = config.warmup_steps if config.warmup_steps is not None else min(500, config.steps // 10)
+    scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, _lr_lambda(warmup, config.steps))
+
+    batches = _batches(_loader(config, cfg, dataset))
+    fixed = preprocessor(next(batches)) if config.fixed_batch else None
+
+    bar = None
+    if config.progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=config.steps, desc="train", unit="step", dynamic_ncols=True)
+    losses, data_s, step_s = [], 0.0, 0.0
+    start = time.perf_counter()
+    for step in range(config.steps):
+        t0 = time.perf_counter()
+        batch = fixed if fixed is not None else preprocessor(next(batches))
+        t1 = time.perf_counter()
+        loss, _ = policy.forward(batch)
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(policy.parameters(), config.grad_clip_norm)
+        optimizer.step()
+        scheduler.step()
+        t2 = time.perf_counter()
+        data_s, step_s = data_s + (t1 - t0), step_s + (t2 - t1)
+        losses.append(float(loss.item()))
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(loss=f"{losses[-1]:.4f}")
+        if config.log_every and ((step + 1) % config.log_every == 0 or step + 1 == config.steps):
+            recent = losses[-config.log_every:]
+            message = (f"step {step + 1}/{config.steps} loss {np.mean(recent):.4f} lr {scheduler.get_last_lr()[0]:.2e} "
+                       f"{(time.perf_counter() - start) / (step + 1):.3f} s/step")
+            (bar.write if bar is not None else log)(message)
+    if bar is not None:
+        bar.close()
+    wall = time.perf_counter() - start
+    tail = losses[-max(1, min(len(losses), config.log_every or 10)):]
+    summary = {
+        "dataset": str(Path(config.dataset).resolve()), "task": info.settings.task, "policy": config.policy,
+        "cameras": list(cameras), "image_size": list(info.settings.image_size), "fps": info.fps,
+        "episodes": dataset.num_episodes, "frames": dataset.num_frames, "dataset_seeds": list(info.seeds),
+        "parameters": params, "steps": config.steps, "batch_size": config.batch_size, "lr": config.lr,
+        "seed": config.seed, "wall_s": round(wall, 2), "s_per_step": round(wall / max(1, config.steps), 4),
+        "data_s_per_step": round(data_s / max(1, config.steps), 4),
+        "compute_s_per_step": round(step_s / max(1, config.steps), 4),
+        "first_loss": losses[0] if losses else None, "final_loss": float(np.mean(tail)) if losses else None,
+        "last_loss": losses[-1] if losses else None, "fixed_batch": config.fixed_batch,
+        "policy_config": {k: v for k, v in config.overrides.items()},
+    }
+    if config.out:
+        out = Path(config.out)
+        out.mkdir(parents=True, exist_ok=True)
+        policy.save_pretrained(out)
+        preprocessor.save_pretrained(out)
+        postprocessor.save_pretrained(out)
+        (out / SUMMARY).write_text(json.dumps(summary, indent=1))
+        log(f"saved the policy to {out}")
+    summary["losses"] = losses
+    return summary
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--dataset", required=True, help="an exported dataset folder")
+    parser.add_argument("--policy", default="diffusion", choices=POLICIES)
+    parser.add_argument("--steps", type=int, default=2000)
+    parser.add_argument("--batch-size", type=int, default=8)
+    parser.add_argument("--lr", type=float, default=1e-4)
+    parser.add_argument("--cameras", default=None, help="comma-separated subset of the dataset's cameras "
+                                                         "(default front,wrist)")
+    parser.add_argument("--out", required=True)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--log-every", type=int, default=50)
+    parser.add_argument("--warmup-steps", type=int, default=None)
+    parser.add_argument("--num-workers", type=int, default=0, help="DataLoader worker processes")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads")
+    parser.add_argument("--set", action="append", default=[], metavar="FIELD=JSON",
+                        help="override a policy config field, e.g. --set down_dims=[128,256,512]")
+    parser.add_argument("--no-progress", action="store_true")
+    args = parser.parse_args(argv)
+    overrides = {}
+    for item in args.set:
+        name, _, value = item.partition("=")
+        value = json.loads(value)
+        overrides[name] = tuple(value) if isinstance(value, list) else value
+    config = TrainConfig(dataset=args.dataset, out=args.out, policy=args.policy, steps=args.steps,
+                         batch_size=args.batch_size, lr=args.lr,
+                         cameras=tuple(c for c in args.cameras.split(",") if c) if args.cameras else None,
+                         seed=args.seed, log_every=args.log_every, warmup_steps=args.warmup_steps,
+                         num_workers=args.num_workers, threads=args.threads, overrides=overrides,
+                         progress=not args.no_progress)
+    summary = train(config)
+    summary.pop("losses")
+    print(json.dumps({k: summary[k] for k in ("episodes", "frames", "steps", "wall_s", "s_per_step", "final_loss")}))
+
+
+if __name__ == "__main__":
+    main()
