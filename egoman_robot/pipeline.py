@@ -67,12 +67,25 @@ class _Stopwatch:
             self.seconds[stage] = self.seconds.get(stage, 0.0) + time.perf_counter() - start
 
 
-def medoid_sample(prediction: Prediction, hands: tuple[str, ...]) -> int:
-    """The sample with the smallest mean distance to all others (acting hands' positions)."""
+def samples_by_centrality(prediction: Prediction, hands: tuple[str, ...]) -> list[int]:
+    """Samples ordered by their summed mean distance to all others (acting hands' positions),
+    the medoid first."""
     idx = [HANDS.index(h) for h in hands]
     pos = prediction.trajectory.pos_cam[:, :, idx].reshape(prediction.trajectory.num_samples, -1, 3)
     dist = np.linalg.norm(pos[:, None] - pos[None, :], axis=-1).mean(axis=-1)
-    return int(np.argmin(dist.sum(axis=1)))
+    return [int(i) for i in np.argsort(dist.sum(axis=1), kind="stable")]
+
+
+def medoid_sample(prediction: Prediction, hands: tuple[str, ...]) -> int:
+    """The sample with the smallest mean distance to all others (acting hands' positions)."""
+    return samples_by_centrality(prediction, hands)[0]
+
+
+def is_clean(plan: Plan) -> bool:
+    """Every step tracked within tolerance, no collision, inside every limit."""
+    f = plan.feasibility
+    return (f["ik_failing_steps"] == 0 and f["collision_samples"] == 0
+            and max(f["peak_velocity_fraction"], f["peak_acceleration_fraction"], f["peak_jerk_fraction"]) <= 1.0)
 
 
 def _inverse_dynamics(robot: RobotSpec):
@@ -196,16 +209,18 @@ def plan_sample(prediction: Prediction, sample: int, robot_model: RobotModel, ca
 
 
 def select_samples(prediction: Prediction, selection: str, hands: tuple[str, ...]) -> list[int]:
-    """Which samples to plan for --sample best|medoid|all|N."""
+    """Which samples to plan for --sample best|first|medoid|all|N ("first": in the order tried)."""
     k = prediction.trajectory.num_samples
     if selection in ("best", "all"):
         return list(range(k))
+    if selection == "first":
+        return samples_by_centrality(prediction, hands)
     if selection == "medoid":
         return [medoid_sample(prediction, hands)]
     try:
         index = int(selection)
     except ValueError:
-        raise EgomanError(f"--sample must be best, medoid, all or a sample index, not {selection!r}") from None
+        raise EgomanError(f"--sample must be best, first, medoid, all or a sample index, not {selection!r}") from None
     if not 0 <= index < k:
         raise EgomanError(f"--sample {index} out of range: the prediction has {k} samples (0..{k - 1})")
     return [index]
@@ -214,7 +229,9 @@ def select_samples(prediction: Prediction, selection: str, hands: tuple[str, ...
 def plan_prediction(prediction: Prediction, robot: RobotSpec, calibration: Calibration,
                     config: PlanningConfig = PlanningConfig(), selection: str = "best",
                     progress=None) -> list[PlannedSample]:
-    """Plan the selected samples; all of them, ranked by feasibility score (best first)."""
+    """Plan the selected samples, ranked by feasibility score (best first). "first" tries the
+    samples medoid first and stops at the first clean plan (is_clean): ~K times cheaper than
+    "best" when the typical sample is feasible; without a clean one it has planned them all."""
     robot_model = build_robot_model(robot)
     hands = resolve_acting_hands(prediction, config.retarget.hand)
     samples = select_samples(prediction, selection, hands)
@@ -229,6 +246,8 @@ def plan_prediction(prediction: Prediction, robot: RobotSpec, calibration: Calib
             continue
         if progress:
             progress(i + 1, len(samples), planned[-1])
+        if selection == "first" and is_clean(planned[-1].plan):
+            break
     if not planned:
         first = unplannable[0]
         raise EgomanError(f"no sample could be planned (sample {first['sample']}: {first['reason']})")

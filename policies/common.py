@@ -8,28 +8,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from egoman_robot.errors import EgomanError
 from egoman_robot.export.frames import ACTION, IMAGE_PREFIX, STATE
 from egoman_robot.export.generate import ExportSettings
 from egoman_robot.export.writer import read_journal
-
-
-def ensure_lerobot_importable() -> None:
-    """lerobot 0.4.4's policy and processor packages import its motor bus, which imports pyserial
-    (`serial`) for real robots only; this environment lacks it. When it is missing, stand in a stub
-    module with the two names the bus's module body needs, so the policies import."""
-    try:
-        import serial  # noqa: F401
-    except ImportError:
-        import sys
-        import types
-
-        stub = types.ModuleType("serial")
-        stub.__doc__ = "stub: pyserial is not installed (policies/common.py)"
-        stub.Serial = type("Serial", (), {})
-        stub.SerialException = type("SerialException", (OSError,), {})
-        sys.modules["serial"] = stub
 
 
 @dataclass(frozen=True)
@@ -40,6 +24,7 @@ class DatasetInfo:
     fps: int
     seeds: tuple[int, ...]  # scene seeds of the dataset's (successful) episodes
     attempt_seeds: tuple[int, ...]  # every attempt's seed, failed ones included
+    longest_episode_s: float  # of the dataset's episodes, at its rate
 
     @property
     def cameras(self) -> tuple[str, ...]:
@@ -53,7 +38,8 @@ def dataset_info(root: str | Path) -> DatasetInfo:
     attempts = journal["attempts"]
     return DatasetInfo(root=root, repo_id=journal["repo_id"], settings=settings, fps=int(journal["fps"]),
                        seeds=tuple(a["seed"] for a in attempts if a["success"]),
-                       attempt_seeds=tuple(a["seed"] for a in attempts))
+                       attempt_seeds=tuple(a["seed"] for a in attempts),
+                       longest_episode_s=max((a["frames"] for a in attempts), default=0) / int(journal["fps"]))
 
 
 def resolve_cameras(info: DatasetInfo, cameras: tuple[str, ...] | list[str] | None) -> tuple[str, ...]:
@@ -78,22 +64,26 @@ def held_out_seeds(info: DatasetInfo, count: int, first: int = 1000) -> list[int
     return seeds
 
 
+class CameraSubsetDataset(LeRobotDataset):
+    """A LeRobotDataset that decodes only the videos of `cameras` (the others are never read)."""
+
+    def __init__(self, *args, cameras: tuple[str, ...], **kwargs):
+        self.keep_video_keys = {IMAGE_PREFIX + c for c in cameras}
+        super().__init__(*args, **kwargs)
+
+    def _get_query_timestamps(self, current_ts, query_indices=None):
+        stamps = super()._get_query_timestamps(current_ts, query_indices)
+        return {k: v for k, v in stamps.items() if k in self.keep_video_keys}
+
+
 def open_dataset(info: DatasetInfo, cameras: tuple[str, ...], delta_timestamps: dict | None = None,
-                 video_backend: str = "torchcodec"):
-    """A LeRobotDataset that decodes only `cameras`' videos (the others are never read)."""
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
-
+                 video_backend: str = "torchcodec") -> CameraSubsetDataset:
     keep = {IMAGE_PREFIX + c for c in cameras}
-
-    class _Subset(LeRobotDataset):
-        def _get_query_timestamps(self, current_ts, query_indices=None):
-            stamps = super()._get_query_timestamps(current_ts, query_indices)
-            return {k: v for k, v in stamps.items() if k in keep}
-
     if delta_timestamps is not None:
         delta_timestamps = {k: v for k, v in delta_timestamps.items()
                             if not k.startswith(IMAGE_PREFIX) or k in keep}
-    return _Subset(info.repo_id, root=info.root, delta_timestamps=delta_timestamps, video_backend=video_backend)
+    return CameraSubsetDataset(info.repo_id, root=info.root, delta_timestamps=delta_timestamps,
+                               video_backend=video_backend, cameras=tuple(cameras))
 
 
 def make_env(info: DatasetInfo, cameras: tuple[str, ...], max_episode_s: float):
@@ -119,5 +109,16 @@ def observation_batch(obs: dict, cameras: tuple[str, ...], task_text: str) -> di
     return batch
 
 
-__all__ = ["ACTION", "STATE", "IMAGE_PREFIX", "DatasetInfo", "dataset_info", "resolve_cameras", "held_out_seeds",
-           "open_dataset", "make_env", "observation_batch"]
+__all__ = [
+    "ACTION",
+    "IMAGE_PREFIX",
+    "STATE",
+    "CameraSubsetDataset",
+    "DatasetInfo",
+    "dataset_info",
+    "held_out_seeds",
+    "make_env",
+    "observation_batch",
+    "open_dataset",
+    "resolve_cameras",
+]

@@ -28,10 +28,14 @@ if __package__ in (None, ""):  # run as a script: make `policies` importable
 import numpy as np
 import torch
 
-from policies.common import (IMAGE_PREFIX, STATE, dataset_info, ensure_lerobot_importable, held_out_seeds, make_env,
-                             observation_batch)
+from policies.common import (
+    IMAGE_PREFIX,
+    dataset_info,
+    held_out_seeds,
+    make_env,
+    observation_batch,
+)
 
-ensure_lerobot_importable()
 
 SUMMARY = "train_summary.json"
 RESULT = "eval.json"
@@ -47,6 +51,7 @@ class EvalConfig:
     max_episode_s: float | None = None  # default 1.5 x the dataset's longest episode, at least 8 s
     max_steps: int | None = None  # cap on control steps per episode (tests)
     baseline: bool = True
+    max_contact_n: float | None = None  # also count as a failure an episode whose peak robot contact force exceeds it
     video: str | None = None  # an mp4 of the first policy episode
     out: str | None = None  # eval.json; default POLICY/eval.json
     threads: int = 1
@@ -87,6 +92,7 @@ def run_policy_episode(env, policy, preprocessor, postprocessor, cameras: tuple[
     if target is not None:
         task.set_target(target)
     start = time.perf_counter()
+    torch.manual_seed(seed)  # the diffusion policy's sampling noise: the same episode on every run
     policy.reset()
     obs, info = env.reset(seed=seed)
     h, w = env.unwrapped.image_size
@@ -147,9 +153,7 @@ def evaluate(config: EvalConfig, log=print) -> dict:
     used = sorted(set(seeds) & set(info.attempt_seeds))
     if used:
         log(f"warning: seeds {used} were attempted by the dataset's export (not held out)")
-    journal_frames = json.loads((Path(dataset) / "meta" / "egoman_export.json").read_text())["attempts"]
-    longest_s = max((a["frames"] for a in journal_frames), default=0) / info.fps
-    max_episode_s = config.max_episode_s or max(8.0, 1.5 * longest_s)
+    max_episode_s = config.max_episode_s or max(8.0, 1.5 * info.longest_episode_s)
 
     env = make_env(info, (), max_episode_s)
     stride = stride_for(info.fps, env.unwrapped.task.control_dt)
@@ -169,7 +173,7 @@ def evaluate(config: EvalConfig, log=print) -> dict:
             r = run_policy_episode(env, policy, preprocessor, postprocessor, cameras, seed, stride, target,
                                    config.max_steps, frames if index == 0 else None)
             results.append(r)
-            say(f"policy   seed {seed}: {'success' if r['success'] else 'failure'} (progress {r['progress']}, "
+            say(f"policy   seed {seed}: task {'success' if r['success'] else 'failure'} (progress {r['progress']}, "
                 f"peak contact {r['peak_contact_force_n']} N, {r['sim_s']} s simulated, {r['wall_s']} s)")
             if bar is not None:
                 bar.update(1)
@@ -181,7 +185,7 @@ def evaluate(config: EvalConfig, log=print) -> dict:
             for index, seed in enumerate(seeds):
                 b = run_baseline_episode(info.settings, seed, index, _episode_target(info.settings.task, index))
                 baseline.append(b)
-                say(f"baseline seed {seed}: {'success' if b['success'] else 'failure: ' + b['reason']} "
+                say(f"baseline seed {seed}: task {'success' if b['success'] else 'failure: ' + b['reason']} "
                     f"(progress {b['progress']}, peak contact {b['peak_contact_force_n']} N)")
                 if bar is not None:
                     bar.update(1)
@@ -195,15 +199,26 @@ def evaluate(config: EvalConfig, log=print) -> dict:
         from egoman_robot.viz.video import write_video
 
         video = str(write_video(config.video, np.stack(frames), fps=info.fps))
+    for r in results + baseline:
+        r["task_success"] = r["success"]
+        if config.max_contact_n is not None:
+            r["success"] = bool(r["task_success"] and r["peak_contact_force_n"] <= config.max_contact_n)
     n = len(seeds)
+
+    def mean_peak(rows):
+        return round(float(np.mean([r["peak_contact_force_n"] for r in rows])), 1) if rows else None
+
     result = {
         "policy": str(Path(config.policy).resolve()), "policy_type": policy.config.type, "dataset": str(dataset),
         "task": info.settings.task, "cameras": list(cameras), "seeds": seeds, "fps": info.fps, "stride": stride,
-        "max_episode_s": max_episode_s, "max_steps": config.max_steps,
+        "max_episode_s": max_episode_s, "max_steps": config.max_steps, "max_contact_n": config.max_contact_n,
         "policy_successes": sum(r["success"] for r in results), "episodes": n,
         "policy_success_rate": sum(r["success"] for r in results) / n if n else 0.0,
         "baseline_successes": sum(b["success"] for b in baseline) if config.baseline else None,
         "baseline_success_rate": (sum(b["success"] for b in baseline) / n if n else 0.0) if config.baseline else None,
+        "policy_task_successes": sum(r["task_success"] for r in results),
+        "baseline_task_successes": sum(b["task_success"] for b in baseline) if config.baseline else None,
+        "policy_mean_peak_contact_n": mean_peak(results), "baseline_mean_peak_contact_n": mean_peak(baseline),
         "baseline": "export pipeline (generate_episode) with the dataset's settings" if config.baseline else None,
         "training": {k: summary.get(k) for k in ("episodes", "frames", "steps", "wall_s", "s_per_step", "final_loss")},
         "policy_episodes": results, "baseline_episodes": baseline, "video": video,
@@ -218,11 +233,15 @@ def evaluate(config: EvalConfig, log=print) -> dict:
 def table(result: dict) -> str:
     t = result["training"]
     n = result["episodes"]
+    limit = result.get("max_contact_n")
+    rule = f" (peak contact <= {limit:g} N)" if limit is not None else ""
     rows = [("task", result["task"]),
             ("held-out seeds", f"{result['seeds'][0]}..{result['seeds'][-1]} ({n})" if n else "-"),
-            (f"policy ({result['policy_type']}) success", f"{result['policy_successes']}/{n}"),
-            ("baseline (plan following) success",
+            (f"policy ({result['policy_type']}) success{rule}", f"{result['policy_successes']}/{n}"),
+            (f"baseline (plan following) success{rule}",
              f"{result['baseline_successes']}/{n}" if result["baseline_successes"] is not None else "not run"),
+            ("mean peak contact policy / baseline",
+             f"{result['policy_mean_peak_contact_n']} N / {result['baseline_mean_peak_contact_n'] or '-'} N"),
             ("training episodes / frames", f"{t.get('episodes')} / {t.get('frames')}"),
             ("training steps", str(t.get("steps"))),
             ("training time", f"{t['wall_s']:.0f} s ({t['s_per_step']:.3f} s/step)" if t.get("wall_s") is not None else "-"),
@@ -240,6 +259,9 @@ def main(argv=None) -> None:
     parser.add_argument("--seeds", default=None, help="comma-separated seeds (instead of --episodes/--first-seed)")
     parser.add_argument("--max-episode-s", type=float, default=None)
     parser.add_argument("--no-baseline", action="store_true")
+    parser.add_argument("--max-contact-n", type=float, default=None,
+                        help="count an episode whose peak robot contact force exceeds this (N) as a failure "
+                             "(a flailing arm can slam a laptop shut: the task's own rule alone passes it)")
     parser.add_argument("--video", default=None, help="write the first policy episode to this mp4")
     parser.add_argument("--out", default=None, help="eval.json path (default POLICY/eval.json)")
     parser.add_argument("--threads", type=int, default=1)
@@ -247,7 +269,8 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     config = EvalConfig(policy=args.policy, dataset=args.dataset, episodes=args.episodes, first_seed=args.first_seed,
                         seeds=tuple(int(s) for s in args.seeds.split(",")) if args.seeds else None,
-                        max_episode_s=args.max_episode_s, baseline=not args.no_baseline, video=args.video,
+                        max_episode_s=args.max_episode_s, baseline=not args.no_baseline,
+                        max_contact_n=args.max_contact_n, video=args.video,
                         out=args.out, threads=args.threads, progress=not args.no_progress)
     result = evaluate(config)
     print(table(result))

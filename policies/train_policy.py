@@ -16,7 +16,7 @@ import json
 import math
 import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 if __package__ in (None, ""):  # run as a script: make `policies` importable
@@ -25,9 +25,13 @@ if __package__ in (None, ""):  # run as a script: make `policies` importable
 import numpy as np
 import torch
 
-from policies.common import IMAGE_PREFIX, dataset_info, ensure_lerobot_importable, open_dataset, resolve_cameras
+from policies.common import (
+    IMAGE_PREFIX,
+    dataset_info,
+    open_dataset,
+    resolve_cameras,
+)
 
-ensure_lerobot_importable()
 
 POLICIES = ("diffusion", "act")
 SUMMARY = "train_summary.json"
@@ -37,17 +41,17 @@ def cpu_policy_kwargs(policy: str, image_size: tuple[int, int]) -> dict:
     """The CPU-sized default configuration of each policy type (no pretrained weights)."""
     h, w = image_size
     if policy == "diffusion":
-        return dict(n_obs_steps=2, horizon=16, n_action_steps=8, drop_n_last_frames=7,
-                    vision_backbone="resnet18", pretrained_backbone_weights=None, use_group_norm=True,
-                    crop_shape=(max(8, int(h * 0.9)), max(8, int(w * 0.9))), crop_is_random=True,
-                    spatial_softmax_num_keypoints=32, down_dims=(64, 128, 256), kernel_size=5, n_groups=8,
-                    diffusion_step_embed_dim=128, noise_scheduler_type="DDIM", num_train_timesteps=100,
-                    num_inference_steps=10, device="cpu", push_to_hub=False)
+        return {"n_obs_steps": 2, "horizon": 16, "n_action_steps": 8, "drop_n_last_frames": 7,
+                    "vision_backbone": "resnet18", "pretrained_backbone_weights": None, "use_group_norm": True,
+                    "crop_shape": (max(8, int(h * 0.9)), max(8, int(w * 0.9))), "crop_is_random": True,
+                    "spatial_softmax_num_keypoints": 32, "down_dims": (64, 128, 256), "kernel_size": 5, "n_groups": 8,
+                    "diffusion_step_embed_dim": 128, "noise_scheduler_type": "DDIM", "num_train_timesteps": 100,
+                    "num_inference_steps": 10, "device": "cpu", "push_to_hub": False}
     if policy == "act":
-        return dict(n_obs_steps=1, chunk_size=20, n_action_steps=10, vision_backbone="resnet18",
-                    pretrained_backbone_weights=None, dim_model=256, n_heads=8, dim_feedforward=1024,
-                    n_encoder_layers=4, n_decoder_layers=1, n_vae_encoder_layers=4, use_vae=True,
-                    device="cpu", push_to_hub=False)
+        return {"n_obs_steps": 1, "chunk_size": 20, "n_action_steps": 10, "vision_backbone": "resnet18",
+                    "pretrained_backbone_weights": None, "dim_model": 256, "n_heads": 8, "dim_feedforward": 1024,
+                    "n_encoder_layers": 4, "n_decoder_layers": 1, "n_vae_encoder_layers": 4, "use_vae": True,
+                    "device": "cpu", "push_to_hub": False}
     raise ValueError(f"policy must be one of {', '.join(POLICIES)}, not {policy!r}")
 
 

@@ -119,3 +119,27 @@ def test_a_sample_that_cannot_be_planned_costs_only_itself(demo, monkeypatch):
     monkeypatch.setattr(pipeline, "plan_sample", lambda *a, **k: (_ for _ in ()).throw(EgomanError("no timing")))
     with pytest.raises(EgomanError, match="no sample could be planned.*no timing"):
         plan_prediction(prediction, load_robot("panda"), calib, PlanningConfig(), selection="all")
+
+
+def test_first_selection_stops_at_the_first_clean_plan_medoid_first(demo, monkeypatch):
+    import egoman_robot.pipeline as pipeline
+
+    prediction, calib = demo
+    order = pipeline.samples_by_centrality(prediction, ("right",))
+    assert order[0] == medoid_sample(prediction, ("right",)) and sorted(order) == [0, 1, 2]
+    tried = []
+    real = pipeline.plan_sample
+
+    def recording(pred, sample, *args, **kwargs):
+        tried.append(sample)
+        return real(pred, sample, *args, **kwargs)
+
+    monkeypatch.setattr(pipeline, "plan_sample", recording)
+    ranked = plan_prediction(prediction, load_robot("panda"), calib, PlanningConfig(), selection="first")
+    clean = {p.sample: pipeline.is_clean(p.plan) for p in ranked}
+    # Planned in centrality order: every sample tried before the last was not clean, and the
+    # last was clean unless all three had to be tried.
+    assert tried == order[:len(tried)] and sorted(clean) == sorted(tried)
+    assert not any(clean[s] for s in tried[:-1])
+    assert clean[tried[-1]] or len(tried) == 3
+    assert clean[tried[0]] == (len(tried) == 1)

@@ -27,6 +27,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     src.add_argument("--checkpoint", type=Path, help="predictor checkpoint (default: the shipped one)")
     src.add_argument("--flow-steps", type=int, default=150, help="Euler steps of the predictor's flow (default 150)")
     src.add_argument("--mode", default="snap", choices=["snap", "anchored", "rigid"], help="retargeting mode (default snap)")
+    src.add_argument("--selection", default="first", choices=["first", "best"],
+                     help="sample executed: the first clean plan, medoid first (default; fast), or the best of all K")
     rec = p.add_argument_group("recording")
     rec.add_argument("--fps", type=int, default=20, help="dataset frame rate; must divide the control rate (default 20)")
     rec.add_argument("--cameras", default="ego,front,wrist", help="comma-separated cameras recorded as videos")
@@ -71,7 +73,7 @@ def settings_from(args: argparse.Namespace) -> ExportSettings:
         task=args.task, first_seed=args.seed, source=args.source,
         predictions=str(args.predictions.resolve()) if args.predictions else None,
         checkpoint=str(args.checkpoint.resolve()) if args.checkpoint else None, samples=args.samples,
-        flow_steps=args.flow_steps, mode=args.mode, fps=args.fps, cameras=cameras,
+        flow_steps=args.flow_steps, mode=args.mode, selection=args.selection, fps=args.fps, cameras=cameras,
         image_size=_image_size(args.image_size), robot_meshes=args.robot_meshes)
 
 

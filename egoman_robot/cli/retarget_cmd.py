@@ -59,7 +59,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     ret.add_argument("--open-at", default="end", choices=STAGE_EVENTS, help="stage at which the gripper opens")
     ret.add_argument("--flip", default="auto", choices=["auto", "none", "flip"], help="gripper turned 180 deg about its axis")
     tim = p.add_argument_group("planning")
-    tim.add_argument("--sample", default="best", help="best | medoid | all | N (default best: plan all K, keep the most feasible)")
+    tim.add_argument("--sample", default="best", help="best | first | medoid | all | N (default best: plan all K, keep the most "
+                                                      "feasible; first: medoid first, stop at the first clean plan)")
     tim.add_argument("--timing", default="optimal", choices=["optimal", "human"], help="TOPPRA time-optimal, or human pace slowed only where needed")
     tim.add_argument("--torque-limits", action="store_true", help="add Pinocchio RNEA torque limits to TOPPRA")
     tim.add_argument("--rate", type=float, default=100.0, help="control rate in Hz (default 100)")
@@ -257,7 +258,7 @@ def run(args: argparse.Namespace) -> int:
         for hand, c in ranked[0].plan.header["snap"].items():
             print(f"snap: the {hand} hand's predicted contact is {100 * c['distance_m']:.1f} cm from {c['site']}'s grasp "
                   f"site (nearest of {len(c['distances_m'])})")
-    kept = ranked[:1] if args.sample == "best" else ranked
+    kept = ranked[:1] if args.sample in ("best", "first") else ranked
     out = args.out
     written = []
     for rank, planned in enumerate(kept, 1):

@@ -38,6 +38,7 @@ class ExportSettings:
     samples: int = 10  # K
     flow_steps: int = 150
     mode: str = "snap"  # retargeting: "snap" | "anchored" | "rigid"
+    selection: str = "first"  # which sample runs: "first" clean plan, medoid first (fast), or "best" of all K
     fps: int = 20
     cameras: tuple[str, ...] = ("ego", "front", "wrist")
     image_size: tuple[int, int] = (128, 128)  # (height, width)
@@ -51,6 +52,8 @@ class ExportSettings:
             raise EgomanError("source 'file' needs a predictions file")
         if self.mode not in ("snap", "anchored", "rigid"):
             raise EgomanError(f"mode must be snap, anchored or rigid, not {self.mode!r}")
+        if self.selection not in ("first", "best"):
+            raise EgomanError(f"sample selection must be first or best, not {self.selection!r}")
         if self.samples < 1 or self.flow_steps < 1:
             raise EgomanError("samples and flow steps must be at least 1")
 
@@ -169,7 +172,7 @@ def generate_episode(settings: ExportSettings, spec: EpisodeSpec) -> EpisodeResu
     result.intent = intent_for(settings, task, prediction)
 
     t0 = time.perf_counter()
-    config = EpisodeConfig(mode=settings.mode, samples=settings.samples)
+    config = EpisodeConfig(mode=settings.mode, samples=settings.samples, selection=settings.selection)
     try:
         prediction, ranked = plan_for_task(task, spec.seed, config, prediction)
     except EgomanError as exc:

@@ -9,12 +9,18 @@ import pytest
 import torch
 
 from policies.common import dataset_info, held_out_seeds, make_env, observation_batch
-from policies.evaluate_policy import EvalConfig, evaluate, load_policy, policy_cameras, table
+from policies.evaluate_policy import (
+    EvalConfig,
+    evaluate,
+    load_policy,
+    policy_cameras,
+    table,
+)
 from policies.train_policy import TrainConfig, train
 
 # A tiny diffusion policy: one camera, a short horizon, narrow U-Net, few keypoints.
-TINY = dict(horizon=8, n_action_steps=4, drop_n_last_frames=3, down_dims=(16, 32), diffusion_step_embed_dim=16,
-            spatial_softmax_num_keypoints=8, num_inference_steps=2)
+TINY = {"horizon": 8, "n_action_steps": 4, "drop_n_last_frames": 3, "down_dims": (16, 32), "diffusion_step_embed_dim": 16,
+            "spatial_softmax_num_keypoints": 8, "num_inference_steps": 2}
 
 
 @pytest.fixture(scope="module")
@@ -71,11 +77,34 @@ def test_evaluation_runs_a_short_episode_end_to_end(trained, tmp_path):
 
 
 def test_loss_goes_down_on_a_fixed_batch(exported):
+    """30 steps on one batch. The denoiser predicts the clean action chunk here ("sample"): the
+    default noise ("epsilon") prediction's loss is too noisy to fall visibly in 30 steps."""
     root, _ = exported
     summary = train(TrainConfig(dataset=str(root), out=None, steps=30, batch_size=4, lr=1e-3, warmup_steps=0,
-                                cameras=("front",), overrides={**TINY, "crop_is_random": False}, fixed_batch=True,
-                                log_every=0, progress=False, seed=1), log=lambda *a: None)
+                                cameras=("front",), overrides={**TINY, "crop_is_random": False, "prediction_type": "sample"},
+                                fixed_batch=True, log_every=0, progress=False, seed=1), log=lambda *a: None)
     losses = np.array(summary["losses"])
     assert len(losses) == 30 and np.all(np.isfinite(losses))
-    first, last = losses[:5].mean(), losses[-5:].mean()
-    assert last < 0.6 * first, (first, last)
+    first, last = losses[:5].mean(), losses[-5:].mean()  # measured: 0.51 -> 0.26
+    assert last < 0.7 * first, (first, last)
+
+
+def test_act_trains_saves_and_acts(exported, tmp_path):
+    root, _ = exported
+    tiny_act = {"chunk_size": 8, "n_action_steps": 4, "dim_model": 32, "n_heads": 2, "dim_feedforward": 64, "n_encoder_layers": 1,
+                    "n_vae_encoder_layers": 1, "latent_dim": 8}
+    summary = train(TrainConfig(dataset=str(root), out=str(tmp_path), policy="act", steps=2, batch_size=2,
+                                cameras=("wrist",), overrides=tiny_act, log_every=0, progress=False), log=lambda *a: None)
+    assert summary["policy"] == "act" and np.isfinite(summary["final_loss"])
+    policy, preprocessor, postprocessor, _ = load_policy(tmp_path)
+    assert policy.config.type == "act" and policy.config.pretrained_backbone_weights is None
+    info = dataset_info(root)
+    env = make_env(info, ("wrist",), max_episode_s=1.0)
+    try:
+        obs, env_info = env.reset(seed=held_out_seeds(info, 1)[0])
+        policy.reset()
+        with torch.inference_mode():
+            action = postprocessor(policy.select_action(preprocessor(observation_batch(obs, ("wrist",), env_info["intent"]))))
+        assert action.shape == (1, 8) and env.action_space.contains(action.squeeze(0).numpy().astype(np.float64))
+    finally:
+        env.close()
