@@ -34,6 +34,7 @@ test: setup
 bench: setup
 	$(PY) sim_eval/benchmarks/bench_retarget.py
 	$(PY) sim_eval/benchmarks/bench_predictor.py
+	$(PY) sim_eval/benchmarks/bench_export.py
 
 clean:
 	rm -rf $(OUT) .pytest_cache

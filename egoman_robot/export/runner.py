@@ -166,6 +166,48 @@ class RayExecutor:
         self.ray.shutdown()
 
 
+@dataclass
+class _Tally:
+    """What this run's attempts came to."""
+
+    attempts: int = 0
+    failures: list[dict] = field(default_factory=list)
+    stage_s: dict[str, float] = field(default_factory=lambda: {k: 0.0 for k in STAGES})
+
+    def add(self, result: EpisodeResult) -> None:
+        self.attempts += 1
+        for stage, seconds in result.stage_s.items():
+            self.stage_s[stage] = self.stage_s.get(stage, 0.0) + seconds
+        if not result.success:
+            self.failures.append({"attempt": result.attempt, "seed": result.seed, "reason": result.reason})
+
+
+def _run_attempts(executor, writer: DatasetWriter, settings: ExportSettings, run: RunConfig, max_attempts: int,
+                  done: dict[int, EpisodeResult], tally: _Tally, bar) -> None:
+    """Keep the workers busy with the next attempts until the dataset could be complete."""
+    next_attempt, in_flight = writer.next_attempt, set()
+    known = writer.episodes  # successes written or finished
+    while True:
+        while (known + len(in_flight) < run.episodes and len(in_flight) < executor.capacity
+               and next_attempt < max_attempts):
+            executor.submit(EpisodeSpec(next_attempt, settings.first_seed + next_attempt,
+                                        kitchen_target(settings.task, next_attempt), run.faults.get(next_attempt)))
+            in_flight.add(next_attempt)
+            next_attempt += 1
+        if not in_flight:
+            return
+        for result in executor.wait():
+            in_flight.discard(result.attempt)
+            done[result.attempt] = result
+            tally.add(result)
+            known += int(result.success)
+            bar.update(int(result.success))
+            bar.set_postfix_str(f"attempts {tally.attempts}, failed {len(tally.failures)}")
+        _drain(done, writer)
+        if sum(r.success for r in writer.pending) >= run.commit_every:
+            writer.commit()
+
+
 def export(settings: ExportSettings, run: RunConfig, out: Path, resume: bool = False, progress: bool = True,
            log=print) -> ExportReport:
     """Generate and write episodes until the dataset at `out` holds run.episodes."""
@@ -175,12 +217,8 @@ def export(settings: ExportSettings, run: RunConfig, out: Path, resume: bool = F
     robot = load_robot(TASKS[settings.task].info.robot)
     features = dataset_features(robot, settings.cameras, settings.image_size)
     t_start = time.perf_counter()
-    stage_s = {k: 0.0 for k in STAGES}
-    failures: list[dict] = []
-    attempts = 0
     max_attempts = run.max_attempts if run.max_attempts is not None else 3 * run.episodes + 10
-    interrupted = False
-    executor = None
+    tally, interrupted, executor = _Tally(), False, None
     with DatasetWriter(out, settings, features, robot.name, resume=resume) as writer:
         start_episodes, start_attempts = writer.episodes, writer.next_attempt
         if start_episodes >= run.episodes:
@@ -191,37 +229,10 @@ def export(settings: ExportSettings, run: RunConfig, out: Path, resume: bool = F
             if start_episodes < run.episodes:
                 executor = (InlineExecutor(settings) if run.workers == 0 else
                             RayExecutor(settings, run.workers, run.ray_address, run.episode_timeout_s))
-            next_attempt = writer.next_attempt
-            in_flight: set[int] = set()
-            known = start_episodes
-            while executor is not None:
-                while (known + len(in_flight) < run.episodes and len(in_flight) < executor.capacity
-                       and next_attempt < max_attempts):
-                    seed = settings.first_seed + next_attempt
-                    executor.submit(EpisodeSpec(next_attempt, seed, kitchen_target(settings.task, next_attempt),
-                                                run.faults.get(next_attempt)))
-                    in_flight.add(next_attempt)
-                    next_attempt += 1
-                if not in_flight:
-                    break
-                for result in executor.wait():
-                    in_flight.discard(result.attempt)
-                    done[result.attempt] = result
-                    attempts += 1
-                    for stage, seconds in result.stage_s.items():
-                        stage_s[stage] = stage_s.get(stage, 0.0) + seconds
-                    if result.success:
-                        known += 1
-                    else:
-                        failures.append({"attempt": result.attempt, "seed": result.seed, "reason": result.reason})
-                    bar.update(int(result.success))
-                    bar.set_postfix_str(f"attempts {attempts}, failed {len(failures)}")
-                _drain(done, writer)
-                if sum(r.success for r in writer.pending) >= run.commit_every:
-                    writer.commit()
-            if start_episodes < run.episodes and writer.episodes < run.episodes:
-                log(f"stopped after {max_attempts} attempts with {writer.episodes}/{run.episodes} episodes "
-                    f"(raise --max-attempts)")
+                _run_attempts(executor, writer, settings, run, max_attempts, done, tally, bar)
+                if writer.episodes < run.episodes:
+                    log(f"stopped after {max_attempts} attempts with {writer.episodes}/{run.episodes} episodes "
+                        f"(raise --max-attempts)")
         except KeyboardInterrupt:
             interrupted = True
         finally:
@@ -230,13 +241,12 @@ def export(settings: ExportSettings, run: RunConfig, out: Path, resume: bool = F
             if executor is not None:
                 executor.shutdown()
     # leaving the writer committed what was buffered (also after an exception or Ctrl-C)
-    stage_s["encode"] = writer.encode_s
-    stage_s["commit"] = writer.commit_s - writer.encode_s
-    wall = time.perf_counter() - t_start
+    stage_s = {**tally.stage_s, "encode": writer.encode_s, "commit": writer.commit_s - writer.encode_s}
     frames = sum(a["frames"] for a in writer.journal["attempts"][start_attempts:])
     cores = getattr(executor, "capacity", 1) if executor is not None else 1
-    return ExportReport(writer.root, writer.committed_episodes, writer.committed_episodes - start_episodes,
-                        frames, attempts, failures, stage_s, wall, cores, writer.commits, interrupted)
+    return ExportReport(writer.root, writer.committed_episodes, writer.committed_episodes - start_episodes, frames,
+                        tally.attempts, tally.failures, stage_s, time.perf_counter() - t_start, cores, writer.commits,
+                        interrupted)
 
 
 def _drain(done: dict[int, EpisodeResult], writer: DatasetWriter) -> None:

@@ -32,6 +32,7 @@ from egoman_robot.export.generate import EpisodeResult, ExportSettings
 JOURNAL = Path("meta") / "egoman_export.json"
 LINKED = ("data", "videos", str(Path("meta") / "episodes"))  # files lerobot only ever adds to
 JOURNAL_FORMAT = 1
+ENCODER_QUEUE_FRAMES = 1_000_000  # more than any episode has: lerobot's encoder never drops one
 
 
 def read_journal(root: Path) -> dict:
@@ -182,11 +183,14 @@ class DatasetWriter:
 
         if self.next_root.exists():
             shutil.rmtree(self.next_root)
+        # Streaming encoding (no PNG files in between) drops frames when its queue is full: it is
+        # made for live cameras. Ours come faster than real time, so the queue holds any episode.
+        streaming = {"streaming_encoding": True, "encoder_queue_maxsize": ENCODER_QUEUE_FRAMES}
         if not self.root.exists():
             return LeRobotDataset.create(self.repo_id, fps=self.settings.fps, features=self.features, root=self.next_root,
-                                         robot_type=self.robot_type, use_videos=True, streaming_encoding=True)
+                                         robot_type=self.robot_type, use_videos=True, **streaming)
         _snapshot(self.root, self.next_root)
-        return LeRobotDataset(self.repo_id, root=self.next_root, streaming_encoding=True)
+        return LeRobotDataset(self.repo_id, root=self.next_root, **streaming)
 
     def _write_episode(self, dataset, result: EpisodeResult) -> None:
         import datasets
@@ -204,6 +208,9 @@ class DatasetWriter:
         with warnings.catch_warnings():  # datasets' int() of lerobot's (1,)-shaped values, every frame
             warnings.filterwarnings("ignore", "Conversion of an array with ndim > 0", DeprecationWarning)
             dataset.save_episode(parallel_encoding=False)
+        dropped = getattr(getattr(dataset, "_streaming_encoder", None), "_dropped_frames", None) or {}
+        if any(dropped.values()):  # videos would no longer line up with the frames
+            raise EgomanError(f"attempt {result.attempt}: the video encoder dropped frames {dropped}")
 
     def __enter__(self) -> "DatasetWriter":
         return self

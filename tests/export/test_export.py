@@ -138,6 +138,27 @@ def test_a_killed_export_is_readable_and_resume_completes_it_without_duplicates(
     assert load(out).num_episodes == 3
 
 
+def test_ctrl_c_saves_what_is_done_and_says_how_to_resume(tmp_path):
+    out = tmp_path / "ds"
+    args = ["export", "--task", "close-laptop", "--source", "scripted", "--samples", "3", "--episodes", "5",
+            "--image-size", "32x32", "--cameras", "front", "--robot-meshes", "collision", "--workers", "0",
+            "--seed", "20", "--out", str(out)]
+    proc = subprocess.Popen([sys.executable, "-m", "egoman_robot.cli.main", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        _wait_for_episodes(out, 1, proc)
+        proc.send_signal(signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, stderr[-2000:]
+    assert "Traceback" not in stderr
+    dataset = load(out)
+    assert 1 <= dataset.num_episodes < 5
+    assert f"{dataset.num_episodes} episodes are saved" in stdout and "--resume" in stdout
+
+
 def test_resume_refuses_other_settings(tmp_path, exported, capsys):
     root, _ = exported
     code = main(["export", "--task", "close-laptop", "--episodes", "3", "--out", str(root), "--resume", "--fps", "10"])
