@@ -40,7 +40,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     run.add_argument("--ray-address", help="join this Ray cluster (e.g. auto or HOST:6379) instead of a local instance")
     run.add_argument("--episode-timeout", type=float, default=600.0, help="seconds before a hung episode's worker is killed")
     run.add_argument("--max-attempts", type=int, help="give up after this many attempts in all (default 3 x episodes + 10)")
-    run.add_argument("--commit-every", type=int, default=1, help="successful episodes per commit to disk (default 1)")
+    run.add_argument("--commit-every", type=float, default=30.0,
+                     help="seconds between commits to disk (default 30; 0: after every successful episode)")
 
 
 def _image_size(text: str) -> tuple[int, int]:
@@ -81,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
     settings = settings_from(args)
     config = RunConfig(episodes=args.episodes, workers=args.workers, ray_address=args.ray_address,
                        episode_timeout_s=args.episode_timeout, max_attempts=args.max_attempts,
-                       commit_every=args.commit_every)
+                       commit_every_s=args.commit_every)
     report = export(settings, config, args.out, resume=args.resume)
     for line in report.lines():
         print(line)

@@ -36,7 +36,10 @@ class RunConfig:
     ray_address: str | None = None  # join this Ray cluster instead of starting a local instance
     episode_timeout_s: float = 600.0
     max_attempts: int | None = None  # default 3 * episodes + 10
-    commit_every: int = 1  # successful episodes buffered before a commit
+    # Seconds between commits (0: after every successful episode). A commit reopens the dataset,
+    # which costs more the more files it has: committing every episode of a long run would
+    # make thousands of small files and slow every commit down.
+    commit_every_s: float = 30.0
     faults: dict[int, str] = field(default_factory=dict)  # tests: attempt -> injected fault
 
     def __post_init__(self) -> None:
@@ -44,6 +47,8 @@ class RunConfig:
             raise EgomanError("--episodes must be at least 1")
         if self.workers < 0:
             raise EgomanError("--workers must be 0 (in this process) or more")
+        if self.commit_every_s < 0:
+            raise EgomanError("--commit-every must be 0 or more seconds")
         if self.episode_timeout_s <= 0:
             raise EgomanError("--episode-timeout must be positive")
 
@@ -204,7 +209,7 @@ def _run_attempts(executor, writer: DatasetWriter, settings: ExportSettings, run
             bar.update(int(result.success))
             bar.set_postfix_str(f"attempts {tally.attempts}, failed {len(tally.failures)}")
         _drain(done, writer)
-        if sum(r.success for r in writer.pending) >= run.commit_every:
+        if any(r.success for r in writer.pending) and time.monotonic() - writer.last_commit >= run.commit_every_s:
             writer.commit()
 
 

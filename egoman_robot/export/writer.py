@@ -112,6 +112,7 @@ class DatasetWriter:
         self.encode_s = 0.0  # lerobot writing: frames, video encoding, finalize
         self.commit_s = 0.0  # snapshots and swaps
         self.commits = 0
+        self.last_commit = time.monotonic()  # when the last commit ended (or the writer opened)
 
     # -- what is there ------------------------------------------------------------------
     @property
@@ -172,6 +173,7 @@ class DatasetWriter:
         self.pending.clear()
         self.commits += 1
         self.commit_s += time.perf_counter() - t0
+        self.last_commit = time.monotonic()
 
     def _open_next(self):
         from lerobot.datasets.lerobot_dataset import LeRobotDataset

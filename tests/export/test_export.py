@@ -109,7 +109,7 @@ def test_a_killed_export_is_readable_and_resume_completes_it_without_duplicates(
     out = tmp_path / "ds"
     args = ["export", "--task", "close-laptop", "--source", "scripted", "--samples", "3", "--episodes", "3",
             "--image-size", "32x32", "--cameras", "front", "--robot-meshes", "collision", "--workers", "0",
-            "--seed", "20", "--out", str(out)]
+            "--seed", "20", "--commit-every", "0", "--out", str(out)]
     proc = subprocess.Popen([sys.executable, "-m", "egoman_robot.cli.main", *args], stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     try:
@@ -142,7 +142,7 @@ def test_ctrl_c_saves_what_is_done_and_says_how_to_resume(tmp_path):
     out = tmp_path / "ds"
     args = ["export", "--task", "close-laptop", "--source", "scripted", "--samples", "3", "--episodes", "5",
             "--image-size", "32x32", "--cameras", "front", "--robot-meshes", "collision", "--workers", "0",
-            "--seed", "20", "--out", str(out)]
+            "--seed", "20", "--commit-every", "0", "--out", str(out)]
     proc = subprocess.Popen([sys.executable, "-m", "egoman_robot.cli.main", *args], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
