@@ -12,6 +12,7 @@ ourselves, so rendering works headless without setting anything.
 from __future__ import annotations
 
 import atexit
+import hashlib
 import os
 import sys
 import weakref
@@ -74,6 +75,7 @@ class SceneRenderer:
         self._option_no_robot = mujoco.MjvOption()
         self._option_no_robot.sitegroup[:] = 0
         self._option_no_robot.geomgroup[ROBOT_VISUAL_GROUP] = 0
+        self._assets: str | None = None  # _render_assets of the model the render context was made for
         self._gl_resources: list = []  # [GL context, MuJoCo render context], freed in that order's reverse
         weakref.finalize(self, _free, self._gl_resources).atexit = False  # at exit: _close_all
         _LIVE.add(self)
@@ -95,7 +97,7 @@ class SceneRenderer:
 
     def close(self) -> None:
         _free(self._gl_resources)
-        self._gl = self._context = self._scene = self._model = None
+        self._gl = self._context = self._scene = self._model = self._assets = None
 
     def _render(self, model, data, camera: str, width: int, height: int, segment: bool) -> np.ndarray:
         max_w, max_h = model.vis.global_.offwidth, model.vis.global_.offheight
@@ -121,15 +123,35 @@ class SceneRenderer:
             self._gl_resources[:] = [self._gl]
             _register_exit_cleanup()
         self._gl.make_current()
-        if self._context is not None:
-            self._context.free()
-        self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
-        self._gl_resources[1:] = [self._context]
+        # A task recompiles its model at every reset, but the render context holds only what
+        # a reset leaves alone (meshes, textures, buffers): keep it when those are the same.
+        assets = _render_assets(model)
+        if self._context is None or assets != self._assets:
+            if self._context is not None:
+                self._context.free()
+            self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
+            self._gl_resources[1:] = [self._context]
+            self._assets = assets
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
         self._scene = mujoco.MjvScene(model, maxgeom=2000)
         self._scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self.options.shadows
         self._scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = self.options.reflections
         self._model = model
+
+
+def _render_assets(model: mujoco.MjModel) -> str:
+    """A digest of everything mjr_makeContext uploads from a model (meshes, textures, height
+    fields, skins, flexes, the offscreen buffer and quality settings)."""
+    digest = hashlib.blake2b(digest_size=16)
+    g, q = model.vis.global_, model.vis.quality
+    digest.update(np.array([g.offwidth, g.offheight, q.shadowsize, q.offsamples, q.numslices, q.numstacks,
+                            q.numquads, model.nmesh, model.ntex, model.nhfield, model.nskin, model.nflex]).tobytes())
+    for name in ("mesh_vert", "mesh_normal", "mesh_texcoord", "mesh_face", "mesh_vertadr", "tex_data", "tex_width",
+                 "tex_height", "tex_type", "hfield_data", "hfield_size", "skin_vert", "skin_face", "flex_vert"):
+        array = getattr(model, name, None)
+        if array is not None:
+            digest.update(np.ascontiguousarray(array).tobytes())
+    return digest.hexdigest()
 
 
 _LIVE: weakref.WeakSet = weakref.WeakSet()  # renderers not yet garbage-collected

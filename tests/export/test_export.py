@@ -197,3 +197,17 @@ def test_ray_workers_survive_a_crash_and_a_hang(tmp_path):
     journal = read_journal(out)
     assert [a["attempt"] for a in journal["attempts"]] == list(range(len(journal["attempts"])))
     assert [a["attempt"] for a in journal["attempts"] if a["success"]][:2] == [2, 3]
+
+
+def test_official_prediction_files_as_the_source(tmp_path, egoman_examples_dir):
+    """The real EgoMAN-7B prediction of 'close the laptop', retargeted into simulated laptop scenes."""
+    from egoman_robot.egoman.readers import read_predictions
+
+    path = egoman_examples_dir / "close_the_laptop_with_right_hand_result.pkl"
+    settings = replace(SCRIPTED, source="file", predictions=str(path), first_seed=0)
+    report = export(settings, RunConfig(episodes=1, workers=0, max_attempts=4), tmp_path / "ds", progress=False)
+    journal = read_journal(tmp_path / "ds")
+    intent = read_predictions(path)[0].intent
+    assert report.episodes == 1 and load(tmp_path / "ds").num_episodes == 1
+    assert {a["intent"] for a in journal["attempts"]} == {intent}
+    assert all(a["success"] or a["reason"].startswith(("rollout failed", "unplannable")) for a in journal["attempts"])
