@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from egoman_robot.cli.args import image_size
 from egoman_robot.errors import EgomanError
 from egoman_robot.export.generate import SOURCES, ExportSettings
 from egoman_robot.export.runner import RunConfig, export
@@ -44,16 +45,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                      help="seconds between commits to disk (default 30; 0: after every successful episode)")
 
 
-def _image_size(text: str) -> tuple[int, int]:
-    try:
-        h, w = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise EgomanError(f"--image-size must be HxW, e.g. 128x128, not {text!r}") from None
-    if not (16 <= h <= 1024 and 16 <= w <= 1024):
-        raise EgomanError(f"--image-size {text}: height and width must be 16..1024")
-    return h, w
-
-
 def settings_from(args: argparse.Namespace) -> ExportSettings:
     from egoman_robot.sim.registry import TASKS
 
@@ -75,7 +66,7 @@ def settings_from(args: argparse.Namespace) -> ExportSettings:
         predictions=str(args.predictions.resolve()) if args.predictions else None,
         checkpoint=str(args.checkpoint.resolve()) if args.checkpoint else None, samples=args.samples,
         flow_steps=args.flow_steps, mode=args.mode, selection=args.selection, fps=args.fps, cameras=cameras,
-        image_size=_image_size(args.image_size), robot_meshes=args.robot_meshes)
+        image_size=image_size(args.image_size, "--image-size", (1024, 1024)), robot_meshes=args.robot_meshes)
 
 
 def run(args: argparse.Namespace) -> int:

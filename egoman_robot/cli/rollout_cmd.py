@@ -7,6 +7,7 @@ import sys
 import time
 from pathlib import Path
 
+from egoman_robot.cli.args import image_size
 from egoman_robot.errors import EgomanError
 from egoman_robot.plan.plan_file import read_plan
 from egoman_robot.robots.registry import load_robot
@@ -28,16 +29,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--video-camera", default="front", help="ego | front | wrist (default front)")
     p.add_argument("--video-size", default="360x480", help="HxW of the video (default 360x480)")
     p.add_argument("--rerun", type=Path, help="write a rerun recording (.rrd) with all three cameras")
-
-
-def _size(text: str) -> tuple[int, int]:
-    try:
-        h, w = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise EgomanError(f"--video-size must be HxW, e.g. 360x480, not {text!r}") from None
-    if not (16 <= h <= 2160 and 16 <= w <= 3840):
-        raise EgomanError(f"--video-size {text} out of range")
-    return h, w
 
 
 def simulate(task, plan, robot, seed, cameras: tuple[str, ...], size: tuple[int, int], video: Path | None,
@@ -85,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
     if args.video:
         if args.video_camera not in task.camera_names:
             raise EgomanError(f"--video-camera must be one of {', '.join(task.camera_names)}")
-        size = _size(args.video_size)
+        size = image_size(args.video_size, "--video-size", (2160, 3840), "360x480")
         cameras = tuple(dict.fromkeys(cameras + (args.video_camera,)))
 
     load_s = time.perf_counter() - t0

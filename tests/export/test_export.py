@@ -23,6 +23,13 @@ SCRIPTED = ExportSettings(task="close-laptop", source="scripted", samples=3, ima
                           robot_meshes="collision", first_seed=20)
 
 
+def scripted_cli(episodes: int, out: Path) -> list[str]:
+    """`export` arguments for SCRIPTED, committing after every episode."""
+    return ["export", "--task", "close-laptop", "--source", "scripted", "--samples", "3", "--episodes", str(episodes),
+            "--image-size", "32x32", "--cameras", "front", "--robot-meshes", "collision", "--workers", "0",
+            "--seed", "20", "--commit-every", "0", "--out", str(out)]
+
+
 def load(root: Path):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
@@ -107,9 +114,7 @@ def _wait_for_episodes(root: Path, count: int, proc: subprocess.Popen, timeout: 
 
 def test_a_killed_export_is_readable_and_resume_completes_it_without_duplicates(tmp_path):
     out = tmp_path / "ds"
-    args = ["export", "--task", "close-laptop", "--source", "scripted", "--samples", "3", "--episodes", "3",
-            "--image-size", "32x32", "--cameras", "front", "--robot-meshes", "collision", "--workers", "0",
-            "--seed", "20", "--commit-every", "0", "--out", str(out)]
+    args = scripted_cli(episodes=3, out=out)
     proc = subprocess.Popen([sys.executable, "-m", "egoman_robot.cli.main", *args], stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     try:
@@ -140,9 +145,7 @@ def test_a_killed_export_is_readable_and_resume_completes_it_without_duplicates(
 
 def test_ctrl_c_saves_what_is_done_and_says_how_to_resume(tmp_path):
     out = tmp_path / "ds"
-    args = ["export", "--task", "close-laptop", "--source", "scripted", "--samples", "3", "--episodes", "5",
-            "--image-size", "32x32", "--cameras", "front", "--robot-meshes", "collision", "--workers", "0",
-            "--seed", "20", "--commit-every", "0", "--out", str(out)]
+    args = scripted_cli(episodes=5, out=out)
     proc = subprocess.Popen([sys.executable, "-m", "egoman_robot.cli.main", *args], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
