@@ -121,7 +121,8 @@ def _tasks(settings: ExportSettings):
     return person, robot
 
 
-def intent_for(settings: ExportSettings, task, prediction: Prediction | None) -> str:
+def intent_for(task, prediction: Prediction | None) -> str:
+    """The episode's task text: what the prediction was made for, else the task's own intent."""
     if prediction is not None and prediction.intent:
         return prediction.intent
     return task.info.intents[0]
@@ -169,7 +170,7 @@ def generate_episode(settings: ExportSettings, spec: EpisodeSpec) -> EpisodeResu
     t0 = time.perf_counter()
     prediction = _predict(settings, spec, person_task)
     stage_s["predict"] = time.perf_counter() - t0
-    result.intent = intent_for(settings, task, prediction)
+    result.intent = intent_for(task, prediction)
 
     t0 = time.perf_counter()
     config = EpisodeConfig(mode=settings.mode, samples=settings.samples, selection=settings.selection)
@@ -180,7 +181,7 @@ def generate_episode(settings: ExportSettings, spec: EpisodeSpec) -> EpisodeResu
         result.reason = f"unplannable: {exc}"
         return result
     stage_s["plan"] = time.perf_counter() - t0
-    result.intent = intent_for(settings, task, prediction)
+    result.intent = intent_for(task, prediction)
     result.sample = ranked[0].sample
 
     stride = stride_for(settings.fps, task.control_dt)
