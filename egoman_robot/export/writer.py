@@ -181,7 +181,7 @@ class DatasetWriter:
         os.environ.setdefault("SVT_LOG", "1")  # the AV1 encoder prints its whole configuration per video
         import av.logging
 
-        av.logging.set_level(av.logging.ERROR)  # FFmpeg's notes on every video concatenation
+        av.logging.set_libav_level(av.logging.ERROR)  # FFmpeg's notes on every video concatenation
 
         if self.next_root.exists():
             shutil.rmtree(self.next_root)
