@@ -1,9 +1,9 @@
 """One export episode, start to end: scene -> prediction -> retarget and plan -> rollout -> frames.
 
 Runs in a worker process (a Ray task) or inline. Each process keeps its simulators and its
-predictor between episodes (`_worker_cache`): one task instance renders the person's view for
-the predictor (the robot hidden from the ego camera, as the predictor was trained), a second
-one, with the robot visible in every camera, is planned in and rolled out.
+predictor between episodes (`_worker_cache`): the task planned in and rolled out, with the robot
+visible in every camera, and for the predictor a second instance that renders the person's view
+(the robot hidden from the ego camera, as the predictor was trained).
 """
 
 from __future__ import annotations
@@ -113,12 +113,21 @@ def close_worker_cache() -> None:
     _worker_cache.clear()
 
 
-def _tasks(settings: ExportSettings):
-    """(the person-view task for the predictor's input, the task planned and rolled out)."""
-    robot_view = RenderOptions(robot_meshes=settings.robot_meshes)
-    person = _cached(("task", settings.task, "person"), lambda: make_task(settings.task, render_options=PERSON_VIEW))
-    robot = _cached(("task", settings.task, "robot"), lambda: make_task(settings.task, render_options=robot_view))
-    return person, robot
+def _robot_task(settings: ExportSettings, target: str | None):
+    """The task planned in and rolled out: the robot visible in every camera."""
+    task = _cached(("task", settings.task, "robot"),
+                   lambda: make_task(settings.task, render_options=RenderOptions(robot_meshes=settings.robot_meshes)))
+    if target is not None:
+        task.set_target(target)
+    return task
+
+
+def _person_task(settings: ExportSettings, target: str | None):
+    """The same scene as the person sees it, for the predictor's input (the robot hidden in ego)."""
+    task = _cached(("task", settings.task, "person"), lambda: make_task(settings.task, render_options=PERSON_VIEW))
+    if target is not None:
+        task.set_target(target)
+    return task
 
 
 def intent_for(task, prediction: Prediction | None) -> str:
@@ -128,7 +137,7 @@ def intent_for(task, prediction: Prediction | None) -> str:
     return task.info.intents[0]
 
 
-def _predict(settings: ExportSettings, spec: EpisodeSpec, person_task) -> Prediction | None:
+def _predict(settings: ExportSettings, spec: EpisodeSpec) -> Prediction | None:
     if settings.source == "scripted":
         return None  # plan_for_task demonstrates the task itself
     if settings.source == "file":
@@ -143,6 +152,7 @@ def _predict(settings: ExportSettings, spec: EpisodeSpec, person_task) -> Predic
 
     torch.set_num_threads(1)  # one thread per worker process: many times faster than two here
     predictor = _cached(("predictor", settings.checkpoint), lambda: Predictor.load(settings.checkpoint))
+    person_task = _person_task(settings, spec.target)
     query = scene_input(person_task, spec.seed, person_task.info.intents[0])
     return predictor.predict([query], settings.samples, settings.flow_steps, spec.seed)[0]
 
@@ -160,15 +170,12 @@ def generate_episode(settings: ExportSettings, spec: EpisodeSpec) -> EpisodeResu
     """Make one episode. Expected failures (unplannable prediction, failed rollout) come back as
     a result with success False and a reason; anything else raises."""
     _inject(spec.fault)
-    person_task, task = _tasks(settings)
-    if spec.target is not None:
-        for t in (person_task, task):
-            t.set_target(spec.target)
+    task = _robot_task(settings, spec.target)
     stage_s: dict[str, float] = {}
     result = EpisodeResult(spec.attempt, spec.seed, False, "", target=spec.target, stage_s=stage_s)
 
     t0 = time.perf_counter()
-    prediction = _predict(settings, spec, person_task)
+    prediction = _predict(settings, spec)
     stage_s["predict"] = time.perf_counter() - t0
     result.intent = intent_for(task, prediction)
 
