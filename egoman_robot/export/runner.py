@@ -124,12 +124,16 @@ class RayExecutor:
         import ray
 
         self.ray = ray
-        if address:
-            ray.init(address=address, log_to_driver=False, logging_level="WARNING")
-            self.capacity = workers or int(ray.cluster_resources().get("CPU", 1))
-        else:
-            ray.init(num_cpus=max(workers, 1), include_dashboard=False, log_to_driver=False, logging_level="WARNING")
-            self.capacity = max(workers, 1)
+        try:
+            if address:
+                ray.init(address=address, log_to_driver=False, logging_level="WARNING")
+                self.capacity = workers or int(ray.cluster_resources().get("CPU", 1))
+            else:
+                ray.init(num_cpus=max(workers, 1), include_dashboard=False, log_to_driver=False, logging_level="WARNING")
+                self.capacity = max(workers, 1)
+        except Exception as exc:  # Ray's own errors vary (ConnectionError, RuntimeError, ...)
+            raise EgomanError(f"could not {'join Ray at ' + address if address else 'start Ray'}: "
+                              f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
         self.remote = ray.remote(num_cpus=1, max_retries=0)(_ray_generate)
         self.settings = ray.put(settings)
         self.timeout_s = timeout_s
