@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import signal
 from pathlib import Path
 
 from egoman_robot.cli.args import image_size
@@ -69,7 +70,12 @@ def settings_from(args: argparse.Namespace) -> ExportSettings:
         image_size=image_size(args.image_size, "--image-size", (1024, 1024)), robot_meshes=args.robot_meshes)
 
 
+def _stop(signum, frame) -> None:
+    raise KeyboardInterrupt  # a scheduler's SIGTERM stops the export as Ctrl-C does: what is done is kept
+
+
 def run(args: argparse.Namespace) -> int:
+    signal.signal(signal.SIGTERM, _stop)
     settings = settings_from(args)
     config = RunConfig(episodes=args.episodes, workers=args.workers, ray_address=args.ray_address,
                        episode_timeout_s=args.episode_timeout, max_attempts=args.max_attempts,

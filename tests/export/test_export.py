@@ -143,14 +143,19 @@ def test_a_killed_export_is_readable_and_resume_completes_it_without_duplicates(
     assert load(out).num_episodes == 3
 
 
-def test_ctrl_c_saves_what_is_done_and_says_how_to_resume(tmp_path):
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)  # a background shell starts children with SIGINT ignored
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_ctrl_c_or_sigterm_saves_what_is_done_and_says_how_to_resume(tmp_path, signum):
     out = tmp_path / "ds"
     args = scripted_cli(episodes=5, out=out)
     proc = subprocess.Popen([sys.executable, "-m", "egoman_robot.cli.main", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint)
     try:
         _wait_for_episodes(out, 1, proc)
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(signum)
         stdout, stderr = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
