@@ -219,3 +219,18 @@ def test_official_prediction_files_as_the_source(tmp_path, egoman_examples_dir):
     assert report.episodes == 1 and load(tmp_path / "ds").num_episodes == 1
     assert {a["intent"] for a in journal["attempts"]} == {intent}
     assert all(a["success"] or a["reason"].startswith(("rollout failed", "unplannable")) for a in journal["attempts"])
+
+
+def test_the_kitchen_cycles_its_objects_one_intent_each(tmp_path):
+    from egoman_robot.sim.tasks.kitchen import TARGETS
+
+    report = export(replace(SCRIPTED, task="kitchen", first_seed=5), RunConfig(episodes=2, workers=0), tmp_path / "ds",
+                    progress=False)
+    journal = read_journal(tmp_path / "ds")
+    dataset = load(tmp_path / "ds")
+    targets = [a["target"] for a in journal["attempts"]]
+    assert report.episodes == dataset.num_episodes == 2
+    assert targets == [TARGETS[i % len(TARGETS)] for i in range(len(targets))]
+    done = [a["target"].split("-")[1] for a in journal["attempts"] if a["success"]]  # cabinet, drawer, ...
+    tasks = sorted(dataset.meta.tasks.index)
+    assert len(tasks) == 2 and all(any(obj in t for t in tasks) for obj in done)
