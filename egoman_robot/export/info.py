@@ -17,6 +17,7 @@ import numpy as np
 
 from egoman_robot.errors import EgomanError
 from egoman_robot.export.frames import ACTION, STATE
+from egoman_robot.export.json_file import read_json_object
 from egoman_robot.export.writer import JOURNAL, read_journal
 
 INFO = Path("meta") / "info.json"
@@ -118,13 +119,8 @@ def read_info(root: Path) -> dict:
     if not root.is_dir():
         raise EgomanError(f"{root} is not a folder")
     path = root / INFO
-    if not path.is_file():
-        raise EgomanError(f"{root} is not a LeRobot dataset (no {INFO})")
-    try:
-        info = json.loads(path.read_text())
-    except (OSError, ValueError) as exc:
-        raise EgomanError(f"{path}: unreadable ({exc})") from None
-    features = info.get("features") if isinstance(info, dict) else None
+    info = read_json_object(path, f"{root} is not a LeRobot dataset (no {INFO})")
+    features = info.get("features")
     if not isinstance(features, dict) or not all(isinstance(v, dict) for v in features.values()) or "fps" not in info:
         raise EgomanError(f"{path}: not LeRobot dataset info (no features or fps)")
     return info

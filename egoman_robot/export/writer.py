@@ -28,6 +28,7 @@ from egoman_robot.atomic_write import atomic_write
 from egoman_robot.errors import EgomanError
 from egoman_robot.export.frames import ACTION, IMAGE_PREFIX, PROVENANCE, STATE
 from egoman_robot.export.generate import EpisodeResult, ExportSettings
+from egoman_robot.export.json_file import read_json_object
 
 JOURNAL = Path("meta") / "egoman_export.json"
 LINKED = ("data", "videos", str(Path("meta") / "episodes"))  # files lerobot only ever adds to
@@ -37,12 +38,7 @@ ENCODER_QUEUE_FRAMES = 1_000_000  # more than any episode has: lerobot's encoder
 
 def read_journal(root: Path) -> dict:
     path = Path(root) / JOURNAL
-    if not path.is_file():
-        raise EgomanError(f"{root} is not an egoman-robot export (no {JOURNAL})")
-    try:
-        journal = json.loads(path.read_text())
-    except (OSError, ValueError) as exc:
-        raise EgomanError(f"{path}: unreadable export journal ({exc})") from None
+    journal = read_json_object(path, f"{root} is not an egoman-robot export (no {JOURNAL})")
     if journal.get("format") != JOURNAL_FORMAT:
         raise EgomanError(f"{path}: journal format {journal.get('format')!r}, expected {JOURNAL_FORMAT}")
     return journal
