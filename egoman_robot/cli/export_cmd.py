@@ -38,7 +38,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     rec.add_argument("--robot-meshes", default="visual", choices=["visual", "collision"],
                      help="how cameras draw the robot: detailed meshes, or its collision meshes (about 5x faster)")
     run = p.add_argument_group("workers")
-    run.add_argument("--workers", type=int, default=1, help="Ray worker processes (default 1; 0: no Ray, in this process)")
+    run.add_argument("--workers", type=int, default=None,
+                     help="Ray worker processes (default 1, or with --ray-address all the cluster's CPUs; "
+                          "0: no Ray, in this process)")
     run.add_argument("--ray-address", help="join this Ray cluster (e.g. auto or HOST:6379) instead of a local instance")
     run.add_argument("--episode-timeout", type=float, default=600.0, help="seconds before a hung episode's worker is killed")
     run.add_argument("--max-attempts", type=int, help="give up after this many attempts in all (default 3 x episodes + 10)")

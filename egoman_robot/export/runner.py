@@ -32,7 +32,7 @@ STAGES = ("predict", "plan", "simulate", "render")  # measured in the workers; "
 @dataclass(frozen=True)
 class RunConfig:
     episodes: int  # successful episodes the dataset should hold
-    workers: int = 1  # Ray worker processes; 0: in this process
+    workers: int | None = None  # Ray worker processes (default 1, or all of --ray-address's CPUs); 0: in this process
     ray_address: str | None = None  # join this Ray cluster instead of starting a local instance
     episode_timeout_s: float = 600.0
     max_attempts: int | None = None  # default 3 * episodes + 10
@@ -45,8 +45,10 @@ class RunConfig:
     def __post_init__(self) -> None:
         if self.episodes < 1:
             raise EgomanError("--episodes must be at least 1")
-        if self.workers < 0:
+        if self.workers is not None and self.workers < 0:
             raise EgomanError("--workers must be 0 (in this process) or more")
+        if self.workers == 0 and self.ray_address:
+            raise EgomanError("--workers 0 runs in this process: it cannot join --ray-address")
         if self.commit_every_s < 0:
             raise EgomanError("--commit-every must be 0 or more seconds")
         if self.episode_timeout_s <= 0:
@@ -120,7 +122,7 @@ def _ray_generate(settings: ExportSettings, spec: EpisodeSpec) -> EpisodeResult:
 
 
 class RayExecutor:
-    def __init__(self, settings: ExportSettings, workers: int, address: str | None, timeout_s: float) -> None:
+    def __init__(self, settings: ExportSettings, workers: int | None, address: str | None, timeout_s: float) -> None:
         import ray
 
         self.ray = ray
@@ -129,8 +131,8 @@ class RayExecutor:
                 ray.init(address=address, log_to_driver=False, logging_level="WARNING")
                 self.capacity = workers or int(ray.cluster_resources().get("CPU", 1))
             else:
-                ray.init(num_cpus=max(workers, 1), include_dashboard=False, log_to_driver=False, logging_level="WARNING")
-                self.capacity = max(workers, 1)
+                self.capacity = workers or 1
+                ray.init(num_cpus=self.capacity, include_dashboard=False, log_to_driver=False, logging_level="WARNING")
         except Exception as exc:  # Ray's own errors vary (ConnectionError, RuntimeError, ...)
             raise EgomanError(f"could not {'join Ray at ' + address if address else 'start Ray'}: "
                               f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
