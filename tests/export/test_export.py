@@ -181,6 +181,8 @@ def test_resume_refuses_other_settings(tmp_path, exported, capsys):
     (["--fps", "30"], "must divide"),
     (["--cameras", "top"], "--cameras"),
     (["--source", "file"], "--predictions"),
+    (["--ray-address", "auto"], "cannot join"),  # with --workers 0
+    (["--commit-every", "-1"], "--commit-every"),
 ])
 def test_bad_arguments_give_one_line(tmp_path, capsys, argv, message):
     base = {"--task": "close-laptop", "--episodes": "1", "--out": str(tmp_path / "ds"), "--workers": "0"}
