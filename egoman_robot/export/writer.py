@@ -106,7 +106,7 @@ class DatasetWriter:
         self.repo_id = self.journal["repo_id"]
         self.pending: list[EpisodeResult] = []
         self.encode_s = 0.0  # lerobot writing: frames, video encoding, finalize
-        self.commit_s = 0.0  # snapshots and swaps
+        self.commit_s = 0.0  # whole commits: encode_s plus snapshots, reopening and swaps
         self.commits = 0
         self.last_commit = time.monotonic()  # when the last commit ended (or the writer opened)
 
@@ -134,12 +134,11 @@ class DatasetWriter:
         if not self.pending:
             return
         records = [r.record() for r in self.pending]
-        successes = [r for r in self.pending if r.success]
-        if not successes:
+        if not any(r.success for r in self.pending):
             if self.root.exists():  # only failures: the journal alone changes, atomically
-                self.journal["attempts"] += records
-                with atomic_write(self.root / JOURNAL) as fh:
-                    fh.write(json.dumps(self.journal, indent=1).encode())
+                journal = {**self.journal, "attempts": self.journal["attempts"] + records}
+                _write_journal(self.root, journal)
+                self.journal = journal
                 self.pending.clear()
             return  # before the first success there is no dataset: failures stay buffered
         t0 = time.perf_counter()
@@ -155,19 +154,21 @@ class DatasetWriter:
             dataset.finalize()
             self.encode_s += time.perf_counter() - t_write
             journal = {**self.journal, "attempts": self.journal["attempts"] + records}
-            (self.next_root / JOURNAL).write_text(json.dumps(journal, indent=1))
+            _write_journal(self.next_root, journal)
             if self.root.exists():
                 _exchange(self.root, self.next_root)
-                shutil.rmtree(self.next_root)
             else:
                 os.rename(self.next_root, self.root)
         except BaseException:
             if self.next_root.exists():
                 shutil.rmtree(self.next_root, ignore_errors=True)
             raise
+        # In place: from here on these episodes are committed, even if removing the previous
+        # version (now at .next; recover() removes a leftover) is cut short.
         self.journal = journal
         self.pending.clear()
         self.commits += 1
+        shutil.rmtree(self.next_root, ignore_errors=True)
         self.commit_s += time.perf_counter() - t0
         self.last_commit = time.monotonic()
 
@@ -179,8 +180,6 @@ class DatasetWriter:
 
         av.logging.set_libav_level(av.logging.ERROR)  # FFmpeg's notes on every video concatenation
 
-        if self.next_root.exists():
-            shutil.rmtree(self.next_root)
         # Streaming encoding (no PNG files in between) drops frames when its queue is full: it is
         # made for live cameras. Ours come faster than real time, so the queue holds any episode.
         streaming = {"streaming_encoding": True, "encoder_queue_maxsize": ENCODER_QUEUE_FRAMES}
@@ -215,6 +214,11 @@ class DatasetWriter:
 
     def __exit__(self, *exc) -> None:
         self.commit()
+
+
+def _write_journal(root: Path, journal: dict) -> None:
+    with atomic_write(root / JOURNAL) as fh:
+        fh.write(json.dumps(journal, indent=1).encode())
 
 
 def _diff(old: dict, new: dict) -> str:
