@@ -96,6 +96,11 @@ class EpisodeResult:
                 "stage_s": {k: round(v, 4) for k, v in self.stage_s.items()}}
 
 
+def failure_category(reason: str) -> str:
+    """What kind of failure a reason names: its text before the first ':' ("rollout failed", ...)."""
+    return reason.split(":")[0]
+
+
 _worker_cache: dict = {}  # per process: simulators, predictor, prediction file
 
 

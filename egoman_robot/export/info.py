@@ -16,7 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from egoman_robot.errors import EgomanError
-from egoman_robot.export.frames import ACTION, STATE
+from egoman_robot.export.frames import ACTION, IMAGE_PREFIX, STATE
+from egoman_robot.export.generate import failure_category
 from egoman_robot.export.json_file import read_json_object
 from egoman_robot.export.writer import JOURNAL, read_journal
 
@@ -163,7 +164,7 @@ def summarize_journal(journal: dict) -> JournalSummary:
     return JournalSummary(
         repo_id=journal.get("repo_id", ""), settings=journal.get("settings", {}), attempts=len(attempts),
         successes=len(good), success_rate=len(good) / len(attempts) if attempts else 0.0,
-        failures=dict(Counter(a.get("reason", "").split(":")[0] for a in attempts if not a.get("success"))),
+        failures=dict(Counter(failure_category(a.get("reason", "")) for a in attempts if not a.get("success"))),
         mean_progress=float(np.mean([a["progress"] for a in good])) if good else None,
         mean_peak_contact_force_n=float(np.mean([a["peak_contact_force_n"] for a in good])) if good else None,
         frames=sum(a.get("frames", 0) for a in good), stage_s={k: round(v, 4) for k, v in stage_s.items()})
@@ -204,7 +205,7 @@ def summarize(root: Path) -> DatasetSummary:
 
 
 def _camera_name(feature: str) -> str:
-    return feature.rsplit(".", 1)[-1] if feature.startswith("observation.images.") else feature
+    return feature[len(IMAGE_PREFIX):] if feature.startswith(IMAGE_PREFIX) else feature
 
 
 # -- previews -----------------------------------------------------------------------------

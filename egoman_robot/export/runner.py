@@ -21,7 +21,7 @@ from pathlib import Path
 from egoman_robot.errors import EgomanError
 from egoman_robot.export.frames import dataset_features, stride_for
 from egoman_robot.export.generate import (EpisodeResult, EpisodeSpec, ExportSettings, close_worker_cache,
-                                          generate_episode, kitchen_target)
+                                          failure_category, generate_episode, kitchen_target)
 from egoman_robot.export.writer import DatasetWriter
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.sim.registry import TASKS
@@ -74,7 +74,7 @@ class ExportReport:
         return self.new_episodes / max(self.wall_s, 1e-9) * 3600.0 / max(self.cores, 1)
 
     def failure_counts(self) -> dict[str, int]:
-        return dict(Counter(f["reason"].split(":")[0] for f in self.failures))
+        return dict(Counter(failure_category(f["reason"]) for f in self.failures))
 
     def lines(self) -> list[str]:
         fails = ", ".join(f"{n} {why}" for why, n in self.failure_counts().items())
@@ -117,10 +117,6 @@ class InlineExecutor:
         close_worker_cache()
 
 
-def _ray_generate(settings: ExportSettings, spec: EpisodeSpec) -> EpisodeResult:
-    return generate_episode(settings, spec)
-
-
 class RayExecutor:
     def __init__(self, settings: ExportSettings, workers: int | None, address: str | None, timeout_s: float) -> None:
         import ray
@@ -136,7 +132,7 @@ class RayExecutor:
         except Exception as exc:  # Ray's own errors vary (ConnectionError, RuntimeError, ...)
             raise EgomanError(f"could not {'join Ray at ' + address if address else 'start Ray'}: "
                               f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
-        self.remote = ray.remote(num_cpus=1, max_retries=0)(_ray_generate)
+        self.remote = ray.remote(num_cpus=1, max_retries=0)(generate_episode)
         self.settings = ray.put(settings)
         self.timeout_s = timeout_s
         self.running: dict = {}  # object ref -> (spec, submitted at)
