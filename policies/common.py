@@ -4,6 +4,8 @@ the dataset's."""
 
 from __future__ import annotations
 
+import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -14,6 +16,22 @@ from egoman_robot.errors import EgomanError
 from egoman_robot.export.frames import ACTION, IMAGE_PREFIX, STATE
 from egoman_robot.export.generate import ExportSettings
 from egoman_robot.export.writer import read_journal
+
+
+TRAIN_SUMMARY = "train_summary.json"  # what train_policy.py writes beside the policy; evaluation reads it
+
+
+def run_script(main: Callable[[], None]) -> int:
+    """A policy script's exit code: errors a user can fix print one line (exit 2), not a traceback."""
+    try:
+        main()
+    except EgomanError as exc:
+        print(f"{Path(sys.argv[0]).name}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{Path(sys.argv[0]).name}: interrupted", file=sys.stderr)
+        return 130
+    return 0
 
 
 @dataclass(frozen=True)
@@ -113,6 +131,7 @@ __all__ = [
     "ACTION",
     "IMAGE_PREFIX",
     "STATE",
+    "TRAIN_SUMMARY",
     "CameraSubsetDataset",
     "DatasetInfo",
     "dataset_info",
@@ -121,4 +140,5 @@ __all__ = [
     "observation_batch",
     "open_dataset",
     "resolve_cameras",
+    "run_script",
 ]

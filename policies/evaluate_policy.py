@@ -28,16 +28,18 @@ if __package__ in (None, ""):  # run as a script: make `policies` importable
 import numpy as np
 import torch
 
+from egoman_robot.errors import EgomanError
 from policies.common import (
+    TRAIN_SUMMARY as SUMMARY,
     IMAGE_PREFIX,
     dataset_info,
     held_out_seeds,
     make_env,
     observation_batch,
+    run_script,
 )
 
 
-SUMMARY = "train_summary.json"
 RESULT = "eval.json"
 
 
@@ -64,6 +66,8 @@ def load_policy(folder: str | Path):
     from lerobot.policies.factory import get_policy_class, make_pre_post_processors
 
     folder = Path(folder)
+    if not (folder / "config.json").is_file():  # lerobot would take the path for a Hub repo id
+        raise EgomanError(f"{folder} holds no policy (no config.json from train_policy.py)")
     cfg = PreTrainedConfig.from_pretrained(folder)
     cfg.device = "cpu"
     policy = get_policy_class(cfg.type).from_pretrained(folder, config=cfg)
@@ -77,12 +81,6 @@ def load_policy(folder: str | Path):
 
 def policy_cameras(policy) -> tuple[str, ...]:
     return tuple(k[len(IMAGE_PREFIX):] for k in policy.config.image_features)
-
-
-def _episode_target(task_name: str, index: int):
-    from egoman_robot.export.generate import kitchen_target
-
-    return kitchen_target(task_name, index)
 
 
 def run_policy_episode(env, policy, preprocessor, postprocessor, cameras: tuple[str, ...], seed: int, stride: int,
@@ -140,13 +138,13 @@ def run_baseline_episode(settings, seed: int, index: int, target: str | None) ->
 
 def evaluate(config: EvalConfig, log=print) -> dict:
     from egoman_robot.export.frames import stride_for
-    from egoman_robot.export.generate import close_worker_cache
+    from egoman_robot.export.generate import close_worker_cache, kitchen_target
 
     torch.set_num_threads(config.threads)
     policy, preprocessor, postprocessor, summary = load_policy(config.policy)
     dataset = config.dataset or summary.get("dataset")
     if not dataset:
-        raise SystemExit(f"{config.policy} has no {SUMMARY}: pass --dataset")
+        raise EgomanError(f"{config.policy} has no {SUMMARY}: pass --dataset")
     info = dataset_info(dataset)
     cameras = policy_cameras(policy)
     seeds = list(config.seeds) if config.seeds is not None else held_out_seeds(info, config.episodes, config.first_seed)
@@ -169,7 +167,7 @@ def evaluate(config: EvalConfig, log=print) -> dict:
     results, frames = [], ([] if config.video else None)
     try:
         for index, seed in enumerate(seeds):
-            target = _episode_target(info.settings.task, index)
+            target = kitchen_target(info.settings.task, index)
             r = run_policy_episode(env, policy, preprocessor, postprocessor, cameras, seed, stride, target,
                                    config.max_steps, frames if index == 0 else None)
             results.append(r)
@@ -183,7 +181,7 @@ def evaluate(config: EvalConfig, log=print) -> dict:
     if config.baseline:
         try:
             for index, seed in enumerate(seeds):
-                b = run_baseline_episode(info.settings, seed, index, _episode_target(info.settings.task, index))
+                b = run_baseline_episode(info.settings, seed, index, kitchen_target(info.settings.task, index))
                 baseline.append(b)
                 say(f"baseline seed {seed}: task {'success' if b['success'] else 'failure: ' + b['reason']} "
                     f"(progress {b['progress']}, peak contact {b['peak_contact_force_n']} N)")
@@ -278,4 +276,4 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_script(main))

@@ -25,16 +25,18 @@ if __package__ in (None, ""):  # run as a script: make `policies` importable
 import numpy as np
 import torch
 
+from egoman_robot.errors import EgomanError
 from policies.common import (
+    TRAIN_SUMMARY as SUMMARY,
     IMAGE_PREFIX,
     dataset_info,
     open_dataset,
     resolve_cameras,
+    run_script,
 )
 
 
 POLICIES = ("diffusion", "act")
-SUMMARY = "train_summary.json"
 
 
 def cpu_policy_kwargs(policy: str, image_size: tuple[int, int]) -> dict:
@@ -249,7 +251,10 @@ def main(argv=None) -> None:
     overrides = {}
     for item in args.set:
         name, _, value = item.partition("=")
-        value = json.loads(value)
+        try:
+            value = json.loads(value)
+        except ValueError:
+            raise EgomanError(f"--set {item!r}: expected FIELD=JSON, e.g. down_dims=[128,256,512]") from None
         overrides[name] = tuple(value) if isinstance(value, list) else value
     config = TrainConfig(dataset=args.dataset, out=args.out, policy=args.policy, steps=args.steps,
                          batch_size=args.batch_size, lr=args.lr,
@@ -263,4 +268,4 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_script(main))
