@@ -3,3 +3,18 @@
 
 class EgomanError(Exception):
     """An error the user can act on (bad file, unknown robot, nothing reachable, ...)."""
+
+
+def exit_code(prog: str, run) -> int:
+    """Run `run()` as a command named `prog`: its result (None: 0), or an EgomanError printed as
+    one line on stderr with exit code 2, or Ctrl-C as 130, never a traceback."""
+    import sys
+
+    try:
+        return run() or 0
+    except EgomanError as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return 130

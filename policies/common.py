@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-from egoman_robot.errors import EgomanError
+from egoman_robot.errors import EgomanError, exit_code
 from egoman_robot.export.frames import ACTION, IMAGE_PREFIX, STATE
 from egoman_robot.export.generate import ExportSettings
 from egoman_robot.export.writer import read_journal
@@ -23,15 +23,7 @@ TRAIN_SUMMARY = "train_summary.json"  # what train_policy.py writes beside the p
 
 def run_script(main: Callable[[], None]) -> int:
     """A policy script's exit code: errors a user can fix print one line (exit 2), not a traceback."""
-    try:
-        main()
-    except EgomanError as exc:
-        print(f"{Path(sys.argv[0]).name}: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"{Path(sys.argv[0]).name}: interrupted", file=sys.stderr)
-        return 130
-    return 0
+    return exit_code(Path(sys.argv[0]).name, main)
 
 
 @dataclass(frozen=True)

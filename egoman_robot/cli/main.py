@@ -6,7 +6,7 @@ import argparse
 import sys
 
 from egoman_robot.cli import dataset_info_cmd, export_cmd, predict_cmd, retarget_cmd, robots_cmd, rollout_cmd, tasks_cmd, train_cmd
-from egoman_robot.errors import EgomanError
+from egoman_robot.errors import exit_code
 
 COMMANDS = {"retarget": retarget_cmd, "predict": predict_cmd, "train": train_cmd, "export": export_cmd,
             "rollout": rollout_cmd, "robots": robots_cmd, "tasks": tasks_cmd, "dataset-info": dataset_info_cmd}
@@ -23,14 +23,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    try:
-        return COMMANDS[args.command].run(args) or 0
-    except EgomanError as exc:
-        print(f"egoman-robot {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"egoman-robot {args.command}: interrupted", file=sys.stderr)
-        return 130
+    return exit_code(f"egoman-robot {args.command}", lambda: COMMANDS[args.command].run(args))
 
 
 if __name__ == "__main__":
