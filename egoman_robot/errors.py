@@ -2,7 +2,17 @@
 
 
 class EgomanError(Exception):
-    """An error the user can act on (bad file, unknown robot, nothing reachable, ...)."""
+    """An error the user can act on (bad file, unknown robot, nothing reachable, ...). Its message
+    names the bad value; only the CLI names its flags."""
+
+
+class NothingReachableError(EgomanError):
+    """No step of any sample is within the IK tolerance: the motion lies outside the arm's reach
+    in this calibration."""
+
+
+class ResumableError(EgomanError):
+    """An unfinished run (a training stage, an export) is in the way: resuming it continues it."""
 
 
 def exit_code(prog: str, run) -> int:

@@ -127,7 +127,8 @@ def run_policy_episode(env, policy, preprocessor, postprocessor, cameras: tuple[
 
 def run_baseline_episode(settings, seed: int, index: int, target: str | None) -> dict:
     """The export's pipeline on one scene, without cameras: did executing the plan succeed?"""
-    from egoman_robot.export.generate import EpisodeSpec, generate_episode
+    from egoman_robot.export.generate import generate_episode
+    from egoman_robot.export.settings import EpisodeSpec
 
     start = time.perf_counter()
     result = generate_episode(replace(settings, cameras=()), EpisodeSpec(attempt=index, seed=seed, target=target))

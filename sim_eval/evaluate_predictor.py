@@ -39,6 +39,7 @@ from egoman_robot.predictor.dataset import encode_records
 from egoman_robot.predictor.layouts import fm_to_positions_rotations
 from egoman_robot.predictor.metrics import print_table, summarize, summarize_waypoints, trajectory_metrics, waypoint_metrics
 from egoman_robot.predictor.predict import Predictor
+from egoman_robot.predictor.sampling import SamplingConfig
 
 PARTS = ("table", "kitchen", "rollouts")
 ROLLOUT_TASKS = ("open-cabinet", "open-drawer", "close-laptop", "open-fridge", "pick-bottle")
@@ -84,24 +85,24 @@ def table(predictor: Predictor, records_dir: Path, samples: int, flow_steps: int
 
 
 def kitchen(predictor: Predictor, seeds: list[int], samples: int, flow_steps: int, log=print) -> dict:
-    from egoman_robot.episodes import arm_for_hand
+    from egoman_robot.compose.episodes import arm_for_hand
     from egoman_robot.predictor.predict import with_hand
-    from egoman_robot.predictor.scene_input import person_view_task, scene_input
+    from egoman_robot.compose.scene_prediction import person_view_task, scene_input
     from egoman_robot.retarget.snap import predicted_contact_point, predicted_contact_wrist, snap_to_site
     from egoman_robot.robots.registry import load_robot
 
     task = person_view_task("kitchen")
     robot = load_robot(task.info.robot)
-    per_target = {t: {"seeds": 0, "nearest_by_wrist": 0, "nearest_by_tool": 0, "distances": []} for t in task.targets}
+    per_target = {t: {"seeds": 0, "nearest_by_wrist": 0, "nearest_by_tool": 0, "distances": []} for t in task.info.targets}
     try:
         for seed in seeds:
             # One observation per scene: the same image and the same past motion (both hands at rest)
             # for all five intents, as in the paper's multi-intent result; only the intent differs.
-            task.set_target(task.targets[0])
+            task.set_target(task.info.targets[0])
             shared = scene_input(task, seed, task.info.intents[0])
             sites = task.grasp_sites()
             cal = task.ego_calibration()
-            for target in task.targets:
+            for target in task.info.targets:
                 task.set_target(target)
                 hand = task.interaction().hand
                 q = replace(shared, intent=with_hand(task.info.intents[0], hand))
@@ -130,13 +131,13 @@ def kitchen(predictor: Predictor, seeds: list[int], samples: int, flow_steps: in
 
 def rollouts(predictor: Predictor, tasks: list[str], seeds: list[int], samples: int, flow_steps: int,
              modes: tuple[str, ...] = ("snap", "rigid"), log=print) -> dict:
-    from egoman_robot.episodes import EpisodeConfig, run_episode
-    from egoman_robot.predictor.scene_input import person_view_task, scene_input
+    from egoman_robot.compose.episodes import EpisodeConfig, run_episode
+    from egoman_robot.compose.scene_prediction import person_view_task, predict_in_scene
 
     results: dict[str, dict] = {}
     for name in tasks:
         task = person_view_task(name)
-        targets = getattr(task, "targets", (None,))  # the kitchen: every object in turn, snap among all five
+        targets = task.info.targets or (None,)  # the kitchen: every object in turn, snap among all five
         try:
             for target in targets:
                 if target is not None:
@@ -144,8 +145,7 @@ def rollouts(predictor: Predictor, tasks: list[str], seeds: list[int], samples: 
                 key = name if target is None else f"{name}:{target}"
                 results[key] = {m: {"success": 0, "episodes": 0, "failures": []} for m in modes}
                 for seed in seeds:
-                    q = scene_input(task, seed, task.info.intents[0])
-                    pred = predictor.predict([q], samples, flow_steps, seed)[0]
+                    pred = predict_in_scene(predictor, task, seed, sampling=SamplingConfig(samples, flow_steps)).prediction
                     for mode in modes:
                         t0 = time.perf_counter()
                         try:
@@ -174,9 +174,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--records", type=Path, help="records folder (with records_test.pkl) for the table")
     p.add_argument("--checkpoint", type=Path, help="predictor.pt (default: the shipped checkpoint)")
     p.add_argument("--parts", default=",".join(PARTS))
-    p.add_argument("--samples", type=int, default=10)
+    p.add_argument("--samples", type=int, default=SamplingConfig.samples)
     p.add_argument("--table-flow-steps", type=int, default=50)
-    p.add_argument("--flow-steps", type=int, default=150)
+    p.add_argument("--flow-steps", type=int, default=SamplingConfig.flow_steps)
     p.add_argument("--max-records", type=int, default=None)
     p.add_argument("--seeds", type=int, default=10, help="held-out seeds (0, 5, 10, ...) for kitchen and rollouts")
     p.add_argument("--tasks", default=",".join(ROLLOUT_TASKS))

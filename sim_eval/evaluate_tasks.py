@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from egoman_robot.episodes import EpisodeConfig, run_episode
+from egoman_robot.compose.episodes import EpisodeConfig, run_episode
 from egoman_robot.errors import EgomanError
 from egoman_robot.sim.registry import TASKS, make_task
 
@@ -51,7 +51,7 @@ def main() -> None:
     parser.add_argument("--modes", default="rigid,anchored")
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--first-seed", type=int, default=0)
-    parser.add_argument("--samples", type=int, default=10, help="K samples per scripted demonstration")
+    parser.add_argument("--samples", type=int, default=EpisodeConfig.samples, help="K samples per scripted demonstration")
     parser.add_argument("--calib-error", default="0,0", help="CM,DEG: retarget with a calibration this far off (random direction)")
     args = parser.parse_args()
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))

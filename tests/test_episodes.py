@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from egoman_robot.episodes import EpisodeConfig, arm_for_hand, grasp_rotation, task_interactions, task_planning_config
+from egoman_robot.compose.episodes import EpisodeConfig, arm_for_hand, grasp_rotation, task_interactions, task_planning_config
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.robots.spec import axis_vector
 from egoman_robot.sim.interface import Interaction, TaskInfo

@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from egoman_robot.pipeline import PlanningConfig, medoid_sample, plan_prediction, plan_sample, select_samples
+from egoman_robot.compose.planning import PlanningConfig, medoid_sample, plan_prediction, plan_sample, select_samples
 from egoman_robot.errors import EgomanError
+from egoman_robot.plan.assemble import TimingConfig
 from egoman_robot.plan.plan_file import SEGMENT_APPROACH, SEGMENT_MOTION, SEGMENT_RELEASE, SEGMENT_RETREAT, SEGMENT_RETURN
 from egoman_robot.retarget.calibration import load_calibration
 from egoman_robot.robots.model import build_robot_model
@@ -53,8 +54,8 @@ def test_plan_segments_start_and_end_at_home(demo):
 def test_human_timing_keeps_the_pace_where_it_can(demo):
     prediction, calib = demo
     robot = build_robot_model(load_robot("panda"))
-    optimal = plan_sample(prediction, 0, robot, calib, PlanningConfig(timing="optimal")).plan
-    human = plan_sample(prediction, 0, robot, calib, PlanningConfig(timing="human")).plan
+    optimal = plan_sample(prediction, 0, robot, calib, PlanningConfig(timing=TimingConfig(mode="optimal"))).plan
+    human = plan_sample(prediction, 0, robot, calib, PlanningConfig(timing=TimingConfig(mode="human"))).plan
     _within_limits(human, robot.spec)
     assert human.feasibility["slowdown"] >= 1.0
     assert human.header["timing_mode"] == "human"
@@ -101,7 +102,7 @@ def test_medoid_is_the_sample_nearest_the_others():
 
 
 def test_a_sample_that_cannot_be_planned_costs_only_itself(demo, monkeypatch):
-    import egoman_robot.pipeline as pipeline
+    import egoman_robot.compose.planning as pipeline
 
     prediction, calib = demo
     real = pipeline.plan_sample
@@ -122,7 +123,7 @@ def test_a_sample_that_cannot_be_planned_costs_only_itself(demo, monkeypatch):
 
 
 def test_first_selection_stops_at_the_first_clean_plan_medoid_first(demo, monkeypatch):
-    import egoman_robot.pipeline as pipeline
+    import egoman_robot.compose.planning as pipeline
 
     prediction, calib = demo
     order = pipeline.samples_by_centrality(prediction, ("right",))

@@ -9,8 +9,6 @@ from pathlib import Path
 from egoman_robot.errors import EgomanError
 from egoman_robot.export.info import summarize, write_previews
 
-HELP = "summarize a LeRobot dataset (episodes, features, tasks, export journal); optionally write preview PNGs"
-
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("dir", type=Path, metavar="DIR", help="dataset folder (e.g. the --out of `egoman-robot export`)")

@@ -8,10 +8,12 @@ from pathlib import Path
 
 from egoman_robot.cli.args import image_size
 from egoman_robot.errors import EgomanError
-from egoman_robot.export.generate import SOURCES, ExportSettings
+from egoman_robot.sim.interface import CAMERAS
+from egoman_robot.export.settings import MODES, ROBOT_MESHES, SELECTIONS, SOURCES, ExportSettings
 from egoman_robot.export.runner import RunConfig, export
 
-HELP = "export successful rollouts (scene -> prediction -> plan -> rollout) as a LeRobot v3.0 dataset"
+
+SETTINGS = ExportSettings(task="")  # the defaults
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -19,33 +21,39 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--episodes", type=int, required=True, help="successful episodes the dataset should hold")
     p.add_argument("--out", type=Path, required=True, help="dataset folder (must not exist, unless --resume)")
     p.add_argument("--resume", action="store_true", help="continue the export in --out (same settings) up to --episodes")
-    p.add_argument("--seed", type=int, default=0, help="first scene seed: attempt i uses seed + i (default 0)")
-    p.add_argument("--samples", type=int, default=10, help="K trajectories predicted per scene (default 10)")
+    p.add_argument("--seed", type=int, default=SETTINGS.first_seed,
+                   help=f"first scene seed: attempt i uses seed + i (default {SETTINGS.first_seed})")
+    p.add_argument("--samples", type=int, default=SETTINGS.samples,
+                   help=f"K trajectories predicted per scene (default {SETTINGS.samples})")
     src = p.add_argument_group("prediction")
-    src.add_argument("--source", default="model", choices=SOURCES,
+    src.add_argument("--source", default=SETTINGS.source, choices=SOURCES,
                      help="model: the built-in predictor (default); scripted: scripted demonstrations; "
                           "file: official EgoMAN predictions (--predictions)")
     src.add_argument("--predictions", type=Path, help="official prediction pickle; attempt i uses record i mod count")
     src.add_argument("--checkpoint", type=Path, help="predictor checkpoint (default: the shipped one)")
-    src.add_argument("--flow-steps", type=int, default=150, help="Euler steps of the predictor's flow (default 150)")
-    src.add_argument("--mode", default="snap", choices=["snap", "anchored", "rigid"], help="retargeting mode (default snap)")
-    src.add_argument("--selection", default="first", choices=["first", "best"],
+    src.add_argument("--flow-steps", type=int, default=SETTINGS.flow_steps,
+                     help=f"Euler steps of the predictor's flow (default {SETTINGS.flow_steps})")
+    src.add_argument("--mode", default=SETTINGS.mode, choices=MODES, help=f"retargeting mode (default {SETTINGS.mode})")
+    src.add_argument("--selection", default=SETTINGS.selection, choices=SELECTIONS,
                      help="sample executed: the first clean plan, medoid first (default; fast), or the best of all K")
     rec = p.add_argument_group("recording")
-    rec.add_argument("--fps", type=int, default=20, help="dataset frame rate; must divide the control rate (default 20)")
-    rec.add_argument("--cameras", default="ego,front,wrist", help="comma-separated cameras recorded as videos")
-    rec.add_argument("--image-size", default="128x128", help="HxW of the videos (default 128x128)")
-    rec.add_argument("--robot-meshes", default="visual", choices=["visual", "collision"],
+    rec.add_argument("--fps", type=int, default=SETTINGS.fps,
+                     help=f"dataset frame rate; must divide the control rate (default {SETTINGS.fps})")
+    rec.add_argument("--cameras", default=",".join(SETTINGS.cameras), help="comma-separated cameras recorded as videos")
+    rec.add_argument("--image-size", default="x".join(map(str, SETTINGS.image_size)),
+                     help="HxW of the videos (default %(default)s)")
+    rec.add_argument("--robot-meshes", default=SETTINGS.robot_meshes, choices=ROBOT_MESHES,
                      help="how cameras draw the robot: detailed meshes, or its collision meshes (about 5x faster)")
     run = p.add_argument_group("workers")
     run.add_argument("--workers", type=int, default=None,
                      help="Ray worker processes (default 1, or with --ray-address all the cluster's CPUs; "
                           "0: no Ray, in this process)")
     run.add_argument("--ray-address", help="join this Ray cluster (e.g. auto or HOST:6379) instead of a local instance")
-    run.add_argument("--episode-timeout", type=float, default=600.0, help="seconds before a hung episode's worker is killed")
+    run.add_argument("--episode-timeout", type=float, default=RunConfig.episode_timeout_s,
+                     help="seconds before a hung episode's worker is killed (default %(default)g)")
     run.add_argument("--max-attempts", type=int, help="give up after this many attempts in all (default 3 x episodes + 10)")
-    run.add_argument("--commit-every", type=float, default=30.0,
-                     help="seconds between commits to disk (default 30; 0: after every successful episode)")
+    run.add_argument("--commit-every", type=float, default=RunConfig.commit_every_s,
+                     help="seconds between commits to disk (default %(default)g; 0: after every successful episode)")
 
 
 def settings_from(args: argparse.Namespace) -> ExportSettings:
@@ -54,9 +62,9 @@ def settings_from(args: argparse.Namespace) -> ExportSettings:
     if args.task not in TASKS:
         raise EgomanError(f"unknown task {args.task!r}; known tasks: {', '.join(TASKS)}")
     cameras = tuple(c.strip() for c in args.cameras.split(",") if c.strip())
-    unknown = [c for c in cameras if c not in ("ego", "front", "wrist")]
+    unknown = [c for c in cameras if c not in CAMERAS]
     if unknown or not cameras:
-        raise EgomanError(f"--cameras must list some of ego, front, wrist, not {args.cameras!r}")
+        raise EgomanError(f"--cameras must list some of {', '.join(CAMERAS)}, not {args.cameras!r}")
     if args.source == "file":
         if args.predictions is None:
             raise EgomanError("--source file needs --predictions FILE")
@@ -79,6 +87,8 @@ def _stop(signum, frame) -> None:
 def run(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, _stop)
     settings = settings_from(args)
+    if args.out.exists() and not args.resume:
+        raise EgomanError(f"{args.out} exists: --resume continues that export; or choose another --out")
     config = RunConfig(episodes=args.episodes, workers=args.workers, ray_address=args.ray_address,
                        episode_timeout_s=args.episode_timeout, max_attempts=args.max_attempts,
                        commit_every_s=args.commit_every)

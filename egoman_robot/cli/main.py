@@ -1,29 +1,79 @@
-"""`egoman-robot`: one sub-command per job. Errors the user can fix print one line, exit 2."""
+"""`egoman-robot`: one sub-command per job. Errors the user can fix print one line, exit 2.
+
+Only the chosen sub-command's module is imported (its own heavy imports with it), so
+`egoman-robot dataset-info` never loads MuJoCo or torch, and `--help` answers at once.
+"""
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 
-from egoman_robot.cli import dataset_info_cmd, export_cmd, predict_cmd, retarget_cmd, robots_cmd, rollout_cmd, tasks_cmd, train_cmd
-from egoman_robot.errors import exit_code
+from egoman_robot.errors import EgomanError, NothingReachableError, ResumableError, exit_code
 
-COMMANDS = {"retarget": retarget_cmd, "predict": predict_cmd, "train": train_cmd, "export": export_cmd,
-            "rollout": rollout_cmd, "robots": robots_cmd, "tasks": tasks_cmd, "dataset-info": dataset_info_cmd}
+# sub-command -> (its module under egoman_robot.cli, one line of help)
+COMMANDS = {
+    "retarget": ("retarget_cmd",
+                  "retarget an EgoMAN prediction into robot plan files"),
+    "predict": ("predict_cmd",
+                 "predict K future wrist trajectories from an ego image, past motion and an intent (official pickle layout)"),
+    "train": ("train_cmd",
+               "train the EgoMAN predictor (reasoning, motion, joint, FM-base stages) on annotation records"),
+    "export": ("export_cmd",
+                "export successful rollouts (scene -> prediction -> plan -> rollout) as a LeRobot v3.0 dataset"),
+    "rollout": ("rollout_cmd",
+                 "execute a plan in a simulated task (success, tracking error, contact forces, video)"),
+    "robots": ("robots_cmd",
+                "list the built-in robots"),
+    "tasks": ("tasks_cmd",
+               "list the simulated tasks, their intents and success rules"),
+    "dataset-info": ("dataset_info_cmd",
+                      "summarize a LeRobot dataset (episodes, features, tasks, export journal); optionally write preview PNGs"),
+}
+# What a library error's kind means in this command line's words.
+FLAG_HINTS: dict[type[EgomanError], str] = {
+    NothingReachableError: "try --fit-workspace or another --calib",
+    ResumableError: "--resume continues it",
+}
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="egoman-robot", description=__doc__)
+def _module(command: str):
+    return importlib.import_module(f"egoman_robot.cli.{COMMANDS[command][0]}")
+
+
+def _chosen(argv: list[str]) -> str | None:
+    """The sub-command named on the command line (the first word that is one), if any."""
+    return next((word for word in argv if word in COMMANDS), None)
+
+
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The parser; only the sub-command that `argv` names gets its arguments (all of them if
+    argv is None)."""
+    parser = argparse.ArgumentParser(prog="egoman-robot", description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    for name, module in COMMANDS.items():
-        module.add_arguments(sub.add_parser(name, help=module.HELP, description=module.HELP))
+    chosen = _chosen(argv) if argv is not None else None
+    for name, (_, help_text) in COMMANDS.items():
+        command = sub.add_parser(name, help=help_text, description=help_text)
+        if argv is None or name == chosen:
+            _module(name).add_arguments(command)
     return parser
 
 
+def _run(command: str, args: argparse.Namespace) -> int:
+    try:
+        return _module(command).run(args)
+    except EgomanError as exc:
+        hint = next((h for kind, h in FLAG_HINTS.items() if isinstance(exc, kind)), None)
+        if hint is None:
+            raise
+        raise EgomanError(f"{exc}; {hint}") from None
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    return exit_code(f"egoman-robot {args.command}", lambda: COMMANDS[args.command].run(args))
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser(argv).parse_args(argv)
+    return exit_code(f"egoman-robot {args.command}", lambda: _run(args.command, args))
 
 
 if __name__ == "__main__":

@@ -16,8 +16,9 @@ from egoman_robot.egoman.readers import read_past_motion, read_predictions
 from egoman_robot.errors import EgomanError
 from egoman_robot.predictor.model import VARIANTS
 from egoman_robot.predictor.predict import Predictor, PredictorInput, with_hand
+from egoman_robot.predictor.sampling import SamplingConfig
 
-HELP = "predict K future wrist trajectories from an ego image, past motion and an intent (official pickle layout)"
+SAMPLING = SamplingConfig()  # the defaults
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -32,8 +33,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     files.add_argument("--image-feature", type=Path,
                        help="a precomputed image vector (.npy, e.g. DINOv3) for a model trained with --image-features")
     p.add_argument("--hand", choices=["left", "right", "both"], help="acting hand if the intent names none")
-    p.add_argument("--samples", type=int, default=10, help="K trajectories (default 10)")
-    p.add_argument("--flow-steps", type=int, default=150, help="Euler steps of the flow (default 150, as the paper)")
+    p.add_argument("--samples", type=int, default=SAMPLING.samples, help=f"K trajectories (default {SAMPLING.samples})")
+    p.add_argument("--flow-steps", type=int, default=SAMPLING.flow_steps,
+                   help=f"Euler steps of the flow (default {SAMPLING.flow_steps}, as the paper)")
     p.add_argument("--variant", default="full", choices=VARIANTS, help="full model, FM-base (no waypoints) or static")
     p.add_argument("--checkpoint", type=Path, help="predictor.pt (default: the shipped assets/checkpoints/egoman_small.pt)")
     p.add_argument("--threads", type=int, default=1)
@@ -60,8 +62,7 @@ def _file_input(args: argparse.Namespace) -> PredictorInput:
 
 
 def _scene_input(args: argparse.Namespace) -> PredictorInput:
-    from egoman_robot.predictor.scene_input import scene_input
-    from egoman_robot.predictor.scene_input import person_view_task
+    from egoman_robot.compose.scene_prediction import person_view_task, scene_input
 
     task = person_view_task(args.task)
     try:

@@ -11,23 +11,29 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
+from egoman_robot.cli.simulation import simulate
+from egoman_robot.compose.episodes import EpisodeConfig, plan_for_task
+from egoman_robot.compose.planning import PlanningConfig, plan_prediction
 from egoman_robot.egoman.readers import read_predictions
 from egoman_robot.egoman.records import Pinhole
-from egoman_robot.episodes import EpisodeConfig, plan_for_task
+from egoman_robot.egoman.types import Prediction
 from egoman_robot.errors import EgomanError
-from egoman_robot.ik.tracker import IKConfig
-from egoman_robot.pipeline import PlanningConfig, plan_prediction
-from egoman_robot.plan.plan_file import write_plan
+from egoman_robot.ik.tracker import FLIPS, IKConfig
+from egoman_robot.plan.assemble import TIMING_MODES, TimingConfig
+from egoman_robot.plan.plan_file import Plan, write_plan
+from egoman_robot.predictor.sampling import SamplingConfig
 from egoman_robot.retarget.calibration import DEFAULT_CALIBRATION, load_calibration
 from egoman_robot.retarget.gripper import STAGE_EVENTS, GripperSchedule
 from egoman_robot.retarget.retarget import Anchor, RetargetConfig, resolve_acting_hands
-from egoman_robot.robots.registry import load_robot
+from egoman_robot.robots.registry import DEFAULT_ROBOT, load_robot
 from egoman_robot.robots.model import build_robot_model
 from egoman_robot.scripted.human_demo import scripted_prediction
+from egoman_robot.sim.interface import SimTask
 from egoman_robot.viz.rerun_log import write_recording
 
-HELP = "retarget an EgoMAN prediction into robot plan files"
 EGO_IMAGE_SIZE = 448  # px, the square ego image saved beside a task plan
+ROLLOUT_VIDEO_SIZE = (360, 480)  # (height, width) of the rollout video
+SAMPLING, GRIPPER, IK, TIMING = SamplingConfig(), GripperSchedule(), IKConfig(), TimingConfig()  # the defaults
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -39,11 +45,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     src.add_argument("--source", default="model", choices=["model", "scripted"],
                      help="without --prediction: the EgoMAN predictor (default) or a scripted demonstration")
     src.add_argument("--checkpoint", type=Path, help="predictor checkpoint (default: the shipped assets/checkpoints/egoman_small.pt)")
-    src.add_argument("--samples", type=int, default=10, help="K trajectories predicted / demonstrated (default 10)")
-    src.add_argument("--flow-steps", type=int, default=150, help="Euler steps of the predictor's flow (default 150)")
+    src.add_argument("--samples", type=int, default=SAMPLING.samples,
+                     help=f"K trajectories predicted / demonstrated (default {SAMPLING.samples})")
+    src.add_argument("--flow-steps", type=int, default=SAMPLING.flow_steps,
+                     help=f"Euler steps of the predictor's flow (default {SAMPLING.flow_steps})")
     src.add_argument("--seed", type=int, default=0, help="scene seed; also seeds sampling and IK starts")
     rob = p.add_argument_group("robot and frames")
-    rob.add_argument("--robot", default=None, help="robot spec name or YAML path (see `egoman-robot robots`; default panda)")
+    rob.add_argument("--robot", default=None, help=f"robot spec name or YAML path (see `egoman-robot robots`; default {DEFAULT_ROBOT})")
     rob.add_argument("--task", help="plan for a simulated task's scene (see `egoman-robot tasks`): its ego camera is the "
                                     "calibration, its grasp site the anchor, its scripted demonstration the default prediction")
     rob.add_argument("--calib", default=None, help=f"calibration preset or YAML file (default {DEFAULT_CALIBRATION}; a task "
@@ -55,15 +63,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                           "which anchors the plan), rigid otherwise")
     ret.add_argument("--anchor", help="anchored mode: X,Y,Z target in the robot base frame (metres) for the acting hand's CONTACT")
     ret.add_argument("--fit-workspace", action="store_true", help="shift the trajectory into the robot's reachable space if needed")
-    ret.add_argument("--close-at", default="contact", choices=STAGE_EVENTS, help="stage at which the gripper closes")
-    ret.add_argument("--open-at", default="end", choices=STAGE_EVENTS, help="stage at which the gripper opens")
-    ret.add_argument("--flip", default="auto", choices=["auto", "none", "flip"], help="gripper turned 180 deg about its axis")
+    ret.add_argument("--close-at", default=GRIPPER.close_at, choices=STAGE_EVENTS, help="stage at which the gripper closes")
+    ret.add_argument("--open-at", default=GRIPPER.open_at, choices=STAGE_EVENTS, help="stage at which the gripper opens")
+    ret.add_argument("--flip", default=IK.flip, choices=FLIPS, help="gripper turned 180 deg about its axis")
     tim = p.add_argument_group("planning")
     tim.add_argument("--sample", default="best", help="best | first | medoid | all | N (default best: plan all K, keep the most "
                                                       "feasible; first: medoid first, stop at the first clean plan)")
-    tim.add_argument("--timing", default="optimal", choices=["optimal", "human"], help="TOPPRA time-optimal, or human pace slowed only where needed")
+    tim.add_argument("--timing", default=TIMING.mode, choices=TIMING_MODES,
+                     help="TOPPRA time-optimal, or human pace slowed only where needed")
     tim.add_argument("--torque-limits", action="store_true", help="add Pinocchio RNEA torque limits to TOPPRA")
-    tim.add_argument("--rate", type=float, default=100.0, help="control rate in Hz (default 100)")
+    tim.add_argument("--rate", type=float, default=IK.rate_hz, help=f"control rate in Hz (default {IK.rate_hz:g})")
     out = p.add_argument_group("output")
     out.add_argument("--out", type=Path, default=Path("out/plan"), help="plan file (.npz); with --sample all, a prefix")
     out.add_argument("--rerun", type=Path, help="write a rerun recording (.rrd) of the best plan")
@@ -109,40 +118,39 @@ def _uses_scene(args: argparse.Namespace) -> bool:
     return args.prediction is None and args.source == "model"
 
 
-def _predict_in_scene(args: argparse.Namespace, task, intent: str):
+def _predict_in_scene(args: argparse.Namespace, task: SimTask, intent: str) -> Prediction:
     """The built-in predictor on the scene's ego image and the person's past motion."""
     import torch
 
+    from egoman_robot.compose.scene_prediction import predict_in_scene
     from egoman_robot.predictor.predict import Predictor
-    from egoman_robot.predictor.scene_input import scene_input
 
     torch.set_num_threads(1)  # the small model is fastest on one thread here (two threads: many times slower)
-    t0 = time.perf_counter()
-    query = scene_input(task, args.seed, intent)
     predictor = Predictor.load(args.checkpoint)
-    prediction = predictor.predict([query], args.samples, args.flow_steps, args.seed)[0]
-    seconds = time.perf_counter() - t0
-    print(f"predicted '{query.intent}' with {predictor.source}: K={args.samples}, {args.flow_steps} flow steps, "
-          f"{seconds:.2f} s", file=sys.stderr)
-    prediction = dataclasses.replace(prediction, meta={**prediction.meta, "predict_s": seconds})
-    return _with_ego_image(prediction, query.image, task.ego_fovy_deg, _ego_image_path(args))
+    made = predict_in_scene(predictor, task, args.seed, intent, SamplingConfig(args.samples, args.flow_steps))
+    print(f"predicted '{made.query.intent}' with {predictor.source}: K={args.samples}, {args.flow_steps} flow steps, "
+          f"{made.seconds:.2f} s", file=sys.stderr)
+    return _with_ego_image(made.prediction, made.query.image, task.ego_fovy_deg, _ego_image_path(args))
 
 
 def _plan_for_task(args: argparse.Namespace, ik: IKConfig):
     """A task scene supplies calibration, grasp sites, gripper schedule and the prediction's inputs."""
-    from egoman_robot.predictor.scene_input import person_view_task, task_for_intent
-    from egoman_robot.sim.registry import MUJOCO_TASKS
+    from egoman_robot.compose.scene_prediction import scene_for_intent
 
-    name = args.task or task_for_intent(args.intent, {k: v for k, v in MUJOCO_TASKS.items() if k != "kitchen"})
-    task = person_view_task(name)
+    try:
+        task = scene_for_intent(args.intent, args.task)
+    except EgomanError as exc:
+        if args.task:
+            raise
+        raise EgomanError(f"{exc} with --task") from None
+    name = task.info.name
     if args.robot not in (None, task.info.robot):
         raise EgomanError(f"task {name} runs robot {task.info.robot!r}, not {args.robot!r}")
-    if hasattr(task, "set_target") and args.intent:  # a multi-object scene: the intent names the target
-        task.set_target(task_for_intent(args.intent, {t: MUJOCO_TASKS[t] for t in task.targets}))
     intent = args.intent or task.info.intents[0]
     mode = args.mode or ("snap" if args.prediction is None and args.source == "model" else "anchored")
     config = EpisodeConfig(mode=mode, samples=args.samples, selection=args.sample,
-                           planning=PlanningConfig(ik=ik, timing=args.timing, torque_limits=args.torque_limits))
+                           planning=PlanningConfig(ik=ik, timing=TimingConfig(mode=args.timing),
+                                                   torque_limits=args.torque_limits))
     if args.prediction:
         prediction = _load_prediction(args, None)
     elif args.source == "model":
@@ -208,77 +216,100 @@ def _with_ego_image(prediction, rgb, fovy_deg: float, path: Path):
     return dataclasses.replace(prediction, image_path=path, intrinsics=Pinhole.from_fovy(fovy_deg, width, height))
 
 
-def _roll_out(args: argparse.Namespace, task, plan, robot, plan_path: Path) -> tuple[bool, dict]:
+def _roll_out(args: argparse.Namespace, task: SimTask, plan: Plan, plan_path: Path) -> tuple[bool, dict]:
     """Execute the plan in the scene it was made for; video of the front camera, rerun of all three."""
-    from egoman_robot.cli.rollout_cmd import simulate
-
     cameras = tuple(dict.fromkeys(("front",) + (tuple(task.camera_names) if args.rerun else ())))
     rrd = args.rerun.with_name(f"{args.rerun.stem}_rollout.rrd") if args.rerun else None
-    result, stages = simulate(task, plan, robot, args.seed, cameras, (360, 480), args.video or plan_path.with_suffix(".mp4"),
-                              "front", rrd)
+    result, stages = simulate(task, plan, args.seed, cameras, ROLLOUT_VIDEO_SIZE,
+                              args.video or plan_path.with_suffix(".mp4"), "front", rrd)
     return result.success, stages
 
 
-def run(args: argparse.Namespace) -> int:
+def _plan_without_scene(args: argparse.Namespace, ik: IKConfig):
+    """A prediction file (or the calibration-only scripted demonstration) in a calibration."""
     t0 = time.perf_counter()
-    ik = IKConfig(rate_hz=args.rate, flip=args.flip, seed=args.seed)
-    task = None
+    robot = load_robot(args.robot or DEFAULT_ROBOT)
+    calibration = load_calibration(args.calib or DEFAULT_CALIBRATION)
+    prediction = _load_prediction(args, calibration)
+    read_s = time.perf_counter() - t0
+    anchor = _parse_anchor(args.anchor)
+    mode = args.mode or "rigid"
+    if mode == "anchored" and anchor is None:
+        raise EgomanError("--mode anchored needs --anchor X,Y,Z (or --task)")
+    hands = resolve_acting_hands(prediction, args.hand)
+    config = PlanningConfig(
+        retarget=RetargetConfig(mode=mode, anchors={hands[0]: Anchor(anchor)} if anchor is not None else {},
+                                fit_workspace=args.fit_workspace, hand=args.hand,
+                                gripper=GripperSchedule(close_at=args.close_at, open_at=args.open_at)),
+        ik=ik, timing=TimingConfig(mode=args.timing), torque_limits=args.torque_limits,
+    )
+    if prediction.meta.get("scripted"):
+        print("--source scripted: using the built-in scripted demonstration of this intent", file=sys.stderr)
+    ranked = plan_prediction(prediction, robot, calibration, config, selection=args.sample, progress=_progress)
+    return prediction, ranked, calibration, robot, read_s
+
+
+def _check_scene_options(args: argparse.Namespace) -> None:
     if args.mode == "snap" and not _uses_scene(args):
         raise EgomanError("--mode snap needs a scene's grasp sites: give --task (or --intent alone)")
-    if _uses_scene(args):
-        if args.anchor:
-            raise EgomanError("--anchor and a task scene exclude each other: the scene's grasp site is the anchor")
-        if args.calib:
-            raise EgomanError("--calib and a task scene exclude each other: the scene's ego camera is the calibration")
-        task, prediction, ranked, calibration, robot = _plan_for_task(args, ik)
-        read_s = 0.0
-    else:
-        robot = load_robot(args.robot or "panda")
-        calibration = load_calibration(args.calib or DEFAULT_CALIBRATION)
-        prediction = _load_prediction(args, calibration)
-        read_s = time.perf_counter() - t0
-        anchor = _parse_anchor(args.anchor)
-        mode = args.mode or "rigid"
-        if mode == "anchored" and anchor is None:
-            raise EgomanError("--mode anchored needs --anchor X,Y,Z (or --task)")
-        hands = resolve_acting_hands(prediction, args.hand)
-        config = PlanningConfig(
-            retarget=RetargetConfig(mode=mode, anchors={hands[0]: Anchor(anchor)} if anchor is not None else {},
-                                    fit_workspace=args.fit_workspace, hand=args.hand,
-                                    gripper=GripperSchedule(close_at=args.close_at, open_at=args.open_at)),
-            ik=ik, timing=args.timing, torque_limits=args.torque_limits,
-        )
-        if prediction.meta.get("scripted"):
-            print("--source scripted: using the built-in scripted demonstration of this intent", file=sys.stderr)
-        ranked = plan_prediction(prediction, robot, calibration, config, selection=args.sample, progress=_progress)
+    if _uses_scene(args) and args.anchor:
+        raise EgomanError("--anchor and a task scene exclude each other: the scene's grasp site is the anchor")
+    if _uses_scene(args) and args.calib:
+        raise EgomanError("--calib and a task scene exclude each other: the scene's ego camera is the calibration")
+
+
+def _write_plans(args: argparse.Namespace, ranked: list) -> list[Path]:
+    """The best plan (--sample best/first/N/medoid) or every ranked plan (--sample all), with summaries."""
+    kept = ranked[:1] if args.sample in ("best", "first") else ranked
+    written = []
+    for rank, planned in enumerate(kept, 1):
+        path = (args.out.with_name(f"{args.out.stem}_s{planned.sample}.npz") if args.sample == "all"
+                else args.out.with_suffix(".npz"))
+        written.append(write_plan(planned.plan, path))
+        print_summary(written[-1], planned, rank, len(ranked))
+    return written
+
+
+def _print_prediction(prediction: Prediction, ranked: list) -> None:
     k = prediction.trajectory.num_samples
     print(f"prediction {prediction.source}: '{prediction.intent}', K={k}, "
           f"{prediction.trajectory.num_steps} steps ({prediction.trajectory.times_s[-1]:.1f} s)", file=sys.stderr)
-    if "snap" in ranked[0].plan.header:
-        for hand, c in ranked[0].plan.header["snap"].items():
-            print(f"snap: the {hand} hand's predicted contact is {100 * c['distance_m']:.1f} cm from {c['site']}'s grasp "
-                  f"site (nearest of {len(c['distances_m'])})")
-    kept = ranked[:1] if args.sample in ("best", "first") else ranked
-    out = args.out
-    written = []
-    for rank, planned in enumerate(kept, 1):
-        path = out.with_name(f"{out.stem}_s{planned.sample}.npz") if args.sample == "all" else out.with_suffix(".npz")
-        written.append(write_plan(planned.plan, path))
-        print_summary(written[-1], planned, rank, len(ranked))
-    if args.rerun:
-        rrd = write_recording(args.rerun, prediction, ranked[0].plan, build_robot_model(robot), calibration)
-        print(f"rerun recording: {rrd}")
+    for hand, c in ranked[0].plan.header.get("snap", {}).items():
+        print(f"snap: the {hand} hand's predicted contact is {100 * c['distance_m']:.1f} cm from {c['site']}'s grasp "
+              f"site (nearest of {len(c['distances_m'])})")
+
+
+def _stage_times(read_s: float, prediction: Prediction, ranked: list) -> dict[str, float]:
     stages = {"read": read_s}
     if "predict_s" in prediction.meta:
         stages["predict"] = prediction.meta["predict_s"]
     for planned in ranked:
         for name, seconds in planned.stage_seconds.items():
             stages[name] = stages.get(name, 0.0) + seconds
+    return stages
+
+
+def run(args: argparse.Namespace) -> int:
+    t0 = time.perf_counter()
+    ik = IKConfig(rate_hz=args.rate, flip=args.flip, seed=args.seed)
+    _check_scene_options(args)
+    task = None
+    if _uses_scene(args):
+        task, prediction, ranked, calibration, robot = _plan_for_task(args, ik)
+        read_s = 0.0
+    else:
+        prediction, ranked, calibration, robot, read_s = _plan_without_scene(args, ik)
+    _print_prediction(prediction, ranked)
+    written = _write_plans(args, ranked)
+    if args.rerun:
+        rrd = write_recording(args.rerun, prediction, ranked[0].plan, build_robot_model(robot), calibration)
+        print(f"rerun recording: {rrd}")
+    stages = _stage_times(read_s, prediction, ranked)
     success = True
     if task is not None:
         try:
             if not args.no_rollout:
-                success, times = _roll_out(args, task, ranked[0].plan, robot, written[0])
+                success, times = _roll_out(args, task, ranked[0].plan, written[0])
                 stages.update(times)
         finally:
             task.close()

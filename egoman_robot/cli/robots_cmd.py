@@ -6,8 +6,6 @@ import argparse
 
 from egoman_robot.robots.registry import list_robots, load_robot
 
-HELP = "list the built-in robots"
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     pass

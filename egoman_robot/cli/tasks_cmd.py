@@ -6,8 +6,6 @@ import argparse
 
 from egoman_robot.sim.registry import list_tasks
 
-HELP = "list the simulated tasks, their intents and success rules"
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     pass

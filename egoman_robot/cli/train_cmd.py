@@ -17,8 +17,6 @@ from egoman_robot.predictor.dataset import encode_records
 from egoman_robot.predictor.model import PredictorConfig
 from egoman_robot.predictor.train import DEFAULT_LR, DEFAULT_STEPS, STAGES, TrainConfig, new_model, train
 
-HELP = "train the EgoMAN predictor (reasoning, motion, joint, FM-base stages) on annotation records"
-
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--records", type=Path, required=True,

@@ -7,9 +7,9 @@ import gymnasium as gym
 import numpy as np
 
 from egoman_robot.egoman.types import Prediction
-from egoman_robot.episodes import EpisodeConfig, plan_for_task
+from egoman_robot.compose.episodes import EpisodeConfig, plan_for_task
 from egoman_robot.plan.plan_file import Plan
-from egoman_robot.sim.rollout import reference_for_task
+from egoman_robot.compose.execution import reference_for_task
 from egoman_robot.timing.limits import JointLimits
 
 

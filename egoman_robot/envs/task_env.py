@@ -16,10 +16,9 @@ import numpy as np
 from gymnasium import spaces
 
 from egoman_robot.robots.registry import load_robot
-from egoman_robot.sim.interface import SimTask
+from egoman_robot.sim.interface import CAMERAS, SimTask
 from egoman_robot.sim.registry import make_task
 
-CAMERAS = ("ego", "front", "wrist")
 
 
 class EgomanTaskEnv(gym.Env):

@@ -11,24 +11,24 @@ reproduces the rollout's reference.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from egoman_robot.errors import EgomanError
+from egoman_robot.export.keys import ACTION, IMAGE_PREFIX, PROVENANCE, STATE
 from egoman_robot.robots.spec import RobotSpec
-from egoman_robot.sim.rollout import Rollout
 
-STATE = "observation.state"
-ACTION = "action"
-IMAGE_PREFIX = "observation.images."
-PROVENANCE = ("provenance.seed", "provenance.sample", "provenance.attempt")  # per frame, int64 (1,)
+if TYPE_CHECKING:  # frames only read a rollout's arrays; no simulator import here
+    from egoman_robot.compose.execution import Rollout
+
 
 
 def stride_for(fps: int, control_dt: float) -> int:
     """Control steps per dataset frame; the dataset rate must divide the control rate."""
     stride = 1.0 / (fps * control_dt)
     if fps <= 0 or abs(stride - round(stride)) > 1e-6 or round(stride) < 1:
-        raise EgomanError(f"--fps {fps} must divide the task's control rate {1.0 / control_dt:g} Hz")
+        raise EgomanError(f"a dataset rate of {fps} fps must divide the task's control rate {1.0 / control_dt:g} Hz")
     return int(round(stride))
 
 

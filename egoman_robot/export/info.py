@@ -16,10 +16,9 @@ from pathlib import Path
 import numpy as np
 
 from egoman_robot.errors import EgomanError
-from egoman_robot.export.frames import ACTION, IMAGE_PREFIX, STATE
-from egoman_robot.export.generate import failure_category
+from egoman_robot.export.journal import JOURNAL, failure_category, read_journal
 from egoman_robot.export.json_file import read_json_object
-from egoman_robot.export.writer import JOURNAL, read_journal
+from egoman_robot.export.keys import ACTION, IMAGE_PREFIX, STATE
 
 INFO = Path("meta") / "info.json"
 CAMERA_DTYPES = ("video", "image")

@@ -20,8 +20,10 @@ from pathlib import Path
 
 from egoman_robot.errors import EgomanError
 from egoman_robot.export.frames import dataset_features, stride_for
-from egoman_robot.export.generate import (EpisodeResult, EpisodeSpec, ExportSettings, close_worker_cache,
-                                          failure_category, generate_episode, kitchen_target)
+from egoman_robot.export.faults import Fault
+from egoman_robot.export.generate import close_worker_cache, generate_episode, kitchen_target
+from egoman_robot.export.settings import EpisodeResult, EpisodeSpec, ExportSettings
+from egoman_robot.export.journal import failure_category
 from egoman_robot.export.writer import DatasetWriter
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.sim.registry import TASKS
@@ -40,19 +42,20 @@ class RunConfig:
     # which costs more the more files it has: committing every episode of a long run would
     # make thousands of small files and slow every commit down.
     commit_every_s: float = 30.0
-    faults: dict[int, str] = field(default_factory=dict)  # tests: attempt -> injected fault
+    # Test hook (export/faults.py): attempt -> the fault its worker acts out. Empty in production.
+    inject_faults: dict[int, Fault] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.episodes < 1:
-            raise EgomanError("--episodes must be at least 1")
+            raise EgomanError(f"episodes must be at least 1, not {self.episodes}")
         if self.workers is not None and self.workers < 0:
-            raise EgomanError("--workers must be 0 (in this process) or more")
+            raise EgomanError(f"workers must be 0 (in this process) or more, not {self.workers}")
         if self.workers == 0 and self.ray_address:
-            raise EgomanError("--workers 0 runs in this process: it cannot join --ray-address")
+            raise EgomanError(f"0 workers run in this process: they cannot join the Ray cluster at {self.ray_address}")
         if self.commit_every_s < 0:
-            raise EgomanError("--commit-every must be 0 or more seconds")
+            raise EgomanError(f"seconds between commits must be 0 or more, not {self.commit_every_s}")
         if self.episode_timeout_s <= 0:
-            raise EgomanError("--episode-timeout must be positive")
+            raise EgomanError(f"the episode timeout must be positive, not {self.episode_timeout_s} s")
 
 
 @dataclass
@@ -198,7 +201,7 @@ def _run_attempts(executor, writer: DatasetWriter, settings: ExportSettings, run
         while (known + len(in_flight) < run.episodes and len(in_flight) < executor.capacity
                and next_attempt < max_attempts):
             executor.submit(EpisodeSpec(next_attempt, settings.first_seed + next_attempt,
-                                        kitchen_target(settings.task, next_attempt), run.faults.get(next_attempt)))
+                                        kitchen_target(settings.task, next_attempt), run.inject_faults.get(next_attempt)))
             in_flight.add(next_attempt)
             next_attempt += 1
         if not in_flight:
@@ -239,7 +242,7 @@ def export(settings: ExportSettings, run: RunConfig, out: Path, resume: bool = F
                 _run_attempts(executor, writer, settings, run, max_attempts, done, tally, bar)
                 if writer.episodes < run.episodes:
                     log(f"stopped after {max_attempts} attempts with {writer.episodes}/{run.episodes} episodes "
-                        f"(raise --max-attempts)")
+                        f"(allow more attempts to go on)")
         except KeyboardInterrupt:
             interrupted = True
         finally:

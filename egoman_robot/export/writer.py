@@ -25,23 +25,14 @@ from pathlib import Path
 import numpy as np
 
 from egoman_robot.atomic_write import atomic_write
-from egoman_robot.errors import EgomanError
-from egoman_robot.export.frames import ACTION, IMAGE_PREFIX, PROVENANCE, STATE
-from egoman_robot.export.generate import EpisodeResult, ExportSettings
+from egoman_robot.errors import EgomanError, ResumableError
+from egoman_robot.export.journal import JOURNAL, JOURNAL_FORMAT, read_journal, write_journal
+from egoman_robot.export.keys import ACTION, IMAGE_PREFIX, PROVENANCE, STATE
+from egoman_robot.export.settings import EpisodeResult, ExportSettings
 from egoman_robot.export.json_file import read_json_object
 
-JOURNAL = Path("meta") / "egoman_export.json"
 LINKED = ("data", "videos", str(Path("meta") / "episodes"))  # files lerobot only ever adds to
-JOURNAL_FORMAT = 1
 ENCODER_QUEUE_FRAMES = 1_000_000  # more than any episode has: lerobot's encoder never drops one
-
-
-def read_journal(root: Path) -> dict:
-    path = Path(root) / JOURNAL
-    journal = read_json_object(path, f"{root} is not an egoman-robot export (no {JOURNAL})")
-    if journal.get("format") != JOURNAL_FORMAT:
-        raise EgomanError(f"{path}: journal format {journal.get('format')!r}, expected {JOURNAL_FORMAT}")
-    return journal
 
 
 def _exchange(a: Path, b: Path) -> None:
@@ -96,7 +87,7 @@ class DatasetWriter:
         recover(self.root)
         if self.root.exists():
             if not resume:
-                raise EgomanError(f"{self.root} exists: --resume continues that export; or choose another --out")
+                raise ResumableError(f"{self.root} exists: resuming continues that export; or choose another folder")
             self.journal = read_journal(self.root)
             if self.journal["settings"] != settings.to_json():
                 raise EgomanError(f"{self.root} was exported with other settings: {_diff(self.journal['settings'], settings.to_json())}")
@@ -137,7 +128,7 @@ class DatasetWriter:
         if not any(r.success for r in self.pending):
             if self.root.exists():  # only failures: the journal alone changes, atomically
                 journal = {**self.journal, "attempts": self.journal["attempts"] + records}
-                _write_journal(self.root, journal)
+                write_journal(self.root, journal)
                 self.journal = journal
                 self.pending.clear()
             return  # before the first success there is no dataset: failures stay buffered
@@ -154,7 +145,7 @@ class DatasetWriter:
             dataset.finalize()
             self.encode_s += time.perf_counter() - t_write
             journal = {**self.journal, "attempts": self.journal["attempts"] + records}
-            _write_journal(self.next_root, journal)
+            write_journal(self.next_root, journal)
             if self.root.exists():
                 _exchange(self.root, self.next_root)
             else:
@@ -214,11 +205,6 @@ class DatasetWriter:
 
     def __exit__(self, *exc) -> None:
         self.commit()
-
-
-def _write_journal(root: Path, journal: dict) -> None:
-    with atomic_write(root / JOURNAL) as fh:
-        fh.write(json.dumps(journal, indent=1).encode())
 
 
 def _diff(old: dict, new: dict) -> str:

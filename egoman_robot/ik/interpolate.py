@@ -7,7 +7,7 @@ from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation, Slerp
 
 
-def control_times(times_s: np.ndarray, rate_hz: float) -> np.ndarray:
+def spanning_grid(times_s: np.ndarray, rate_hz: float) -> np.ndarray:
     """Control-rate time stamps from the first to the last sample (the last one included)."""
     count = int(round((times_s[-1] - times_s[0]) * rate_hz)) + 1
     return times_s[0] + np.arange(count) / rate_hz

@@ -11,16 +11,21 @@ error is recorded; steps beyond tolerance are reported with index and reason.
 from __future__ import annotations
 
 import itertools
+from typing import Literal
 from dataclasses import dataclass
 
 import mink
 import numpy as np
 
 from egoman_robot.errors import EgomanError
-from egoman_robot.ik.interpolate import control_times, resample_poses, resample_steps
+from egoman_robot.ik.interpolate import spanning_grid, resample_poses, resample_steps
 from egoman_robot.retarget.tool_trajectory import ToolTrajectory
 from egoman_robot.robots.model import RobotModel
 from egoman_robot.robots.spec import axis_vector
+
+
+Flip = Literal["auto", "none", "flip"]  # auto: plan both gripper turns and keep the better
+FLIPS: tuple[Flip, ...] = ("auto", "none", "flip")
 
 
 @dataclass(frozen=True)
@@ -41,11 +46,11 @@ class IKConfig:
     collision_detection_m: float = 0.08
     start_seeds: int = 4  # start configurations tried for the first target (home + random)
     start_iterations: int = 150
-    flip: str = "auto"  # gripper turned 180 deg about its approach axis: auto | none | flip
+    flip: Flip = "auto"  # gripper turned 180 deg about its approach axis: auto | none | flip
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if self.flip not in ("auto", "none", "flip"):
+        if self.flip not in FLIPS:
             raise EgomanError(f"flip must be auto, none or flip, not {self.flip!r}")
 
 
@@ -238,10 +243,10 @@ def _start_configuration(solver: _Solver, pos: np.ndarray, rot: np.ndarray) -> t
     return best_q, float(best_scores.sum())
 
 
-def track(robot: RobotModel, tool_trajectory: ToolTrajectory, config: IKConfig = IKConfig()) -> JointPath:
+def track_tool_path(robot: RobotModel, tool_trajectory: ToolTrajectory, config: IKConfig = IKConfig()) -> JointPath:
     """IK for every arm of the robot along the tool trajectory, at the control rate."""
     solver = _Solver(robot, config)
-    times = control_times(tool_trajectory.times_s, config.rate_hz)
+    times = spanning_grid(tool_trajectory.times_s, config.rate_hz)
     resampled = [resample_poses(tool_trajectory.times_s, a.pos_base, a.rot_base, times) for a in tool_trajectory.arms]
     pos = np.array([p for p, _ in resampled])
     rot = np.array([R for _, R in resampled])

@@ -11,8 +11,11 @@ from __future__ import annotations
 
 from contextlib import nullcontext
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
+
+from egoman_robot.errors import EgomanError
 
 from egoman_robot.ik.tracker import IKConfig, JointPath, track_from
 from egoman_robot.plan.plan_file import (SEGMENT_APPROACH, SEGMENT_MOTION, SEGMENT_RELEASE, SEGMENT_RETREAT,
@@ -26,12 +29,22 @@ from egoman_robot.timing.timed_path import TimedPath
 from egoman_robot.timing.toppra_timing import time_optimal_with_waypoint_times
 
 
+TimingMode = Literal["optimal", "human"]
+TIMING_MODES: tuple[TimingMode, ...] = ("optimal", "human")
+
+
 @dataclass(frozen=True)
 class TimingConfig:
-    mode: str = "optimal"  # "optimal" | "human"
+    """How the plan's pieces are timed and joined."""
+
+    mode: TimingMode = "optimal"  # "optimal": TOPPRA time-optimal; "human": human pace, slowed only where needed
     gripper_dwell_s: float = 0.4  # hold still after a gripper command changes (Panda fingers: ~0.3 s)
     retreat_m: float = 0.08  # after a release, back off along the tool's approach axis (0: don't)
     return_home: bool = True  # a joint-space move home: it knows the table, not the objects
+
+    def __post_init__(self) -> None:
+        if self.mode not in TIMING_MODES:
+            raise EgomanError(f"unknown timing mode {self.mode!r} (use one of: {', '.join(TIMING_MODES)})")
 
 
 @dataclass(frozen=True)
@@ -62,7 +75,7 @@ def _tracked_piece(segment: int, path: JointPath, lo: int, hi: int, gripper: np.
     with watch("toppra"):
         reference, waypoint_times = _timed(path.q[lo:hi + 1], path.times_s[lo:hi + 1], limits, mode, dt, inverse_dynamics)
     with watch("ruckig"):
-        tracked = ruckig_motion.track(reference, limits, dt=dt)
+        tracked = ruckig_motion.track_reference(reference, limits, dt=dt)
     index = np.interp(tracked.t, waypoint_times, np.arange(lo, hi + 1, dtype=float))
     return Piece(segment, tracked, gripper, index, path)
 

@@ -15,6 +15,7 @@ import torch
 from torch import Tensor, nn
 
 from egoman_robot.errors import EgomanError
+from egoman_robot.predictor.sampling import SamplingConfig
 from egoman_robot.predictor.backbones.small import SmallBackbone, SmallBackboneConfig
 from egoman_robot.predictor.layouts import FRAMES_PER_TAU, pre_to_fm
 from egoman_robot.predictor.motion_expert import MotionExpert, MotionExpertConfig, sample
@@ -111,7 +112,7 @@ class EgomanModel(nn.Module):
         return backbone(batch).image_feature
 
     @torch.no_grad()
-    def trajectories(self, batch: Mapping[str, Any], variant: str = "full", samples: int = 10, steps: int = 150,
+    def trajectories(self, batch: Mapping[str, Any], variant: str = "full", samples: int = SamplingConfig.samples, steps: int = SamplingConfig.flow_steps,
                      generator: torch.Generator | None = None) -> tuple[TrajectoryTokens, Tensor]:
         """(trajectory tokens, (B, K, 50, 18) FM-layout futures) of one variant."""
         if variant not in VARIANTS:

@@ -25,6 +25,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+from egoman_robot.predictor.sampling import SamplingConfig
 from egoman_robot.predictor.layouts import (  # re-exported for convenience
     ROT_DIMS,
     XYZ_DIMS,
@@ -341,8 +342,8 @@ def sample(
     action_embedding: Tensor | None = None,
     context: Tensor | None = None,
     context_valid: Tensor | None = None,
-    num_samples: int = 10,
-    steps: int = 150,
+    num_samples: int = SamplingConfig.samples,
+    steps: int = SamplingConfig.flow_steps,
     generator: torch.Generator | None = None,
     x0: Tensor | None = None,
 ) -> Tensor:

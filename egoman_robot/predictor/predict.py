@@ -19,6 +19,7 @@ from egoman_robot.egoman.readers import acting_hands_from_text, prediction_from_
 from egoman_robot.egoman.records import question_for
 from egoman_robot.egoman.types import PastMotion, Prediction
 from egoman_robot.errors import EgomanError
+from egoman_robot.predictor.sampling import SamplingConfig
 from egoman_robot.predictor.dataset import image_tensor, past_vector
 from egoman_robot.predictor.model import VARIANTS, EgomanModel
 from egoman_robot.predictor.text import TextEncoder
@@ -107,10 +108,10 @@ class Predictor:
     def image_size(self) -> int:
         return self.model.cfg.backbone.image_size
 
-    def records(self, inputs: Sequence[PredictorInput], samples: int = 10, steps: int = 150, seed: int = 0,
+    def records(self, inputs: Sequence[PredictorInput], samples: int = SamplingConfig.samples, steps: int = SamplingConfig.flow_steps, seed: int = 0,
                 variant: str = "full") -> list[dict]:
         if samples < 1 or steps < 1:
-            raise EgomanError("--samples and --flow-steps must be >= 1")
+            raise EgomanError(f"samples ({samples}) and flow steps ({steps}) must be >= 1")
         if variant not in VARIANTS:
             raise EgomanError(f"unknown variant {variant!r}; known: {', '.join(VARIANTS)}")
         batch = make_batch(inputs, self.image_size, self.text)
@@ -119,7 +120,7 @@ class Predictor:
         return official_records(inputs, batch, tokens.waypoints.numpy(), tokens.action_embedding.numpy(),
                                 futures.numpy())
 
-    def predict(self, inputs: Sequence[PredictorInput], samples: int = 10, steps: int = 150, seed: int = 0,
+    def predict(self, inputs: Sequence[PredictorInput], samples: int = SamplingConfig.samples, steps: int = SamplingConfig.flow_steps, seed: int = 0,
                 variant: str = "full") -> list[Prediction]:
         preds = []
         for q, rec in zip(inputs, self.records(inputs, samples, steps, seed, variant)):

@@ -28,7 +28,7 @@ from typing import Any, Callable
 import torch
 from torch import nn
 
-from egoman_robot.errors import EgomanError
+from egoman_robot.errors import EgomanError, ResumableError
 from egoman_robot.predictor.checkpoint import (
     atomic_torch_save,
     load_stage,
@@ -194,8 +194,8 @@ def train(model: EgomanModel, train_data: EncodedRecords, out: Path, cfg: TrainC
             summary["stages"][name] = {"skipped": True, "steps": state["step"]}
             continue
         if state is not None and not resume:
-            raise EgomanError(f"{path} holds an unfinished stage {name!r}: pass --resume to continue it, "
-                              f"or train into a new folder")
+            raise ResumableError(f"{path} holds an unfinished stage {name!r}: resume to continue it, "
+                                 f"or train into a new folder")
         summary["stages"][name] = _run_stage(name, model, train_data, val_data, out, cfg, state, log_path,
                                              progress, log)
     summary["predictor"] = str(save_predictor(model, out / "predictor.pt", train_config=_plain(cfg),
@@ -268,8 +268,8 @@ def _run_stage(name: str, model: EgomanModel, data: EncodedRecords, val: Encoded
                 save(False)
     except KeyboardInterrupt:
         save(False)
-        raise EgomanError(f"interrupted in stage {name} at step {step}/{total}; saved {path}, "
-                          f"continue with --resume") from None
+        raise ResumableError(f"interrupted in stage {name} at step {step}/{total}; saved {path}, "
+                             f"resume to continue") from None
     save(True)
     seconds = time.perf_counter() - t0
     last = sum(recent) / max(1, len(recent))

@@ -52,15 +52,15 @@ class RetargetConfig:
         if self.mode not in MODES:
             raise EgomanError(f"unknown retargeting mode {self.mode!r} (use one of: {', '.join(MODES)})")
         if self.mode == "anchored" and not self.anchors:
-            raise EgomanError("anchored mode needs a target pose (--anchor X,Y,Z)")
+            raise EgomanError("anchored mode needs an anchor: the base-frame point for the acting hand's CONTACT")
         if self.contact_from not in ("waypoint", "sample"):
             raise EgomanError(f"contact_from must be 'waypoint' or 'sample', not {self.contact_from!r}")
         if self.hand not in (None, "left", "right", "both"):
-            raise EgomanError(f"--hand must be left, right or both, not {self.hand!r}")
+            raise EgomanError(f"hand must be left, right or both, not {self.hand!r}")
 
 
 def resolve_acting_hands(prediction: Prediction, override: str | None) -> tuple[str, ...]:
-    """The hands that perform the intent: --hand, else the intent text, else the right hand."""
+    """The hands that perform the intent: `override`, else the intent text, else the right hand."""
     if override == "both":
         return HANDS
     if override:

@@ -23,6 +23,9 @@ _ARM_KEYS = {f for f in ArmSpec.__dataclass_fields__}
 _PER_JOINT = ("home_q", "q_min", "q_max", "qd_max", "qdd_max", "qddd_max", "tau_max")
 
 
+DEFAULT_ROBOT = "panda"  # the robot of every built-in MuJoCo task
+
+
 def list_robots() -> list[str]:
     return sorted(p.stem for p in ROBOTS_DIR.glob("*.yaml"))
 

@@ -34,7 +34,7 @@ from egoman_robot.robots.spec import HAND_TO_TOOL_PRESETS, HandToTool
 from egoman_robot.scripted.profiles import MINIMUM_JERK, bell
 from egoman_robot.scripted.wrist_pose import (axis_rotations, relaxed_rotation, rotvecs_to_matrices, slerp,
                                               turn_towards, wrist_rotation_for_tool)
-from egoman_robot.sim.interface import Interaction
+from egoman_robot.sim.interface import Interaction, TaskInfo
 
 PAST_FRAMES = 5  # EgoMAN's past motion: t0-0.5 ... t0-0.1 s
 _UP = np.array([0.0, 0.0, 1.0])
@@ -365,10 +365,18 @@ def _times(last_step: int) -> np.ndarray:
     return np.arange(-PAST_FRAMES, last_step + 1) / FPS  # past frames, then steps 0 .. the window's last
 
 
-def demo_config_for(task) -> DemoConfig:
-    """The task's own demonstration settings (`demo_config`, e.g. the kitchen's: the person waits
-    at rest until t0), else the defaults."""
-    return getattr(task, "demo_config", DemoConfig())
+def demo_config_for(info: TaskInfo) -> DemoConfig:
+    """The demonstration settings a task's hints ask for (e.g. the kitchen's: the person waits at
+    rest until t0), the defaults where it gives none."""
+    hints, config = info.demonstration, DemoConfig()
+    changes: dict = {}
+    if hints.lead_s is not None:
+        changes["lead_s"] = hints.lead_s
+    if hints.max_start_turn_deg is not None:
+        changes["max_start_turn_deg"] = hints.max_start_turn_deg
+    if hints.start_at_rest:
+        changes["start_pos"] = config.rest_pos
+    return replace(config, **changes)
 
 
 def cut_at_end(pred: Prediction) -> Prediction:

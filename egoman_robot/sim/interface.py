@@ -2,17 +2,23 @@
 environments, scripted demonstrations, evaluations). Our own MuJoCo tasks and the robosuite
 adapters implement `SimTask`; nothing above this file knows which simulator runs.
 
+Optional capabilities are the runtime-checkable Protocols below (`TwoHanded`, `KnownGraspSites`,
+`MultiObject`, `MultiTarget`); callers test them with `isinstance(task, KnownGraspSites)`.
+
 All poses are in the robot base frame (metres, rotation matrices), the frame plans use.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from egoman_robot.retarget.calibration import Calibration
+
+
+CAMERAS = ("ego", "front", "wrist")  # every task has these: the person's head view, a front view, the wrist
 
 
 @dataclass(frozen=True)
@@ -36,6 +42,16 @@ class Interaction:
 
 
 @dataclass(frozen=True)
+class DemonstrationHints:
+    """How a person is to be demonstrated in a task's scene, as plain values (the scripted
+    demonstrator turns them into its own settings; None keeps its default)."""
+
+    lead_s: float | None = None  # the reach starts this long before t0 (s); 0: the past motion shows no reach
+    start_at_rest: bool = False  # the acting wrist starts at the idle hand's rest pose
+    max_start_turn_deg: float | None = None  # the reach starts at most this far from the grasp orientation
+
+
+@dataclass(frozen=True)
 class TaskInfo:
     name: str  # e.g. "open-cabinet"
     intents: tuple[str, ...]  # intent texts, e.g. ("open cabinet with right hand", ...)
@@ -44,6 +60,8 @@ class TaskInfo:
     simulator: str  # "mujoco" | "robosuite"
     open_gripper_at: str = "end"  # plan's gripper schedule: "end", or "never" to keep holding (a pick)
     return_home: bool = True  # False: the plan ends where the manipulation ends (hold the lifted object)
+    demonstration: DemonstrationHints = DemonstrationHints()
+    targets: tuple[str, ...] = ()  # a multi-object scene: the task names of the objects it can act on
 
 
 class SimTask(Protocol):
@@ -51,7 +69,7 @@ class SimTask(Protocol):
 
     info: TaskInfo
     control_dt: float
-    camera_names: tuple[str, ...]  # at least ("ego", "front", "wrist")
+    camera_names: tuple[str, ...]  # at least CAMERAS
     ego_fovy_deg: float  # vertical field of view of the (pinhole) ego camera
 
     def reset(self, seed: int | None = None) -> None:
@@ -70,16 +88,6 @@ class SimTask(Protocol):
 
     def interaction(self) -> Interaction: ...  # the acting hand's job in the current scene
 
-    # Optional, for two-handed tasks only (episodes look it up with getattr):
-    #     def interactions(self) -> dict[str, Interaction]: ...  # per hand ("left", "right") its job
-    # A task with it is demonstrated with both hands on one timeline, anchored on every hand's
-    # grasp_pos and closes every acting arm's gripper; interaction() then names one of the two.
-
-    # Optional (callers look it up with getattr; MujocoTask has it): every known grasp site in the scene,
-    #     def grasp_sites(self) -> dict[str, np.ndarray]: ...  # task name -> (3,) position, base frame
-    # one entry for a single-object task, one per object for a multi-object scene (the kitchen).
-    # A "snap" retargeting mode lets the predicted CONTACT choose the nearest of them.
-
     def ego_calibration(self) -> Calibration: ...  # T_base_cam of the egocentric camera
 
     def success(self) -> bool: ...
@@ -96,3 +104,36 @@ class SimTask(Protocol):
     def sim_time(self) -> float: ...
 
     def close(self) -> None: ...
+
+
+@runtime_checkable
+class TwoHanded(Protocol):
+    """A two-handed task: demonstrated with both hands on one timeline, anchored on every hand's
+    grasp_pos, every acting arm's gripper closing; its interaction() names one of the two."""
+
+    def interactions(self) -> dict[str, Interaction]: ...  # per hand ("left", "right") its job
+
+
+@runtime_checkable
+class KnownGraspSites(Protocol):
+    """A task that knows its scene's grasp sites: one for a single-object task, one per object
+    in a multi-object scene. `snap` retargeting lets the predicted CONTACT choose among them."""
+
+    def grasp_sites(self) -> dict[str, np.ndarray]: ...  # site name (a task name) -> (3,) position, base frame
+
+
+@runtime_checkable
+class MultiObject(Protocol):
+    """A scene with several objects: the interaction of the object a grasp site belongs to."""
+
+    def interaction_of(self, site: str) -> Interaction: ...
+
+
+@runtime_checkable
+class MultiTarget(Protocol):
+    """A scene whose target object can be switched (its info.targets names the choices)."""
+
+    @property
+    def target(self) -> str: ...
+
+    def set_target(self, target: str) -> None: ...

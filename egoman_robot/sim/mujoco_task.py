@@ -19,9 +19,10 @@ from egoman_robot.errors import EgomanError
 from egoman_robot.retarget.calibration import DEFAULT_CALIBRATION, Calibration, load_calibration
 from egoman_robot.robots.model import GRIPPER_PREFIX
 from egoman_robot.robots.registry import load_robot
-from egoman_robot.sim.interface import Interaction, TaskInfo
+from egoman_robot.robots.spec import RobotSpec
+from egoman_robot.sim.interface import CAMERAS, Interaction, TaskInfo
 from egoman_robot.sim.render import RenderOptions, SceneRenderer
-from egoman_robot.sim.scene import CAMERAS, CONTROL_DT, EGO_FOVY_DEG, FINGER_OPEN, build_scene, ego_rotation_mujoco
+from egoman_robot.sim.scene import CONTROL_DT, EGO_FOVY_DEG, FINGER_OPEN, build_scene, ego_rotation_mujoco
 
 FINGER_JOINTS = (GRIPPER_PREFIX + "finger_joint1", GRIPPER_PREFIX + "finger_joint2")  # + and - when opening
 
@@ -42,6 +43,19 @@ class MujocoTask:
         self.calibration = calibration if isinstance(calibration, Calibration) else load_calibration(calibration)
         self._renderer = SceneRenderer(render_options)
         self.reset(seed)
+
+    @classmethod
+    def part(cls, robot: RobotSpec, calibration: Calibration) -> "MujocoTask":
+        """The task's object as a part of another task's scene (a multi-object scene's delegate):
+        no model or renderer of its own; it adds its bodies in `build_objects` and reads the
+        scene's physics once `attach`ed to the compiled model."""
+        part = cls.__new__(cls)  # __init__ would build and compile a scene of its own
+        part.robot, part.calibration = robot, calibration
+        return part
+
+    def attach(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        """Read and write `model` / `data` (the compiled scene this task's object is part of)."""
+        self.model, self.data = model, data
 
     # -- what a task provides ---------------------------------------------------------------
     def build_objects(self, world: mujoco.MjSpec, rng: np.random.Generator) -> None:

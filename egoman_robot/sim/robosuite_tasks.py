@@ -52,7 +52,7 @@ import numpy as np
 
 from egoman_robot.retarget.calibration import DEFAULT_CALIBRATION, Calibration, load_calibration
 from egoman_robot.robots.registry import load_robot
-from egoman_robot.sim.interface import Interaction, TaskInfo
+from egoman_robot.sim.interface import CAMERAS, Interaction, TaskInfo
 
 CONTROL_FREQ = 100  # Hz; the controller recomputes torques every 2 ms physics step, so 100 Hz is fine
 JOINT_KP = 300.0  # robosuite's default 50 leaves ~5 mrad after 1 s (joint friction); 300: 0.3 mrad
@@ -208,7 +208,7 @@ class _RobosuiteTask:
 
     info: TaskInfo
     control_dt = 1.0 / CONTROL_FREQ
-    camera_names: tuple[str, ...] = ("ego", "front", "wrist")
+    camera_names: tuple[str, ...] = CAMERAS
     ego_fovy_deg: float = EGO_FOVY_DEG
     _env_name: str
     _robot_spec = "panda"
@@ -498,7 +498,7 @@ class RobosuiteTwoArmLift(_RobosuiteTask):
         robot="panda_bimanual",
         simulator="robosuite",
     )
-    camera_names = ("ego", "front", "wrist", "wrist_left")
+    camera_names = CAMERAS + ("wrist_left",)
     _env_name = "TwoArmLift"
     _robot_spec = "panda_bimanual"
     _arm_robots = (1, 0)  # spec order left, right; robosuite's robot0 stands at y < 0: the right arm

@@ -43,7 +43,6 @@ from egoman_robot.robots.spec import ArmSpec, RobotSpec
 
 TIMESTEP = 0.002  # s, physics step
 CONTROL_DT = 0.01  # s, one SimTask.step: 5 physics steps
-CAMERAS = ("ego", "front", "wrist")
 EGO_FOVY_DEG = 90.0
 FLOOR_Z = -0.75  # m: a table of ordinary height under the robot
 OFFSCREEN_SIZE = (1280, 1280)  # px, the largest image render() can make (width, height)

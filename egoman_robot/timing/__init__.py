@@ -3,7 +3,7 @@
 - time_optimal:  TOPP-RA (seidel), fastest rest-to-rest timing within velocity, acceleration
                  and optionally torque limits.
 - human_paced:   keeps the human timestamps, slows down only where the limits demand it.
-- move / track:  Ruckig (Community): jerk-limited point-to-point moves and online tracking.
+- move / track_reference:  Ruckig (Community): jerk-limited point-to-point moves and online tracking.
 - ArmDynamics:   Pinocchio RNEA on robosuite arm MJCF, for torque limits.
 
 Everything returns a TimedPath sampled every dt with the final time on the grid.
@@ -13,8 +13,8 @@ from egoman_robot.timing.dynamics import ArmDynamics
 from egoman_robot.timing.errors import TimingError
 from egoman_robot.timing.human_pacing import Pacing, human_paced
 from egoman_robot.timing.limits import JointLimits
-from egoman_robot.timing.ruckig_motion import move, track
-from egoman_robot.timing.timed_path import LimitUsage, TimedPath, concatenate, control_times
+from egoman_robot.timing.ruckig_motion import move, track_reference
+from egoman_robot.timing.timed_path import LimitUsage, TimedPath, concatenate, covering_grid
 from egoman_robot.timing.toppra_timing import time_optimal, time_optimal_with_waypoint_times
 
 __all__ = [
@@ -25,10 +25,10 @@ __all__ = [
     "TimedPath",
     "TimingError",
     "concatenate",
-    "control_times",
+    "covering_grid",
     "human_paced",
     "move",
     "time_optimal",
     "time_optimal_with_waypoint_times",
-    "track",
+    "track_reference",
 ]

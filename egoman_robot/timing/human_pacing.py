@@ -21,7 +21,7 @@ from scipy.ndimage import maximum_filter1d
 
 from egoman_robot.timing.errors import TimingError
 from egoman_robot.timing.limits import JointLimits
-from egoman_robot.timing.timed_path import TimedPath, control_times
+from egoman_robot.timing.timed_path import TimedPath, covering_grid
 from egoman_robot.timing.toppra_timing import time_optimal_with_waypoint_times
 
 SMOOTH_WINDOW_S = 0.1  # the stretch is spread over about this much time on each side
@@ -110,7 +110,7 @@ def human_paced(
 
     Returns (path, pacing): the path starts and ends at rest, is sampled every dt (final time
     included) and stays within margin x the velocity and acceleration limits (jerk is not
-    limited: a cubic spline's jerk is piecewise constant; track() with Ruckig adds that).
+    limited: a cubic spline's jerk is piecewise constant; track_reference() with Ruckig adds that).
     Times are shifted to start at 0. Torque limits are not used here."""
     q, human = _validate(q_path, times_s, limits)
     if max_iterations < 1 or not 0.0 < margin <= 1.0:
@@ -136,7 +136,7 @@ def human_paced(
         return path, _report("time_optimal", path, human, waypoint_times, iterations)
 
     knots = np.concatenate([[0.0], np.cumsum(h)])
-    times = control_times(knots[-1], dt)
+    times = covering_grid(knots[-1], dt)
     knots = knots * (times[-1] / knots[-1])  # uniform: only lowers |qd| and |qdd|
     knots[-1] = times[-1]
     spline = CubicSpline(knots, q, bc_type="clamped")

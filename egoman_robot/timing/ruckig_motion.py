@@ -1,6 +1,6 @@
 """Jerk-limited motion with Ruckig (Community version: state-to-state targets only).
 
-`move` plans one rest-ending point-to-point motion; `track` runs Ruckig online at the control
+`move` plans one rest-ending point-to-point motion; `track_reference` runs Ruckig online at the control
 rate to follow a reference trajectory with jerk-limited output. Intermediate waypoints are NOT
 used anywhere: in the Community version they are sent to a cloud API, which fails offline.
 """
@@ -14,7 +14,7 @@ from egoman_robot.timing.errors import TimingError
 from egoman_robot.timing.limits import JointLimits
 from egoman_robot.timing.timed_path import TimedPath
 
-SETTLE_TOL_RAD = 1e-4  # track(): the robot has settled when this close to the final state...
+SETTLE_TOL_RAD = 1e-4  # track_reference(): the robot has settled when this close to the final state...
 REST_TOL = 1e-6  # ... and |qd| (rad/s), |qdd| (rad/s^2) are below this
 _OK = (Result.Working, Result.Finished)
 
@@ -83,7 +83,7 @@ def move(
 _LEADS = (1, 2, 3, 4, 6, 8, 11, 16, 23, 32, 45, 64, 90, 128)
 
 
-def track(reference: TimedPath, limits: JointLimits, dt: float = 0.01, max_settle_s: float = 10.0) -> TimedPath:
+def track_reference(reference: TimedPath, limits: JointLimits, dt: float = 0.01, max_settle_s: float = 10.0) -> TimedPath:
     """Follow `reference` online, one Ruckig update (and pass_to_input) per control cycle.
 
     Each cycle the target is the reference state (q, qd, qdd) at the next control time,

@@ -17,7 +17,7 @@ from scipy.interpolate import BPoly
 from egoman_robot.timing.limits import JointLimits
 
 
-def control_times(duration: float, dt: float) -> np.ndarray:
+def covering_grid(duration: float, dt: float) -> np.ndarray:
     """0, dt, 2 dt, ..., K dt with K dt >= duration (K >= 1): the control-rate grid."""
     if dt <= 0.0 or not math.isfinite(dt):
         raise ValueError(f"dt must be > 0, got {dt}")
@@ -128,7 +128,7 @@ class TimedPath:
     def sample(self, dt: float) -> TimedPath:
         """Resampled at `dt` from t[0] (quintic Hermite through q, qd, qdd). If the duration is
         not a multiple of dt, the last sample is the end state one partial cycle later (a hold)."""
-        times = self.t[0] + control_times(self.duration, dt)
+        times = self.t[0] + covering_grid(self.duration, dt)
         return TimedPath(times, *self.states_at(times))
 
     # ---- construction -----------------------------------------------------------------
@@ -136,7 +136,7 @@ class TimedPath:
     def hold(cls, q: np.ndarray, duration: float, dt: float) -> TimedPath:
         """Stand still at q for `duration` (rounded up to whole cycles, at least one)."""
         q = np.asarray(q, dtype=float).reshape(1, -1)
-        times = control_times(duration, dt)
+        times = covering_grid(duration, dt)
         m = times.size
         zeros = np.zeros((m, q.shape[1]))
         return cls(times, np.repeat(q, m, axis=0), zeros, zeros.copy())

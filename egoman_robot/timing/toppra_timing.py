@@ -31,7 +31,7 @@ Measured (Panda limits, 2-core CPU, 100 random smooth 7-DoF paths each, margin 0
   results); the Ruckig fallback is for when it does not.
 TOPP-RA's path acceleration is piecewise constant, so qdd jumps (TimedPath.jerk() shows
 spikes; the end samples carry the one-sided qdd, e.g. the final braking value, with qd = 0).
-Use ruckig_motion.track for a jerk-limited execution.
+Use ruckig_motion.track_reference for a jerk-limited execution.
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ import numpy as np
 from egoman_robot.timing.errors import TimingError
 from egoman_robot.timing.limits import JointLimits
 from egoman_robot.timing.ruckig_motion import move
-from egoman_robot.timing.timed_path import TimedPath, control_times
+from egoman_robot.timing.timed_path import TimedPath, covering_grid
 
 InverseDynamics = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
@@ -158,7 +158,7 @@ def _solve(prep: _Prepared, limits: JointLimits, margin: float, min_points: int,
 def _sample(traj: object, raw_duration: float, duration: float, dt: float) -> TimedPath:
     # q(t) = p(t / k), k = T / raw_duration >= 1: a uniform slow-down to T, which is
     # `duration` rounded up to whole control cycles.
-    times = control_times(duration, dt)
+    times = covering_grid(duration, dt)
     k = times[-1] / raw_duration
     tau = np.minimum(times / k, raw_duration)
     return TimedPath(times, traj(tau), traj(tau, 1) / k, traj(tau, 2) / k**2)

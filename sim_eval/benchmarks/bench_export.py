@@ -21,7 +21,7 @@ from pathlib import Path
 
 import torch
 
-from egoman_robot.export.generate import ExportSettings
+from egoman_robot.export.settings import ExportSettings
 from egoman_robot.export.runner import RunConfig, export
 
 MIMICGEN_PER_HOUR_PER_PROCESS = 100.0

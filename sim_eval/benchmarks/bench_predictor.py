@@ -13,6 +13,7 @@ import time
 import numpy as np
 import torch
 
+from egoman_robot.predictor.sampling import SamplingConfig
 from egoman_robot.predictor.motion_expert import MotionExpert, MotionExpertConfig, sample
 from egoman_robot.predictor.predict import Predictor, PredictorInput, make_batch
 
@@ -29,8 +30,8 @@ def _best(fn, repeats: int) -> float:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--checkpoint", default=None)
-    p.add_argument("--steps", type=int, default=150)
-    p.add_argument("--samples", type=int, default=10)
+    p.add_argument("--steps", type=int, default=SamplingConfig.flow_steps)
+    p.add_argument("--samples", type=int, default=SamplingConfig.samples)
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--threads", type=int, default=1)
     args = p.parse_args()

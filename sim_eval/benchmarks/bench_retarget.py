@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from egoman_robot.egoman.readers import read_predictions
-from egoman_robot.pipeline import PlanningConfig, plan_prediction
+from egoman_robot.compose.planning import PlanningConfig, plan_prediction
 from egoman_robot.retarget.calibration import load_calibration
 from egoman_robot.robots.model import build_robot_model
 from egoman_robot.robots.registry import load_robot

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from egoman_robot.export.generate import ExportSettings
+from egoman_robot.export.settings import ExportSettings
 from egoman_robot.export.runner import RunConfig, export
 
 SETTINGS = ExportSettings(task="close-laptop", first_seed=3, samples=4, flow_steps=20, image_size=(64, 64),

@@ -14,10 +14,11 @@ import pytest
 
 from egoman_robot.cli.main import main
 from egoman_robot.export import runner
-from egoman_robot.export.frames import ACTION, IMAGE_PREFIX, STATE
-from egoman_robot.export.generate import EpisodeSpec, ExportSettings, generate_episode
+from egoman_robot.export.keys import ACTION, IMAGE_PREFIX, STATE
+from egoman_robot.export.generate import generate_episode
+from egoman_robot.export.settings import EpisodeSpec, ExportSettings
 from egoman_robot.export.runner import RunConfig, export
-from egoman_robot.export.writer import JOURNAL, read_journal
+from egoman_robot.export.journal import JOURNAL, read_journal
 
 SCRIPTED = ExportSettings(task="close-laptop", source="scripted", samples=3, image_size=(32, 32), cameras=("front",),
                           robot_meshes="collision", first_seed=20)
@@ -197,7 +198,7 @@ def test_bad_arguments_give_one_line(tmp_path, capsys, argv, message):
 def test_ray_workers_survive_a_crash_and_a_hang(tmp_path):
     out = tmp_path / "ds"
     settings = replace(SCRIPTED, first_seed=30)
-    report = export(settings, RunConfig(episodes=2, workers=2, episode_timeout_s=25.0, faults={0: "crash", 1: "hang"}),
+    report = export(settings, RunConfig(episodes=2, workers=2, episode_timeout_s=25.0, inject_faults={0: "crash", 1: "hang"}),
                     out, progress=False)
     reasons = {f["attempt"]: f["reason"] for f in report.failures}
     assert reasons[0].startswith("worker crashed")

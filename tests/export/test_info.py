@@ -14,7 +14,7 @@ from PIL import Image
 from egoman_robot.cli.main import main
 from egoman_robot.errors import EgomanError
 from egoman_robot.export.info import frame_indices, summarize, write_previews
-from egoman_robot.export.writer import JOURNAL, read_journal
+from egoman_robot.export.journal import JOURNAL, read_journal
 
 
 @pytest.fixture(scope="module")

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from egoman_robot.ik.interpolate import control_times, resample_poses, resample_steps
-from egoman_robot.ik.tracker import IKConfig, rotation_angle_deg, track
+from egoman_robot.ik.interpolate import spanning_grid, resample_poses, resample_steps
+from egoman_robot.ik.tracker import IKConfig, rotation_angle_deg, track_tool_path
 from egoman_robot.retarget.calibration import load_calibration
 from egoman_robot.retarget.retarget import retarget
 from egoman_robot.retarget.tool_trajectory import ArmToolTrajectory, ToolTrajectory, WorkspaceReport
@@ -29,7 +29,7 @@ def test_resampling_hits_the_samples_and_slerps_between():
     pos = np.array([[0, 0, 0], [0.1, 0, 0], [0.2, 0, 0.0]])
     z90 = np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1.0]])
     rot = np.array([np.eye(3), z90, z90 @ z90])
-    new_t = control_times(times, 100.0)
+    new_t = spanning_grid(times, 100.0)
     assert len(new_t) == 21 and new_t[-1] == pytest.approx(0.2)
     p, R = resample_poses(times, pos, rot, new_t)
     np.testing.assert_allclose(p[::10], pos, atol=1e-12)
@@ -38,7 +38,7 @@ def test_resampling_hits_the_samples_and_slerps_between():
 
 
 def test_reachable_line_is_tracked_within_a_millimetre(panda):
-    path = track(panda, _straight_line([0.45, -0.1, 0.25], [0.55, 0.1, 0.35]))
+    path = track_tool_path(panda, _straight_line([0.45, -0.1, 0.25], [0.55, 0.1, 0.35]))
     assert path.q.shape == (101, 7)
     assert path.position_error_m.max() < 1e-3
     assert path.rotation_error_deg.max() < 1.0
@@ -51,7 +51,7 @@ def test_reachable_line_is_tracked_within_a_millimetre(panda):
 
 def test_unreachable_steps_are_reported_by_index_and_reason(panda):
     # Runs out to 1.4 m from the shoulder: far beyond the Panda's 0.94 m reach.
-    path = track(panda, _straight_line([0.5, 0.0, 0.3], [1.5, 0.0, 0.3]))
+    path = track_tool_path(panda, _straight_line([0.5, 0.0, 0.3], [1.5, 0.0, 0.3]))
     failing = sorted({f.step for f in path.failures})
     assert failing, "the far end cannot be reached"
     assert failing[-1] == len(path.times_s) - 1  # the last step is the farthest one
@@ -63,7 +63,7 @@ def test_unreachable_steps_are_reported_by_index_and_reason(panda):
 def test_the_table_is_avoided_not_penetrated(panda):
     # The target dives 5 cm into the table: collision avoidance stops the fingers at its surface
     # (mink's linearised limit lets the finger meshes touch by up to ~2 mm, not the 5 cm asked).
-    path = track(panda, _straight_line([0.5, 0.0, 0.15], [0.5, 0.0, -0.05]))
+    path = track_tool_path(panda, _straight_line([0.5, 0.0, 0.15], [0.5, 0.0, -0.05]))
     assert all(not panda.check_collisions(q, tolerance=3e-3) for q in path.q)
     assert {f.step for f in path.failures}  # the lowest targets are reported, not silently skipped
     assert path.achieved_pos[0, -1, 2] > 0.0
@@ -72,7 +72,7 @@ def test_the_table_is_avoided_not_penetrated(panda):
 def test_scripted_demonstration_is_tracked_within_tolerance(panda):
     calib = load_calibration()
     prediction = scripted_prediction("open cabinet", calib, samples=1)
-    path = track(panda, retarget(prediction, 0, panda.spec, calib), IKConfig())
+    path = track_tool_path(panda, retarget(prediction, 0, panda.spec, calib), IKConfig())
     within = (path.position_error_m < 0.01) & (path.rotation_error_deg < 5.0)
     assert within.mean() > 0.95
 
@@ -81,6 +81,6 @@ def test_bimanual_tracks_both_tools(tmp_path):
     robot = build_robot_model(load_robot("panda_bimanual"))
     calib = load_calibration()
     prediction = scripted_prediction("open cabinet", calib, samples=1)
-    path = track(robot, retarget(prediction, 0, robot.spec, calib))
+    path = track_tool_path(robot, retarget(prediction, 0, robot.spec, calib))
     assert path.q.shape[1] == 14 and path.position_error_m.shape[0] == 2
     assert np.median(path.position_error_m, axis=1).max() < 0.01

@@ -9,7 +9,7 @@ from egoman_robot.errors import EgomanError
 from egoman_robot.predictor.backbones.small import SmallBackboneConfig
 from egoman_robot.predictor.model import EgomanModel, PredictorConfig
 from egoman_robot.predictor.predict import Predictor, PredictorInput, with_hand
-from egoman_robot.predictor.scene_input import task_for_intent
+from egoman_robot.compose.scene_prediction import task_for_intent
 from egoman_robot.cli.predict_cmd import write_records_atomic
 from egoman_robot.sim.registry import MUJOCO_TASKS
 
@@ -82,7 +82,7 @@ def test_intents_name_their_hand_and_task():
 def test_kitchen_observations_do_not_give_the_target_away():
     """In the kitchen the person waits at rest until t0: the past motion is the same for every
     target (up to noise), so only the intent can tell the predictor which object is meant."""
-    from egoman_robot.predictor.scene_input import scene_input
+    from egoman_robot.compose.scene_prediction import scene_input
     from egoman_robot.sim.registry import make_task
 
     task = make_task("kitchen")

@@ -47,7 +47,7 @@ def test_an_interrupted_stage_resumes_bit_for_bit(encoded, tmp_path):
             raise KeyboardInterrupt
 
     run = tmp_path / "interrupted"
-    with pytest.raises(EgomanError, match="step 7/12.*--resume"):
+    with pytest.raises(EgomanError, match="step 7/12.*resume"):
         train(new_model(CONFIG), encoded, run, _cfg(reason=12), progress=stop_at_7, **QUIET)
     with pytest.raises(EgomanError, match="unfinished"):
         train(new_model(CONFIG), encoded, run, _cfg(reason=12), **QUIET)

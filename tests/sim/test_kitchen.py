@@ -7,7 +7,7 @@ import pytest
 from scipy.spatial import ConvexHull
 
 from egoman_robot.egoman.records import Pinhole
-from egoman_robot.episodes import EpisodeConfig, task_planning_config
+from egoman_robot.compose.episodes import EpisodeConfig, task_planning_config
 from egoman_robot.errors import EgomanError
 from egoman_robot.robots.model import TABLE_HALF_WIDTH, TABLE_X
 from egoman_robot.robots.registry import load_robot
@@ -141,7 +141,7 @@ def test_the_planning_flags_follow_the_target(kitchen):
         kitchen.set_target(target)
         planning = task_planning_config(kitchen, robot, EpisodeConfig(mode="anchored"))
         assert planning.retarget.hand == kitchen.interaction().hand
-        assert (planning.retarget.gripper.close_at, planning.retarget.gripper.open_at, planning.return_home) == (
+        assert (planning.retarget.gripper.close_at, planning.retarget.gripper.open_at, planning.timing.return_home) == (
             close_at, open_at, home), target
         np.testing.assert_allclose(planning.retarget.anchors[kitchen.interaction().hand].pos_base,
                                    kitchen.grasp_sites()[target], atol=1e-12)

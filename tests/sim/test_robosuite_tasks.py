@@ -332,7 +332,7 @@ def test_door_is_a_pure_hinge(tasks):
 
 @pytest.mark.parametrize("name, seed", [("robosuite-door", 3), ("robosuite-lift", 4)])
 def test_anchored_episode_succeeds(tasks, name, seed):
-    from egoman_robot.episodes import EpisodeConfig, run_episode
+    from egoman_robot.compose.episodes import EpisodeConfig, run_episode
 
     episode = run_episode(tasks[name], seed, EpisodeConfig(mode="anchored", samples=2))
     assert episode.planned.plan.feasibility["ik_within_tolerance_fraction"] == 1.0
@@ -343,7 +343,7 @@ def test_anchored_episode_succeeds(tasks, name, seed):
 def test_two_arm_lift_episode_with_both_hands(tasks):
     """run_episode demonstrates both hands from interactions() on one timeline, anchors both on
     their handles and closes both grippers: the two arms lift the pot (robosuite's own success)."""
-    from egoman_robot.episodes import EpisodeConfig, run_episode
+    from egoman_robot.compose.episodes import EpisodeConfig, run_episode
 
     task, seed = tasks["robosuite-two-arm-lift"], 0
     episode = run_episode(task, seed, EpisodeConfig(mode="anchored", samples=3))

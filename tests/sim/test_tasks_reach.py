@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from egoman_robot.ik.tracker import track
+from egoman_robot.ik.tracker import track_tool_path
 from egoman_robot.retarget.tool_trajectory import ArmToolTrajectory, ToolTrajectory, WorkspaceReport
 from egoman_robot.robots.model import build_robot_model
 from egoman_robot.robots.registry import load_robot
@@ -39,5 +39,5 @@ def test_the_interaction_is_within_the_pandas_reach(name):
     arm = ArmToolTrajectory("arm", "right", True, pos, rot, np.zeros(n))
     trajectory = ToolTrajectory(np.arange(n) * 0.1, (arm,), 6, n - 1, 0, "anchored",
                                 WorkspaceReport(1.0, {"arm": []}, np.zeros(3)))
-    path = track(build_robot_model(load_robot("panda")), trajectory)
+    path = track_tool_path(build_robot_model(load_robot("panda")), trajectory)
     assert path.position_error_m.max() < 0.01 and path.rotation_error_deg.max() < 5.0, path.failures[:3]

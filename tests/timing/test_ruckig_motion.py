@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from egoman_robot.timing import JointLimits, TimedPath, TimingError, human_paced, move, time_optimal, track
+from egoman_robot.timing import JointLimits, TimedPath, TimingError, human_paced, move, time_optimal, track_reference
 
 
 def test_move_ends_at_the_goal_at_rest_jerk_limited(panda, check):
@@ -33,7 +33,7 @@ def test_move_with_low_jerk_limit_is_slower_and_smooth(panda, check):
 
 def test_track_follows_a_toppra_reference_and_settles(panda, smooth_path, check):
     reference = time_optimal(smooth_path(50, 1), panda.limits)  # has acceleration jumps
-    out = track(reference, panda.limits)
+    out = track_reference(reference, panda.limits)
     check.on_grid(out)
     check.within(out, panda.limits, jerk=True)
     m = reference.num_samples
@@ -46,7 +46,7 @@ def test_track_follows_a_toppra_reference_and_settles(panda, smooth_path, check)
 
 def test_track_of_a_jerk_feasible_reference_is_exact(panda, check):
     reference = move(panda.home, panda.home + 0.4, panda.limits.scaled(0.9))
-    out = track(reference, panda.limits)
+    out = track_reference(reference, panda.limits)
     m = reference.num_samples
     assert np.max(np.abs(out.q[:m] - reference.q)) < 1e-9
     assert out.num_samples <= m + 1
@@ -55,7 +55,7 @@ def test_track_of_a_jerk_feasible_reference_is_exact(panda, check):
 def test_track_with_a_tight_jerk_limit_stays_jerk_limited_and_settles(panda, smooth_path, check):
     soft = JointLimits(panda.qd, panda.qdd, panda.qddd / 10)
     reference = time_optimal(smooth_path(50, 2), panda.limits)  # timed ignoring jerk: infeasible
-    out = track(reference, soft)
+    out = track_reference(reference, soft)
     check.within(out, soft, jerk=True)
     assert np.max(np.abs(out.q[-1] - reference.q[-1])) <= 1e-4 and not np.any(out.qd[-1])
     assert out.duration < reference.duration + 1.0
@@ -64,14 +64,14 @@ def test_track_with_a_tight_jerk_limit_stays_jerk_limited_and_settles(panda, smo
 def test_track_of_a_human_paced_reference(panda, smooth_path, check):
     q_path = smooth_path(100, 0)
     reference, _ = human_paced(q_path, np.linspace(0.0, 4.5, 100), panda.limits)
-    out = track(reference, panda.limits)
+    out = track_reference(reference, panda.limits)
     assert np.max(np.abs(out.q[: reference.num_samples] - reference.q)) < 1e-4
     check.within(out, panda.limits, jerk=True)
 
 
 def test_track_reference_sampled_at_another_rate(panda, smooth_path, check):
     reference = time_optimal(smooth_path(30, 3), panda.limits, dt=0.004)  # 250 Hz reference
-    out = track(reference, panda.limits, dt=0.01)
+    out = track_reference(reference, panda.limits, dt=0.01)
     check.on_grid(out)
     q_ref, _, _ = reference.states_at(out.t[out.t <= reference.t[-1]])
     assert np.max(np.abs(out.q[: len(q_ref)] - q_ref)) < 1e-3
@@ -84,4 +84,4 @@ def test_track_does_not_hide_a_reference_it_cannot_settle_on(panda):
     q = panda.home + np.outer(t * 2.0, np.ones(7))
     ref = TimedPath(t, q, np.full((11, 7), 2.0), np.zeros((11, 7)))
     with pytest.raises(TimingError, match="did not settle"):
-        track(ref, panda.limits, max_settle_s=0.05)
+        track_reference(ref, panda.limits, max_settle_s=0.05)

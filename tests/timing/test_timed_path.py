@@ -1,22 +1,22 @@
 import numpy as np
 import pytest
 
-from egoman_robot.timing import TimedPath, concatenate, control_times
+from egoman_robot.timing import TimedPath, concatenate, covering_grid
 
 
 def cubic_path(t0: float = 0.0, duration: float = 1.0, dt: float = 0.01) -> TimedPath:
     """q = t^3 on joint 0, 2 t on joint 1: known derivatives and jerk (6 on joint 0)."""
-    t = control_times(duration, dt)
+    t = covering_grid(duration, dt)
     q = np.column_stack([t**3, 2 * t])
     qd = np.column_stack([3 * t**2, np.full_like(t, 2.0)])
     qdd = np.column_stack([6 * t, np.zeros_like(t)])
     return TimedPath(t + t0, q, qd, qdd)
 
 
-def test_control_times_cover_the_duration_on_the_grid():
-    assert np.allclose(control_times(0.95, 0.1), np.arange(11) * 0.1)  # rounded up to 1.0
-    assert control_times(0.3, 0.1).size == 4  # 0.3 / 0.1 = 2.9999999999999996: no extra cycle
-    assert np.array_equal(control_times(0.0, 0.01), [0.0, 0.01])  # at least one cycle
+def test_covering_grid_covers_the_duration_on_the_grid():
+    assert np.allclose(covering_grid(0.95, 0.1), np.arange(11) * 0.1)  # rounded up to 1.0
+    assert covering_grid(0.3, 0.1).size == 4  # 0.3 / 0.1 = 2.9999999999999996: no extra cycle
+    assert np.array_equal(covering_grid(0.0, 0.01), [0.0, 0.01])  # at least one cycle
 
 
 def test_duration_and_jerk_by_finite_difference():

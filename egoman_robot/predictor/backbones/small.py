@@ -102,7 +102,7 @@ class SmallBackbone(nn.Module):
             feature = batch.get("image_feature")
             if feature is None or feature.shape[-1] != self.cfg.feature_dim:
                 raise EgomanError(f"this model reads precomputed {self.cfg.feature_dim}-d image features "
-                                  "(e.g. DINOv3); give them (predict --image-feature, train --image-features)")
+                                  "(e.g. DINOv3) as the batch's image_feature")
             return self.image_proj(feature)[:, None], feature
         grid = self.image_encoder(batch["image"])
         return self.image_proj(grid) + self.image_pos, grid.mean(dim=1)

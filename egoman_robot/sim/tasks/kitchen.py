@@ -4,7 +4,7 @@ right beside the robot and the bottle on the left beside it. One of them is the 
 target (`set_target`); interaction(), success() and progress() are the target's.
 
 Every object is built by its own task class's build code (a "delegate": an instance of
-OpenCabinet, OpenDrawer, OpenFridge, CloseLaptop, PickBottle made without its __init__), so
+OpenCabinet, OpenDrawer, OpenFridge, CloseLaptop, PickBottle made as a `part` of this scene), so
 its geometry, joints, sites, names, success rule and interaction are exactly the single task's;
 only its root body is moved to its kitchen slot. After compiling, each delegate reads and writes
 the kitchen's model and data. The sizes are drawn per seed from each task's own ranges.
@@ -33,7 +33,7 @@ object hides them from the ego camera.
 The task's info reflects the target: name "kitchen", intents the union of the five tasks'
 (the target's first, so `info.intents[0]` is the target's first intent, as for a single
 task), success rule and plan flags (open_gripper_at, return_home) the target's.
-`target_for_intent(text)` names the task whose intents list it. Success: the target's rule.
+`target_for_intent(text)` names the task whose intents list it (or share the most words with it). Success: the target's rule.
 """
 
 from __future__ import annotations
@@ -45,8 +45,8 @@ import numpy as np
 
 from egoman_robot.errors import EgomanError
 from egoman_robot.retarget.calibration import DEFAULT_CALIBRATION, Calibration
-from egoman_robot.scripted.human_demo import DemoConfig
-from egoman_robot.sim.interface import Interaction, TaskInfo
+from egoman_robot.sim.intents import best_intent_match
+from egoman_robot.sim.interface import DemonstrationHints, Interaction, TaskInfo
 from egoman_robot.sim.mujoco_task import MujocoTask
 from egoman_robot.sim.render import RenderOptions
 from egoman_robot.sim.tasks.close_laptop import CloseLaptop
@@ -70,10 +70,9 @@ JITTER = {"x": (-0.02, 0.02), "y": (-0.02, 0.02), "yaw": (np.radians(-3.0), np.r
 # The single tasks' own placement draws; in the kitchen the slot decides the pose instead.
 _PLACEMENT_KEYS = ("front_x", "centre_x", "centre_y", "handle_y", "x", "y", "yaw")
 DEFAULT_TARGET = "open-cabinet"
-
-
-def _normalized(text: str) -> str:
-    return " ".join(text.lower().split())
+# How the person is demonstrated here: both hands wait at rest, palms relaxed, until t0, so the
+# past motion says nothing about which object they will reach for; the intent has to.
+KITCHEN_DEMONSTRATION = DemonstrationHints(lead_s=0.0, start_at_rest=True, max_start_turn_deg=180.0)
 
 
 def _union_intents(first: str) -> tuple[str, ...]:
@@ -93,7 +92,8 @@ def task_info_for(target: str) -> TaskInfo:
     own = OBJECTS[target][0].info
     return panda_task_info(name="kitchen", intents=_union_intents(target),
                            success_rule=f"{target}: {own.success_rule}",
-                           open_gripper_at=own.open_gripper_at, return_home=own.return_home)
+                           open_gripper_at=own.open_gripper_at, return_home=own.return_home,
+                           demonstration=KITCHEN_DEMONSTRATION, targets=TARGETS)
 
 
 def slot_pose(target: str, jitter: dict[str, float] | None = None) -> tuple[float, float, float]:
@@ -104,15 +104,11 @@ def slot_pose(target: str, jitter: dict[str, float] | None = None) -> tuple[floa
     return distance * np.cos(a) + j["x"], distance * np.sin(a) + j["y"], a + np.radians(turn) + j["yaw"]
 
 
-# How the person is demonstrated here: both hands wait at rest, palms relaxed, until t0, so the
-# past motion says nothing about which object they will reach for; the intent has to.
-KITCHEN_DEMO = DemoConfig(lead_s=0.0, max_start_turn_deg=180.0, start_pos=DemoConfig().rest_pos)
 
 
 class Kitchen(MujocoTask):
     info: ClassVar[TaskInfo] = task_info_for(DEFAULT_TARGET)  # instances: the current target's (set_target)
     targets: ClassVar[tuple[str, ...]] = TARGETS
-    demo_config: ClassVar[DemoConfig] = KITCHEN_DEMO
 
     def __init__(self, seed: int | None = 0, target: str = DEFAULT_TARGET,
                  calibration: Calibration | str = DEFAULT_CALIBRATION,
@@ -137,13 +133,13 @@ class Kitchen(MujocoTask):
 
     @staticmethod
     def target_for_intent(intent: str) -> str:
-        """The target whose task lists `intent` (case and spacing ignored)."""
-        wanted = _normalized(intent)
-        for target in TARGETS:
-            if wanted in (_normalized(i) for i in OBJECTS[target][0].info.intents):
-                return target
-        known = "; ".join(i for t in TARGETS for i in OBJECTS[t][0].info.intents)
-        raise EgomanError(f"no kitchen object for intent {intent!r}; known intents: {known}")
+        """The target whose task lists `intent` (case and spacing ignored), else the one whose
+        intents share the most words with it."""
+        target = best_intent_match(intent, {t: OBJECTS[t][0].info.intents for t in TARGETS})
+        if target is None:
+            known = "; ".join(i for t in TARGETS for i in OBJECTS[t][0].info.intents)
+            raise EgomanError(f"no kitchen object for intent {intent!r}; known intents: {known}")
+        return target
 
     def delegate(self, target: str | None = None) -> MujocoTask:
         """The task object that builds and reads `target`'s object (default: the current target)."""
@@ -169,8 +165,7 @@ class Kitchen(MujocoTask):
         self._delegates: dict[str, MujocoTask] = {}
         self.layout: dict[str, float] = {}
         for target, (cls, *_) in OBJECTS.items():
-            delegate = object.__new__(cls)  # no __init__: it builds into our spec and reads our model
-            delegate.robot, delegate.calibration = self.robot, self.calibration
+            delegate = cls.part(self.robot, self.calibration)
             delegate.build_objects(world, rng)
             jitter = {key: float(rng.uniform(low, high)) for key, (low, high) in JITTER.items()}
             x, y, yaw = slot_pose(target, jitter)
@@ -182,7 +177,7 @@ class Kitchen(MujocoTask):
 
     def set_initial_state(self) -> None:
         for delegate in self._delegates.values():
-            delegate.model, delegate.data = self.model, self.data
+            delegate.attach(self.model, self.data)
             delegate.set_initial_state()
 
     # -- the target's readouts ----------------------------------------------------------

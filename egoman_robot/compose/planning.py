@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from egoman_robot.egoman.types import HANDS, Prediction
-from egoman_robot.errors import EgomanError
-from egoman_robot.ik.tracker import IKConfig, JointPath, track
+from egoman_robot.errors import EgomanError, NothingReachableError
+from egoman_robot.ik.tracker import IKConfig, JointPath, track_tool_path
 from egoman_robot.plan.feasibility import feasibility_score, summarize
 from egoman_robot.plan.assemble import Piece, TimingConfig, plan_pieces, stitch
 from egoman_robot.plan.plan_file import SEGMENT_MOTION, SEGMENT_RETREAT, Plan
@@ -26,22 +26,12 @@ from egoman_robot.timing.dynamics import ArmDynamics
 from egoman_robot.timing.errors import TimingError
 from egoman_robot.timing.limits import JointLimits
 
-TIMING_MODES = ("optimal", "human")
-
-
 @dataclass(frozen=True)
 class PlanningConfig:
     retarget: RetargetConfig = RetargetConfig()
     ik: IKConfig = IKConfig()
-    timing: str = "optimal"  # "optimal": TOPPRA time-optimal; "human": human pace, slowed only where needed
-    torque_limits: bool = False  # add Pinocchio RNEA torque limits to TOPPRA
-    return_home: bool = True
-    gripper_dwell_s: float = 0.4  # hold still while the fingers close or open
-    retreat_m: float = 0.08  # back off along the tool axis before going home
-
-    def __post_init__(self) -> None:
-        if self.timing not in TIMING_MODES:
-            raise EgomanError(f"unknown timing mode {self.timing!r} (use one of: {', '.join(TIMING_MODES)})")
+    timing: TimingConfig = TimingConfig()  # mode, gripper dwell, retreat, return home
+    torque_limits: bool = False  # add Pinocchio RNEA torque limits to TOPPRA (optimal timing only)
 
 
 @dataclass
@@ -136,9 +126,8 @@ def build_plan(path: JointPath, tool_header: dict, robot_model: RobotModel, conf
     robot = robot_model.spec
     dt = 1.0 / config.ik.rate_hz
     limits = JointLimits.from_spec(robot)
-    timing = TimingConfig(mode=config.timing, gripper_dwell_s=config.gripper_dwell_s, retreat_m=config.retreat_m,
-                          return_home=config.return_home)
-    inverse_dynamics = _inverse_dynamics(robot) if config.torque_limits and config.timing == "optimal" else None
+    timing = config.timing
+    inverse_dynamics = _inverse_dynamics(robot) if config.torque_limits and timing.mode == "optimal" else None
     pieces = plan_pieces(path, robot_model, limits, timing, config.ik, inverse_dynamics, watch)
     with watch("summary"):
         grid = stitch(pieces, dt)
@@ -163,11 +152,11 @@ def build_plan(path: JointPath, tool_header: dict, robot_model: RobotModel, conf
         "arms": [{"name": arm.name, "follows_hand": h, "tool_site": arm.tool_site, "flipped": bool(f)}
                  for arm, h, f in zip(robot.arms, tool_header["hands"], path.flipped)],
         "control_rate_hz": config.ik.rate_hz,
-        "timing_mode": config.timing,
+        "timing_mode": timing.mode,
         "torque_limits": config.torque_limits,
-        "gripper_dwell_s": config.gripper_dwell_s,
-        "retreat_m": config.retreat_m,
-        "return_home": config.return_home,
+        "gripper_dwell_s": timing.gripper_dwell_s,
+        "retreat_m": timing.retreat_m,
+        "return_home": timing.return_home,
         "stage_times_s": stage_times,
         "feasibility": summary,
         "failures": [{"step": f.step, "arm": f.arm, "reason": f.reason, "position_error_m": round(f.position_error_m, 5),
@@ -185,7 +174,7 @@ def plan_sample(prediction: Prediction, sample: int, robot_model: RobotModel, ca
     with watch("retarget"):
         tool = retarget(prediction, sample, robot, calibration, config.retarget)
     with watch("ik"):
-        path = track(robot_model, tool, config.ik)
+        path = track_tool_path(robot_model, tool, config.ik)
     rate = config.ik.rate_hz
     tool_header = {
         "hands": [a.hand for a in tool.arms],
@@ -209,7 +198,7 @@ def plan_sample(prediction: Prediction, sample: int, robot_model: RobotModel, ca
 
 
 def select_samples(prediction: Prediction, selection: str, hands: tuple[str, ...]) -> list[int]:
-    """Which samples to plan for --sample best|first|medoid|all|N ("first": in the order tried)."""
+    """Which samples to plan for a selection best|first|medoid|all|N ("first": in the order tried)."""
     k = prediction.trajectory.num_samples
     if selection in ("best", "all"):
         return list(range(k))
@@ -220,9 +209,9 @@ def select_samples(prediction: Prediction, selection: str, hands: tuple[str, ...
     try:
         index = int(selection)
     except ValueError:
-        raise EgomanError(f"--sample must be best, first, medoid, all or a sample index, not {selection!r}") from None
+        raise EgomanError(f"sample selection must be best, first, medoid, all or a sample index, not {selection!r}") from None
     if not 0 <= index < k:
-        raise EgomanError(f"--sample {index} out of range: the prediction has {k} samples (0..{k - 1})")
+        raise EgomanError(f"sample {index} out of range: the prediction has {k} samples (0..{k - 1})")
     return [index]
 
 
@@ -256,6 +245,6 @@ def plan_prediction(prediction: Prediction, robot: RobotSpec, calibration: Calib
         p.plan.header["unplannable_samples"] = unplannable
     if all(p.plan.feasibility["ik_within_tolerance_fraction"] == 0.0 for p in planned):
         reasons = sorted({f["reason"] for p in planned for f in p.plan.header["failures"]})
-        raise EgomanError(f"nothing reachable: no step of any sample is within tolerance ({'; '.join(reasons[:3])}); "
-                          "try --fit-workspace or another --calib")
+        raise NothingReachableError(f"nothing reachable: no step of any sample is within tolerance "
+                                    f"({'; '.join(reasons[:3])})")
     return planned

@@ -1,4 +1,4 @@
-"""Execute a plan in a simulated task and record what happened.
+"""Execute a plan in a simulated task and record what happened (a `Rollout`).
 
 The plan's joint reference is re-tracked with Ruckig at the task's control period (the same
 online algorithm the planner uses, so a 100 Hz plan on a 100 Hz task is followed as is, and a
@@ -16,9 +16,10 @@ import numpy as np
 
 from egoman_robot.errors import EgomanError
 from egoman_robot.plan.plan_file import SEGMENT_MOTION, Plan
+from egoman_robot.robots.registry import load_robot
 from egoman_robot.sim.interface import SimTask
 from egoman_robot.timing.limits import JointLimits
-from egoman_robot.timing.ruckig_motion import track
+from egoman_robot.timing.ruckig_motion import track_reference
 from egoman_robot.timing.timed_path import TimedPath
 
 
@@ -69,6 +70,11 @@ class Rollout:
                 "sim_s": self.sim_s, "wall_s": self.wall_s}
 
 
+def video_stride(control_dt: float, fps: float) -> int:
+    """Control steps between recorded frames for about `fps` frames per second (at least 1)."""
+    return max(1, int(round(1.0 / (fps * control_dt))))
+
+
 def _plan_index(plan: Plan, times: np.ndarray) -> np.ndarray:
     """Index of the plan sample in force at each time (the last one at or before it)."""
     return np.clip(np.searchsorted(plan.t, times + 1e-9, side="right") - 1, 0, len(plan.t) - 1)
@@ -77,9 +83,14 @@ def _plan_index(plan: Plan, times: np.ndarray) -> np.ndarray:
 def reference_for_task(plan: Plan, control_dt: float, limits: JointLimits) -> tuple[TimedPath, np.ndarray, np.ndarray]:
     """The joint reference, gripper commands and segments at the task's control period."""
     reference = TimedPath(plan.t, plan.q, plan.qd, plan.qdd)
-    tracked = track(reference, limits, dt=control_dt) if abs(control_dt - (plan.t[1] - plan.t[0])) > 1e-9 else reference
+    tracked = track_reference(reference, limits, dt=control_dt) if abs(control_dt - (plan.t[1] - plan.t[0])) > 1e-9 else reference
     index = _plan_index(plan, tracked.t)
     return tracked, plan.gripper[index], plan.segment[index]
+
+
+def execute_plan(task: SimTask, plan: Plan, seed: int | None = None, config: RolloutConfig = RolloutConfig()) -> Rollout:
+    """Reset the task (seed) and execute the plan in it, within the limits of the task's robot."""
+    return rollout(task, plan, JointLimits.from_spec(load_robot(task.info.robot)), seed=seed, config=config)
 
 
 def rollout(task: SimTask, plan: Plan, limits: JointLimits, seed: int | None = None,

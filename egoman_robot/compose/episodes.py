@@ -1,17 +1,19 @@
-"""Composition for simulated tasks: scene -> prediction -> plan -> rollout.
+"""Episodes in simulated tasks: scene -> prediction -> plan -> rollout.
 
-The evaluation, the CLI's task mode, the gymnasium plan wrapper and (later) the exporter call
-these functions instead of wiring the stages themselves.
+The CLI's task mode, the gymnasium plan wrapper, the exporter and the evaluations call these
+functions instead of wiring the stages themselves.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import time
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from egoman_robot.egoman.types import Prediction
-from egoman_robot.pipeline import PlannedSample, PlanningConfig, plan_prediction
+from egoman_robot.compose.planning import PlannedSample, PlanningConfig, plan_prediction
+from egoman_robot.predictor.sampling import SamplingConfig
 from egoman_robot.retarget.calibration import Calibration, perturbed
 from egoman_robot.retarget.gripper import GripperSchedule
 from egoman_robot.retarget.retarget import Anchor, RetargetConfig
@@ -20,16 +22,15 @@ from egoman_robot.retarget.snap import SnapChoice, predicted_contact_point, snap
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.robots.spec import ArmSpec, RobotSpec, axis_vector
 from egoman_robot.scripted.human_demo import cut_at_end, demonstrate, demonstrate_bimanual
-from egoman_robot.sim.interface import Interaction, SimTask
-from egoman_robot.sim.rollout import Rollout, RolloutConfig, rollout
-from egoman_robot.timing.limits import JointLimits
+from egoman_robot.sim.interface import Interaction, KnownGraspSites, MultiObject, SimTask, TwoHanded
+from egoman_robot.compose.execution import Rollout, RolloutConfig, execute_plan
 
 
 @dataclass(frozen=True)
 class EpisodeConfig:
     mode: str = "anchored"  # "rigid" | "anchored" (CONTACT on the task's grasp site) | "snap" (on the known
     # grasp site nearest the predicted CONTACT: the prediction picks the object, the scene its handle)
-    samples: int = 10  # K of the scripted demonstration
+    samples: int = SamplingConfig.samples  # K of the scripted demonstration
     selection: str = "best"
     planning: PlanningConfig = field(default_factory=PlanningConfig)  # its retarget part is filled per task
     rollout: RolloutConfig = field(default_factory=RolloutConfig)
@@ -45,6 +46,7 @@ class Episode:
     planned: PlannedSample  # the executed plan (the first of the ranking)
     ranking: list[PlannedSample]
     rollout: Rollout
+    plan_s: float = 0.0  # wall seconds of the scene reset, the demonstration (if made here) and planning
 
 
 def arm_for_hand(robot: RobotSpec, hand: str) -> ArmSpec:
@@ -62,10 +64,9 @@ def grasp_rotation(interaction: Interaction, robot: RobotSpec) -> np.ndarray:
 
 
 def task_interactions(task: SimTask) -> dict[str, Interaction]:
-    """Every acting hand's job: the optional interactions() of two-handed tasks, else the one interaction()."""
-    interactions = getattr(task, "interactions", None)
-    if interactions is not None:
-        return dict(interactions())
+    """Every acting hand's job: a two-handed task's interactions(), else the one interaction()."""
+    if isinstance(task, TwoHanded):
+        return dict(task.interactions())
     interaction = task.interaction()
     return {interaction.hand: interaction}
 
@@ -80,17 +81,15 @@ def articulation_of(ix: Interaction) -> Articulation | None:
 
 
 def task_grasp_sites(task: SimTask) -> dict[str, np.ndarray]:
-    """The scene's known grasp sites by name: the optional grasp_sites(), else the interaction's."""
-    sites = getattr(task, "grasp_sites", None)
-    if sites is not None:
-        return dict(sites())
+    """The scene's known grasp sites by name: the task's own list, else the interaction's."""
+    if isinstance(task, KnownGraspSites):
+        return dict(task.grasp_sites())
     return {task.info.name: task.interaction().grasp_pos}
 
 
 def _interaction_at(task: SimTask, site: str) -> Interaction:
     """The interaction of the object a site belongs to (a multi-object scene names it)."""
-    of = getattr(task, "interaction_of", None)
-    return of(site) if of is not None else task.interaction()
+    return task.interaction_of(site) if isinstance(task, MultiObject) else task.interaction()
 
 
 def snap_interactions(task: SimTask, robot: RobotSpec, prediction: Prediction, calibration: Calibration
@@ -129,8 +128,9 @@ def task_planning_config(task: SimTask, robot: RobotSpec, config: EpisodeConfig,
     retarget = RetargetConfig(mode=mode, anchors=anchors, hand=hand, gripper=gripper,
                               contact_from="sample" if config.mode == "snap" else "waypoint",
                               articulations=articulations)
-    return PlanningConfig(retarget=retarget, ik=config.planning.ik, timing=config.planning.timing,
-                          torque_limits=config.planning.torque_limits, return_home=task.info.return_home)
+    return PlanningConfig(retarget=retarget, ik=config.planning.ik,
+                          timing=replace(config.planning.timing, return_home=task.info.return_home),
+                          torque_limits=config.planning.torque_limits)
 
 
 def demonstrate_task(task: SimTask, calibration: Calibration, samples: int, seed: int) -> Prediction:
@@ -170,8 +170,10 @@ def plan_for_task(task: SimTask, seed: int, config: EpisodeConfig = EpisodeConfi
 
 def run_episode(task: SimTask, seed: int, config: EpisodeConfig = EpisodeConfig(),
                 prediction: Prediction | None = None) -> Episode:
+    """Plan the scene of `seed` (from `prediction`, else its scripted demonstration) and execute
+    the best-ranked plan in it."""
+    t0 = time.perf_counter()
     prediction, ranked = plan_for_task(task, seed, config, prediction)
-    robot = load_robot(task.info.robot)
-    limits = JointLimits.from_spec(robot)
-    result = rollout(task, ranked[0].plan, limits, seed=seed, config=config.rollout)
-    return Episode(prediction, ranked[0], ranked, result)
+    plan_s = time.perf_counter() - t0
+    result = execute_plan(task, ranked[0].plan, seed, config.rollout)
+    return Episode(prediction, ranked[0], ranked, result, plan_s)

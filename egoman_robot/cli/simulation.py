@@ -1,0 +1,46 @@
+"""Execute a plan in its task with a progress line, print what happened, write the video and the
+rerun recording: what `rollout` and `retarget` in a task scene both report."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+from egoman_robot.compose.execution import RolloutConfig, execute_plan, video_stride
+from egoman_robot.plan.plan_file import Plan
+from egoman_robot.sim.interface import SimTask
+from egoman_robot.viz.rerun_log import write_rollout_recording
+from egoman_robot.viz.video import write_video
+
+VIDEO_FPS = 25.0
+
+
+def simulate(task: SimTask, plan: Plan, seed: int | None, cameras: tuple[str, ...], size: tuple[int, int], video: Path | None,
+             video_camera: str, rerun: Path | None):
+    """Roll the plan out with progress, print what happened, write the video and the recording;
+    returns (the rollout, seconds per stage)."""
+    every = video_stride(task.control_dt, VIDEO_FPS)
+
+    def progress(step: int, total: int) -> None:
+        if step % 100 == 0 or step == total:
+            print(f"\r  simulating {step}/{total} steps", end="" if step < total else "\n", file=sys.stderr, flush=True)
+
+    result = execute_plan(task, plan, seed, RolloutConfig(cameras=cameras, image_size=size, image_every=every,
+                                                          progress=progress))
+    error = result.tracking_error()
+    print(f"task {task.info.name} seed {seed}: {'SUCCESS' if result.success else 'FAILURE'} ({task.info.success_rule}; "
+          f"final value {result.progress:.3f})")
+    print(f"  tool tracking error planned vs simulated: mean {1000 * error['mean_m']:.1f} mm, max {1000 * error['max_m']:.1f} mm; "
+          f"peak contact force {result.peak_contact_force:.1f} N")
+    print(f"  simulated {result.sim_s:.2f} s in {result.wall_s:.2f} s wall ({result.sim_s / max(result.wall_s, 1e-9):.1f}x real time)")
+    stages = {"rollout": result.wall_s}
+    if video:
+        t = time.perf_counter()
+        print(f"video: {write_video(video, result.images[video_camera], fps=1.0 / (every * task.control_dt))}")
+        stages["video"] = time.perf_counter() - t
+    if rerun:
+        t = time.perf_counter()
+        print(f"rerun recording: {write_rollout_recording(rerun, result, plan.header['joint_names'])}")
+        stages["rerun"] = time.perf_counter() - t
+    return result, stages

@@ -1,0 +1,6 @@
+"""The exported datasets' feature keys: the one home of these names."""
+
+STATE = "observation.state"  # measured joint positions, then the gripper states (0 open .. 1 closed)
+ACTION = "action"  # absolute joint targets, then the gripper commands, of the next frame
+IMAGE_PREFIX = "observation.images."  # + camera name: one video per camera
+PROVENANCE = ("provenance.seed", "provenance.sample", "provenance.attempt")  # per frame, int64 (1,)

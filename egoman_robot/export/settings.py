@@ -1,0 +1,90 @@
+"""What an export is asked for and what each attempt gives back: small data objects shared by
+the runner, the workers and the writer (and kept in the dataset's journal). No simulator import."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+from egoman_robot.errors import EgomanError
+from egoman_robot.export.faults import Fault
+from egoman_robot.export.frames import EpisodeFrames
+from egoman_robot.predictor.sampling import SamplingConfig
+from egoman_robot.sim.interface import CAMERAS
+
+Source = Literal["model", "scripted", "file"]
+SOURCES: tuple[Source, ...] = ("model", "scripted", "file")
+MODES = ("snap", "anchored", "rigid")
+SELECTIONS = ("first", "best")
+ROBOT_MESHES = ("visual", "collision")
+
+
+@dataclass(frozen=True)
+class ExportSettings:
+    """What every episode of one export shares (kept in the dataset; resuming checks it)."""
+
+    task: str
+    first_seed: int = 0  # attempt i builds the scene of seed first_seed + i
+    source: Source = "model"  # "model": the built-in predictor | "scripted" | "file": official predictions
+    predictions: str | None = None  # source "file": an official prediction pickle, record (attempt mod count)
+    checkpoint: str | None = None  # source "model": default the shipped checkpoint
+    samples: int = SamplingConfig.samples  # K
+    flow_steps: int = SamplingConfig.flow_steps
+    mode: str = "snap"  # retargeting: "snap" | "anchored" | "rigid"
+    selection: str = "first"  # which sample runs: "first" clean plan, medoid first (fast), or "best" of all K
+    fps: int = 20
+    cameras: tuple[str, ...] = CAMERAS
+    image_size: tuple[int, int] = (128, 128)  # (height, width)
+    robot_meshes: str = "visual"  # render the robot's "visual" or (faster) "collision" meshes
+    settle_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.source not in SOURCES:
+            raise EgomanError(f"source must be one of {', '.join(SOURCES)}, not {self.source!r}")
+        if self.source == "file" and not self.predictions:
+            raise EgomanError("source 'file' needs a predictions file")
+        if self.mode not in MODES:
+            raise EgomanError(f"mode must be one of {', '.join(MODES)}, not {self.mode!r}")
+        if self.selection not in SELECTIONS:
+            raise EgomanError(f"sample selection must be one of {', '.join(SELECTIONS)}, not {self.selection!r}")
+        SamplingConfig(self.samples, self.flow_steps)  # checks both
+
+    def to_json(self) -> dict:
+        return {**self.__dict__, "cameras": list(self.cameras), "image_size": list(self.image_size)}
+
+    @classmethod
+    def from_json(cls, data: dict) -> "ExportSettings":
+        return cls(**{**data, "cameras": tuple(data["cameras"]), "image_size": tuple(data["image_size"])})
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    attempt: int  # position in the export's attempt sequence (the dataset keeps attempt order)
+    seed: int  # scene seed; also seeds the predictor's sampling and the planner
+    target: str | None = None  # a multi-object scene (the kitchen): the object this attempt acts on
+    fault: Fault | None = None  # the test hook of export/faults.py; None in production
+
+
+@dataclass
+class EpisodeResult:
+    attempt: int
+    seed: int
+    success: bool
+    reason: str  # why not (empty on success)
+    intent: str = ""
+    target: str | None = None
+    sample: int = -1  # the executed prediction sample
+    progress: float = 0.0  # the task's variable at the end (door angle, travel, ...)
+    peak_contact_force_n: float = 0.0
+    stage_s: dict[str, float] = field(default_factory=dict)  # predict, plan, simulate, render
+    frames: EpisodeFrames | None = None  # successful episodes only
+
+    def record(self) -> dict:
+        """JSON-able summary for the export journal (no frames)."""
+        return {"attempt": self.attempt, "seed": self.seed, "success": self.success, "reason": self.reason,
+                "intent": self.intent, "target": self.target, "sample": self.sample,
+                "progress": round(self.progress, 4), "peak_contact_force_n": round(self.peak_contact_force_n, 1),
+                "frames": len(self.frames) if self.frames is not None else 0,
+                "stage_s": {k: round(v, 4) for k, v in self.stage_s.items()}}
+
+
