@@ -9,7 +9,7 @@ PIP    := $(PY) -m pip
 STAMP  := $(VENV)/.egoman-installed
 OUT    := out
 
-.PHONY: setup demo test bench clean
+.PHONY: setup demo test lint bench clean
 
 setup: $(STAMP)
 
@@ -28,8 +28,12 @@ $(STAMP): pyproject.toml Makefile
 demo: setup
 	$(VENV)/bin/egoman-robot retarget --intent "open cabinet" --out $(OUT)/open_cabinet --rerun $(OUT)/open_cabinet.rrd
 
-test: setup
+test: setup lint
 	$(PY) -m pytest -q
+
+lint: setup
+	$(PY) -m ruff check egoman_robot
+	$(PY) -m mypy
 
 bench: setup
 	$(PY) sim_eval/benchmarks/bench_retarget.py
@@ -37,4 +41,4 @@ bench: setup
 	$(PY) sim_eval/benchmarks/bench_export.py
 
 clean:
-	rm -rf $(OUT) .pytest_cache
+	rm -rf $(OUT) .pytest_cache .mypy_cache .ruff_cache

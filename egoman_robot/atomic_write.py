@@ -7,26 +7,40 @@ from __future__ import annotations
 
 import os
 import tempfile
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import BinaryIO, Iterator
+from typing import BinaryIO
 
 
 @contextmanager
-def atomic_write(path: str | Path) -> Iterator[BinaryIO]:
-    """`with atomic_write(path) as fh: ...` writes binary data to `path` atomically, with the
+def atomic_path(path: str | Path) -> Iterator[Path]:
+    """`with atomic_path(path) as tmp: writer(tmp)`: a temporary path beside `path` with the same
+    suffix (for writers that choose the format by the name, e.g. a video), synced to disk and
+    renamed into place when the block succeeds, removed when it fails. It ends up with the
     user's usual file permissions (mkstemp alone makes 0600). The folder must exist."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}")
+    os.close(fd)
+    tmp = Path(name)
     try:
-        with os.fdopen(fd, "wb") as fh:
-            yield fh
-            fh.flush()
-            os.fsync(fh.fileno())
+        yield tmp
+        fd = os.open(tmp, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
+
+
+@contextmanager
+def atomic_write(path: str | Path) -> Iterator[BinaryIO]:
+    """`with atomic_write(path) as fh: ...` writes binary data to `path` atomically (atomic_path)."""
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        yield fh

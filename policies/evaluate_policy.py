@@ -137,34 +137,21 @@ def run_baseline_episode(settings, seed: int, index: int, target: str | None) ->
             "peak_contact_force_n": round(result.peak_contact_force_n, 1), "wall_s": round(time.perf_counter() - start, 3)}
 
 
-def evaluate(config: EvalConfig, log=print) -> dict:
-    from egoman_robot.export.frames import stride_for
-    from egoman_robot.export.generate import close_worker_cache, kitchen_target
+def _progress_bar(config: EvalConfig, episodes: int):
+    if not config.progress:
+        return None
+    from tqdm import tqdm
 
-    torch.set_num_threads(config.threads)
-    policy, preprocessor, postprocessor, summary = load_policy(config.policy)
-    dataset = config.dataset or summary.get("dataset")
-    if not dataset:
-        raise EgomanError(f"{config.policy} has no {SUMMARY}: pass --dataset")
-    info = dataset_info(dataset)
-    cameras = policy_cameras(policy)
-    seeds = list(config.seeds) if config.seeds is not None else held_out_seeds(info, config.episodes, config.first_seed)
-    used = sorted(set(seeds) & set(info.attempt_seeds))
-    if used:
-        log(f"warning: seeds {used} were attempted by the dataset's export (not held out)")
-    max_episode_s = config.max_episode_s or max(8.0, 1.5 * info.longest_episode_s)
+    return tqdm(total=episodes, desc="eval", unit="episode", dynamic_ncols=True)
 
-    env = make_env(info, (), max_episode_s)
-    stride = stride_for(info.fps, env.unwrapped.task.control_dt)
-    log(f"evaluating {config.policy} ({policy.config.type}, cameras {', '.join(cameras)}) on {info.settings.task}, "
-        f"seeds {seeds[0]}..{seeds[-1]}, queried at {info.fps} Hz (every {stride} control steps), "
-        f"at most {max_episode_s:.1f} s per episode")
-    bar = None
-    if config.progress:
-        from tqdm import tqdm
 
-        bar = tqdm(total=len(seeds) * (2 if config.baseline else 1), desc="eval", unit="episode", dynamic_ncols=True)
-    say = bar.write if bar is not None else log
+def _policy_episodes(config: EvalConfig, info, env, loaded, cameras, seeds: list[int], stride: int, say,
+                     bar) -> tuple[list, list | None]:
+    """Every held-out seed with the policy in `env` (closed at the end); returns the results and
+    the first episode's frames (when a video is asked for)."""
+    from egoman_robot.export.generate import kitchen_target
+
+    policy, preprocessor, postprocessor = loaded
     results, frames = [], ([] if config.video else None)
     try:
         for index, seed in enumerate(seeds):
@@ -178,50 +165,101 @@ def evaluate(config: EvalConfig, log=print) -> dict:
                 bar.update(1)
     finally:
         env.close()
+    return results, frames
+
+
+def _baseline_episodes(info, seeds: list[int], say, bar) -> list[dict]:
+    """The plan-following baseline (the export's own pipeline) on the same seeds."""
+    from egoman_robot.export.generate import close_worker_cache, kitchen_target
+
     baseline = []
-    if config.baseline:
-        try:
-            for index, seed in enumerate(seeds):
-                b = run_baseline_episode(info.settings, seed, index, kitchen_target(info.settings.task, index))
-                baseline.append(b)
-                say(f"baseline seed {seed}: task {'success' if b['success'] else 'failure: ' + b['reason']} "
-                    f"(progress {b['progress']}, peak contact {b['peak_contact_force_n']} N)")
-                if bar is not None:
-                    bar.update(1)
-        finally:
-            close_worker_cache()
+    try:
+        for index, seed in enumerate(seeds):
+            b = run_baseline_episode(info.settings, seed, index, kitchen_target(info.settings.task, index))
+            baseline.append(b)
+            say(f"baseline seed {seed}: task {'success' if b['success'] else 'failure: ' + b['reason']} "
+                f"(progress {b['progress']}, peak contact {b['peak_contact_force_n']} N)")
+            if bar is not None:
+                bar.update(1)
+    finally:
+        close_worker_cache()
+    return baseline
+
+
+def _max_episode_s(config: EvalConfig, info) -> float:
+    return config.max_episode_s or max(8.0, 1.5 * info.longest_episode_s)
+
+
+def _judge(rows: list[dict], max_contact_n: float | None) -> None:
+    """Success by the task rule, and under the contact-force limit when one is set."""
+    for r in rows:
+        r["task_success"] = r["success"]
+        if max_contact_n is not None:
+            r["success"] = bool(r["task_success"] and r["peak_contact_force_n"] <= max_contact_n)
+
+
+def _mean_peak(rows: list[dict]) -> float | None:
+    return round(float(np.mean([r["peak_contact_force_n"] for r in rows])), 1) if rows else None
+
+
+def _result(config: EvalConfig, info, policy, summary: dict, dataset, cameras, seeds, stride, results, baseline,
+            video) -> dict:
+    n = len(seeds)
+    ran = config.baseline
+    return {
+        "policy": str(Path(config.policy).resolve()), "policy_type": policy.config.type, "dataset": str(dataset),
+        "task": info.settings.task, "cameras": list(cameras), "seeds": seeds, "fps": info.fps, "stride": stride,
+        "max_episode_s": _max_episode_s(config, info), "max_steps": config.max_steps,
+        "max_contact_n": config.max_contact_n,
+        "policy_successes": sum(r["success"] for r in results), "episodes": n,
+        "policy_success_rate": sum(r["success"] for r in results) / n if n else 0.0,
+        "baseline_successes": sum(b["success"] for b in baseline) if ran else None,
+        "baseline_success_rate": (sum(b["success"] for b in baseline) / n if n else 0.0) if ran else None,
+        "policy_task_successes": sum(r["task_success"] for r in results),
+        "baseline_task_successes": sum(b["task_success"] for b in baseline) if ran else None,
+        "policy_mean_peak_contact_n": _mean_peak(results), "baseline_mean_peak_contact_n": _mean_peak(baseline),
+        "baseline": "export pipeline (generate_episode) with the dataset's settings" if ran else None,
+        "training": {k: summary.get(k) for k in ("episodes", "frames", "steps", "wall_s", "s_per_step", "final_loss")},
+        "policy_episodes": results, "baseline_episodes": baseline, "video": video,
+    }
+
+
+def evaluate(config: EvalConfig, log=print) -> dict:
+    """The policy on held-out seeds, and the plan-following baseline on the same seeds; writes
+    the result JSON (default POLICY/eval.json) and returns it."""
+    from egoman_robot.export.frames import stride_for
+
+    torch.set_num_threads(config.threads)
+    policy, preprocessor, postprocessor, summary = load_policy(config.policy)
+    dataset = config.dataset or summary.get("dataset")
+    if not dataset:
+        raise EgomanError(f"{config.policy} has no {SUMMARY}: pass --dataset")
+    info = dataset_info(dataset)
+    cameras = policy_cameras(policy)
+    seeds = list(config.seeds) if config.seeds is not None else held_out_seeds(info, config.episodes, config.first_seed)
+    used = sorted(set(seeds) & set(info.attempt_seeds))
+    if used:
+        log(f"warning: seeds {used} were attempted by the dataset's export (not held out)")
+    max_episode_s = _max_episode_s(config, info)
+    env = make_env(info, (), max_episode_s)
+    stride = stride_for(info.fps, env.unwrapped.task.control_dt)
+    log(f"evaluating {config.policy} ({policy.config.type}, cameras {', '.join(cameras)}) on {info.settings.task}, "
+        f"seeds {seeds[0]}..{seeds[-1]}, queried at {info.fps} Hz (every {stride} control steps), "
+        f"at most {max_episode_s:.1f} s per episode")
+    bar = _progress_bar(config, len(seeds) * (2 if config.baseline else 1))
+    say = bar.write if bar is not None else log
+    results, frames = _policy_episodes(config, info, env, (policy, preprocessor, postprocessor), cameras, seeds,
+                                       stride, say, bar)
+    baseline = _baseline_episodes(info, seeds, say, bar) if config.baseline else []
     if bar is not None:
         bar.close()
-
     video = None
     if config.video and frames:
         from egoman_robot.viz.video import write_video
 
         video = str(write_video(config.video, np.stack(frames), fps=info.fps))
-    for r in results + baseline:
-        r["task_success"] = r["success"]
-        if config.max_contact_n is not None:
-            r["success"] = bool(r["task_success"] and r["peak_contact_force_n"] <= config.max_contact_n)
-    n = len(seeds)
-
-    def mean_peak(rows):
-        return round(float(np.mean([r["peak_contact_force_n"] for r in rows])), 1) if rows else None
-
-    result = {
-        "policy": str(Path(config.policy).resolve()), "policy_type": policy.config.type, "dataset": str(dataset),
-        "task": info.settings.task, "cameras": list(cameras), "seeds": seeds, "fps": info.fps, "stride": stride,
-        "max_episode_s": max_episode_s, "max_steps": config.max_steps, "max_contact_n": config.max_contact_n,
-        "policy_successes": sum(r["success"] for r in results), "episodes": n,
-        "policy_success_rate": sum(r["success"] for r in results) / n if n else 0.0,
-        "baseline_successes": sum(b["success"] for b in baseline) if config.baseline else None,
-        "baseline_success_rate": (sum(b["success"] for b in baseline) / n if n else 0.0) if config.baseline else None,
-        "policy_task_successes": sum(r["task_success"] for r in results),
-        "baseline_task_successes": sum(b["task_success"] for b in baseline) if config.baseline else None,
-        "policy_mean_peak_contact_n": mean_peak(results), "baseline_mean_peak_contact_n": mean_peak(baseline),
-        "baseline": "export pipeline (generate_episode) with the dataset's settings" if config.baseline else None,
-        "training": {k: summary.get(k) for k in ("episodes", "frames", "steps", "wall_s", "s_per_step", "final_loss")},
-        "policy_episodes": results, "baseline_episodes": baseline, "video": video,
-    }
+    _judge(results + baseline, config.max_contact_n)
+    result = _result(config, info, policy, summary, dataset, cameras, seeds, stride, results, baseline, video)
     out = Path(config.out) if config.out else Path(config.policy) / RESULT
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=1))

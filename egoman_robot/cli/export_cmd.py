@@ -8,10 +8,9 @@ from pathlib import Path
 
 from egoman_robot.cli.args import image_size
 from egoman_robot.errors import EgomanError
-from egoman_robot.sim.interface import CAMERAS
-from egoman_robot.export.settings import MODES, ROBOT_MESHES, SELECTIONS, SOURCES, ExportSettings
 from egoman_robot.export.runner import RunConfig, export
-
+from egoman_robot.export.settings import MODES, ROBOT_MESHES, SELECTIONS, SOURCES, ExportSettings
+from egoman_robot.sim.interface import CAMERAS
 
 SETTINGS = ExportSettings(task="")  # the defaults
 

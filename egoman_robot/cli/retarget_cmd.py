@@ -14,8 +14,8 @@ from PIL import Image
 from egoman_robot.cli.simulation import simulate
 from egoman_robot.compose.episodes import EpisodeConfig, plan_for_task
 from egoman_robot.compose.planning import PlanningConfig, plan_prediction
+from egoman_robot.egoman.camera import Pinhole
 from egoman_robot.egoman.readers import read_predictions
-from egoman_robot.egoman.records import Pinhole
 from egoman_robot.egoman.types import Prediction
 from egoman_robot.errors import EgomanError
 from egoman_robot.ik.tracker import FLIPS, IKConfig
@@ -25,8 +25,8 @@ from egoman_robot.predictor.sampling import SamplingConfig
 from egoman_robot.retarget.calibration import DEFAULT_CALIBRATION, load_calibration
 from egoman_robot.retarget.gripper import STAGE_EVENTS, GripperSchedule
 from egoman_robot.retarget.retarget import Anchor, RetargetConfig, resolve_acting_hands
-from egoman_robot.robots.registry import DEFAULT_ROBOT, load_robot
 from egoman_robot.robots.model import build_robot_model
+from egoman_robot.robots.registry import DEFAULT_ROBOT, load_robot
 from egoman_robot.scripted.human_demo import scripted_prediction
 from egoman_robot.sim.interface import SimTask
 from egoman_robot.viz.rerun_log import write_recording
@@ -39,19 +39,22 @@ SAMPLING, GRIPPER, IK, TIMING = SamplingConfig(), GripperSchedule(), IKConfig(),
 def add_arguments(p: argparse.ArgumentParser) -> None:
     src = p.add_argument_group("prediction")
     src.add_argument("--prediction", type=Path, help="official EgoMAN prediction pickle (*_result.pkl or a batch file)")
-    src.add_argument("--example", type=int, default=None, help="record index in a batch file (default: 0, or the one matching --intent)")
+    src.add_argument("--example", type=int, default=None,
+                     help="record index in a batch file (default: 0, or the one matching --intent)")
     src.add_argument("--intent", help="intent text; without --prediction, the built-in predictor runs on the scene of the task "
                                       "this intent names (or --task), or --source scripted demonstrates it")
     src.add_argument("--source", default="model", choices=["model", "scripted"],
                      help="without --prediction: the EgoMAN predictor (default) or a scripted demonstration")
-    src.add_argument("--checkpoint", type=Path, help="predictor checkpoint (default: the shipped assets/checkpoints/egoman_small.pt)")
+    src.add_argument("--checkpoint", type=Path,
+                     help="predictor checkpoint (default: the shipped assets/checkpoints/egoman_small.pt)")
     src.add_argument("--samples", type=int, default=SAMPLING.samples,
                      help=f"K trajectories predicted / demonstrated (default {SAMPLING.samples})")
     src.add_argument("--flow-steps", type=int, default=SAMPLING.flow_steps,
                      help=f"Euler steps of the predictor's flow (default {SAMPLING.flow_steps})")
     src.add_argument("--seed", type=int, default=0, help="scene seed; also seeds sampling and IK starts")
     rob = p.add_argument_group("robot and frames")
-    rob.add_argument("--robot", default=None, help=f"robot spec name or YAML path (see `egoman-robot robots`; default {DEFAULT_ROBOT})")
+    rob.add_argument("--robot", default=None,
+                     help=f"robot spec name or YAML path (see `egoman-robot robots`; default {DEFAULT_ROBOT})")
     rob.add_argument("--task", help="plan for a simulated task's scene (see `egoman-robot tasks`): its ego camera is the "
                                     "calibration, its grasp site the anchor, its scripted demonstration the default prediction")
     rob.add_argument("--calib", default=None, help=f"calibration preset or YAML file (default {DEFAULT_CALIBRATION}; a task "
@@ -61,8 +64,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     ret.add_argument("--mode", default=None, choices=["rigid", "anchored", "snap"],
                      help="default: snap in a task scene (the predicted CONTACT picks the nearest known grasp site, "
                           "which anchors the plan), rigid otherwise")
-    ret.add_argument("--anchor", help="anchored mode: X,Y,Z target in the robot base frame (metres) for the acting hand's CONTACT")
-    ret.add_argument("--fit-workspace", action="store_true", help="shift the trajectory into the robot's reachable space if needed")
+    ret.add_argument("--anchor",
+                     help="anchored mode: X,Y,Z target in the robot base frame (metres) for the acting hand's CONTACT")
+    ret.add_argument("--fit-workspace", action="store_true",
+                     help="shift the trajectory into the robot's reachable space if needed")
     ret.add_argument("--close-at", default=GRIPPER.close_at, choices=STAGE_EVENTS, help="stage at which the gripper closes")
     ret.add_argument("--open-at", default=GRIPPER.open_at, choices=STAGE_EVENTS, help="stage at which the gripper opens")
     ret.add_argument("--flip", default=IK.flip, choices=FLIPS, help="gripper turned 180 deg about its axis")

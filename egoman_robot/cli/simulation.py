@@ -31,9 +31,11 @@ def simulate(task: SimTask, plan: Plan, seed: int | None, cameras: tuple[str, ..
     error = result.tracking_error()
     print(f"task {task.info.name} seed {seed}: {'SUCCESS' if result.success else 'FAILURE'} ({task.info.success_rule}; "
           f"final value {result.progress:.3f})")
-    print(f"  tool tracking error planned vs simulated: mean {1000 * error['mean_m']:.1f} mm, max {1000 * error['max_m']:.1f} mm; "
+    print(f"  tool tracking error planned vs simulated: mean {1000 * error['mean_m']:.1f} mm, "
+          f"max {1000 * error['max_m']:.1f} mm; "
           f"peak contact force {result.peak_contact_force:.1f} N")
-    print(f"  simulated {result.sim_s:.2f} s in {result.wall_s:.2f} s wall ({result.sim_s / max(result.wall_s, 1e-9):.1f}x real time)")
+    speed = result.sim_s / max(result.wall_s, 1e-9)
+    print(f"  simulated {result.sim_s:.2f} s in {result.wall_s:.2f} s wall ({speed:.1f}x real time)")
     stages = {"rollout": result.wall_s}
     if video:
         t = time.perf_counter()

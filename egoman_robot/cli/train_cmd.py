@@ -10,12 +10,15 @@ from pathlib import Path
 import torch
 from tqdm import tqdm
 
+from egoman_robot.atomic_write import atomic_write
 from egoman_robot.egoman.records import read_records
 from egoman_robot.errors import EgomanError
 from egoman_robot.predictor.backbones.small import SmallBackboneConfig
 from egoman_robot.predictor.dataset import encode_records
 from egoman_robot.predictor.model import PredictorConfig
 from egoman_robot.predictor.train import DEFAULT_LR, DEFAULT_STEPS, STAGES, TrainConfig, new_model, train
+
+TRAIN = TrainConfig()  # the defaults
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -27,15 +30,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    + ",".join(f"{k}={v}" for k, v in DEFAULT_STEPS.items()) + ")")
     p.add_argument("--lr", default="", help="per-stage learning rates, e.g. reason=1e-3 (defaults: "
                    + ",".join(f"{k}={v:g}" for k, v in DEFAULT_LR.items()) + ")")
-    p.add_argument("--batch-size", type=int, default=64)
-    p.add_argument("--image-size", type=int, default=96, help="square image size the CNN sees")
+    p.add_argument("--batch-size", type=int, default=TRAIN.batch_size, help="default %(default)s")
+    p.add_argument("--image-size", type=int, default=SmallBackboneConfig.image_size,
+                   help="square image size the CNN sees (default %(default)s px)")
     p.add_argument("--image-features", type=Path,
                    help="precomputed image vectors instead of the CNN: a pickle {image: vector}, e.g. the official "
                         "egoman_dinov3_features.pkl (read without running code)")
     p.add_argument("--qwen", type=Path, help="a local Qwen2.5-VL / Qwen3-VL folder as the reasoning backbone (full size)")
     p.add_argument("--motion", default="small", choices=["small", "paper"],
                    help="motion expert size: small (128 wide, 2+2 layers) or the paper's (768 wide, 6+6)")
-    p.add_argument("--seed", type=int, default=42)
+    p.add_argument("--seed", type=int, default=TRAIN.seed, help="default %(default)s")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1: fastest on 2 shared cores)")
     p.add_argument("--resume", action="store_true", help="continue an unfinished stage in --out")
 
@@ -83,9 +87,8 @@ def _write_summary(path: Path, summary: dict) -> None:
             old = {}
         merged["stages"] = {name: old[name] if s.get("skipped") and name in old and not old[name].get("skipped")
                             else s for name, s in summary["stages"].items()}
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(merged, indent=2) + "\n")
-    tmp.replace(path)
+    with atomic_write(path) as fh:
+        fh.write((json.dumps(merged, indent=2) + "\n").encode())
 
 
 def run(args: argparse.Namespace) -> int:
@@ -125,7 +128,8 @@ def run(args: argparse.Namespace) -> int:
     _write_summary(args.out / "summary.json", summary)
     print("stages: " + "; ".join(
         f"{name} " + ("done earlier" if s.get("skipped") else f"{s['steps']} steps {s['seconds']:.0f} s, loss "
-                      f"{s['first_loss']:.3f} -> {s['last_loss']:.3f}, val {s['val_loss'] if s['val_loss'] is None else round(s['val_loss'], 3)}")
+                      f"{s['first_loss']:.3f} -> {s['last_loss']:.3f}, "
+                      f"val {s['val_loss'] if s['val_loss'] is None else round(s['val_loss'], 3)}")
         for name, s in summary["stages"].items()))
     print(f"time: encode {load_s:.1f} s, total {summary['total_s']:.0f} s")
     print(f"wrote {summary['predictor']} ({Path(summary['predictor']).stat().st_size / 1e6:.1f} MB), "

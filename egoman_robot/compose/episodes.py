@@ -11,19 +11,19 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from egoman_robot.egoman.types import Prediction
+from egoman_robot.compose.execution import Rollout, RolloutConfig, execute_plan
 from egoman_robot.compose.planning import PlannedSample, PlanningConfig, plan_prediction
+from egoman_robot.egoman.types import Prediction
 from egoman_robot.predictor.sampling import SamplingConfig
 from egoman_robot.retarget.calibration import Calibration, perturbed
+from egoman_robot.retarget.constraint import Articulation
 from egoman_robot.retarget.gripper import GripperSchedule
 from egoman_robot.retarget.retarget import Anchor, RetargetConfig
-from egoman_robot.retarget.constraint import Articulation
 from egoman_robot.retarget.snap import SnapChoice, predicted_contact_point, snap_to_site
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.robots.spec import ArmSpec, RobotSpec, axis_vector
 from egoman_robot.scripted.human_demo import cut_at_end, demonstrate, demonstrate_bimanual
 from egoman_robot.sim.interface import Interaction, KnownGraspSites, MultiObject, SimTask, TwoHanded
-from egoman_robot.compose.execution import Rollout, RolloutConfig, execute_plan
 
 
 @dataclass(frozen=True)
@@ -123,7 +123,7 @@ def task_planning_config(task: SimTask, robot: RobotSpec, config: EpisodeConfig,
     gripper = GripperSchedule(close_at="contact" if grip else "never", open_at=task.info.open_gripper_at)
     mode = "anchored" if config.mode == "snap" else config.mode
     articulations = {}
-    if config.mode == "snap":
+    if snapped is not None:
         articulations = {h: a for h, ix in snapped.items() if (a := articulation_of(ix)) is not None}
     retarget = RetargetConfig(mode=mode, anchors=anchors, hand=hand, gripper=gripper,
                               contact_from="sample" if config.mode == "snap" else "waypoint",

@@ -10,6 +10,7 @@ is held for `settle_s` so the objects come to rest before success is judged.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -29,7 +30,7 @@ class RolloutConfig:
     image_size: tuple[int, int] = (128, 128)  # (height, width)
     image_every: int = 1
     settle_s: float = 1.0
-    progress: object = None  # optional callable(step, total) for long rollouts
+    progress: Callable[[int, int], None] | None = None  # called with (step, total) for long rollouts
 
 
 @dataclass(frozen=True)
@@ -111,7 +112,8 @@ def rollout(task: SimTask, plan: Plan, limits: JointLimits, seed: int | None = N
                                 np.repeat(plan.tool_pos_achieved[-1:], settle, axis=0)])
 
     steps = len(targets)
-    q, qd, g_state, tool = (np.empty((steps,) + shape) for shape in ((joints,), (joints,), (gripper.shape[1],), (gripper.shape[1], 3)))
+    arms = gripper.shape[1]
+    q, qd, g_state, tool = (np.empty((steps,) + shape) for shape in ((joints,), (joints,), (arms,), (arms, 3)))
     force = np.empty(steps)
     frames: dict[str, list[np.ndarray]] = {c: [] for c in config.cameras}
     frame_steps = []

@@ -1,8 +1,5 @@
-"""The one place where the stages meet: prediction -> retarget -> IK -> timing -> Plan.
-
-The CLI, benchmarks and (later) rollouts and exports call these functions; no stage imports
-another stage's neighbours.
-"""
+"""Planning a prediction: prediction -> retarget -> IK -> timing -> Plan, one per sample, ranked
+by feasibility (`plan_prediction`); each plan's header records how it was made."""
 
 from __future__ import annotations
 
@@ -15,8 +12,8 @@ import numpy as np
 from egoman_robot.egoman.types import HANDS, Prediction
 from egoman_robot.errors import EgomanError, NothingReachableError
 from egoman_robot.ik.tracker import IKConfig, JointPath, track_tool_path
-from egoman_robot.plan.feasibility import feasibility_score, summarize
 from egoman_robot.plan.assemble import Piece, TimingConfig, plan_pieces, stitch
+from egoman_robot.plan.feasibility import feasibility_score, summarize
 from egoman_robot.plan.plan_file import SEGMENT_MOTION, SEGMENT_RETREAT, Plan
 from egoman_robot.retarget.calibration import Calibration
 from egoman_robot.retarget.retarget import RetargetConfig, resolve_acting_hands, retarget
@@ -25,6 +22,7 @@ from egoman_robot.robots.spec import RobotSpec
 from egoman_robot.timing.dynamics import ArmDynamics
 from egoman_robot.timing.errors import TimingError
 from egoman_robot.timing.limits import JointLimits
+
 
 @dataclass(frozen=True)
 class PlanningConfig:
@@ -111,8 +109,9 @@ def _planned_arrays(pieces: list[Piece], num_arms: int) -> dict[str, np.ndarray]
 
 def _stage_times(pieces: list[Piece], dt: float, steps: dict[str, int]) -> dict[str, float | None]:
     """Plan time at which the motion reaches each IK step (e.g. the CONTACT and END steps)."""
-    t0, out = 0.0, {name: None for name in steps}
-    for i, piece in enumerate(pieces):
+    t0 = 0.0
+    out: dict[str, float | None] = {name: None for name in steps}
+    for piece in pieces:
         if piece.segment == SEGMENT_MOTION and piece.source is not None:
             for name, step in steps.items():
                 hit = np.flatnonzero(piece.ik_index >= step - 0.5)

@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Mapping
 
 from egoman_robot.egoman.types import Prediction
 from egoman_robot.errors import EgomanError
@@ -16,7 +16,7 @@ from egoman_robot.predictor.sampling import SamplingConfig
 from egoman_robot.scripted.human_demo import demo_config_for, demonstrate
 from egoman_robot.sim.intents import best_intent_match
 from egoman_robot.sim.interface import MultiTarget, SimTask
-from egoman_robot.sim.registry import MUJOCO_TASKS, make_task
+from egoman_robot.sim.registry import MUJOCO_TASKS, TaskClass, make_task
 from egoman_robot.sim.render import PERSON_VIEW
 
 EGO = "ego"
@@ -30,7 +30,7 @@ class ScenePrediction:
     seconds: float  # input rendering and prediction
 
 
-def task_for_intent(intent: str, tasks: Mapping[str, type]) -> str:
+def task_for_intent(intent: str, tasks: Mapping[str, TaskClass]) -> str:
     """The task whose intents share the most content words with `intent` ('open cabinet' ->
     open-cabinet); ties and no overlap are errors that list the tasks."""
     name = best_intent_match(intent, {n: cls.info.intents for n, cls in tasks.items()})

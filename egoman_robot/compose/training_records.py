@@ -19,14 +19,9 @@ from PIL import Image
 
 from egoman_robot.atomic_write import atomic_write
 from egoman_robot.compose.scene_prediction import EGO, person_view_task
-from egoman_robot.egoman.records import (
-    Pinhole,
-    RecordWaypoint,
-    TrainingRecord,
-    action_phrase,
-    upright_pixels,
-    write_records,
-)
+from egoman_robot.egoman.camera import Pinhole, upright_pixels
+from egoman_robot.egoman.intent_text import action_phrase
+from egoman_robot.egoman.records import RecordWaypoint, TrainingRecord, write_records
 from egoman_robot.egoman.types import HANDS, STAGES, Prediction
 from egoman_robot.errors import EgomanError
 from egoman_robot.scripted.human_demo import demo_config_for, demonstrate

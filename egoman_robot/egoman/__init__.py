@@ -1,8 +1,9 @@
-"""EgoMAN data: typed predictions, readers of the official files, camera model."""
+"""EgoMAN data: typed predictions, the format's constants and layouts, readers of the official
+files, training records, camera models."""
 
 from egoman_robot.egoman.camera import Fisheye624, read_intrinsics
+from egoman_robot.egoman.intent_text import acting_hands_from_text
 from egoman_robot.egoman.readers import (
-    acting_hands_from_text,
     read_past_motion,
     read_predictions,
     write_predictions,

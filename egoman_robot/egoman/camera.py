@@ -1,7 +1,8 @@
-"""Aria FISHEYE624 camera of the raw RGB sensor (egoman-format.md §1.2).
+"""Camera models: the Aria FISHEYE624 of the raw RGB sensor (egoman-format.md §1.2) and the
+pinhole of our simulated ego camera.
 
 EgoMAN's 3D points live in the raw (unrotated) camera frame, while its JPGs are the
-raw image rotated 90° clockwise; project_upright gives pixels in those JPGs.
+raw image rotated 90° clockwise; project_upright gives pixels in those JPGs, for either model.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from egoman_robot.egoman.rotations import R_UPRIGHT_RAW
 from egoman_robot.errors import EgomanError
 
 _NUM_PARAMS = 15  # f, cu, cv, k0..k5, p0, p1, s0..s3
@@ -93,6 +95,58 @@ class Fisheye624:
         """Like project_raw, but in pixels of the upright JPG: (u', v') = (H-1-v, u)."""
         uv, valid = self.project_raw(points_raw)
         return np.stack([self.height - 1 - uv[..., 1], uv[..., 0]], axis=-1), valid
+
+
+@dataclass(frozen=True)
+class Pinhole:
+    """A pinhole camera of an UPRIGHT image (OpenCV: x right, y down, z forward; pixel centres
+    at integer coordinates). Our simulated ego camera renders the upright image directly, so
+    its 3D frame is Rz(+90°)·raw (egoman_robot/retarget/calibration.py) and project_upright
+    takes raw-frame points like Fisheye624.project_upright does."""
+
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    width: int
+    height: int
+
+    @classmethod
+    def from_fovy(cls, fovy_deg: float, width: int, height: int) -> Pinhole:
+        """A MuJoCo camera: vertical field of view, square pixels, centred principal point."""
+        f = (height / 2) / np.tan(np.radians(fovy_deg) / 2)
+        return cls(float(f), float(f), (width - 1) / 2, (height - 1) / 2, int(width), int(height))
+
+    def project(self, points_up: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(..., 3) upright-frame points -> pixels (..., 2) and validity (...,).
+
+        Invalid: z <= 0 (uv NaN there) or the point falls outside every pixel of the image.
+        """
+        p = np.asarray(points_up, dtype=np.float64)
+        z = p[..., 2]
+        in_front = z > 0
+        z_safe = np.where(in_front, z, 1.0)
+        uv = np.stack([self.fx * p[..., 0] / z_safe + self.cx, self.fy * p[..., 1] / z_safe + self.cy], axis=-1)
+        uv[~in_front] = np.nan
+        u, v = uv[..., 0], uv[..., 1]
+        with np.errstate(invalid="ignore"):
+            inside = (u >= -0.5) & (u < self.width - 0.5) & (v >= -0.5) & (v < self.height - 0.5)
+        return uv, in_front & inside
+
+    def project_upright(self, points_raw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(..., 3) raw Aria-frame points -> upright-image pixels and validity (as Fisheye624)."""
+        return self.project(np.asarray(points_raw, dtype=np.float64) @ R_UPRIGHT_RAW.T)
+
+    def to_dict(self) -> dict:
+        return {"model": "pinhole", "fx": self.fx, "fy": self.fy, "cx": self.cx, "cy": self.cy,
+                "width": self.width, "height": self.height}
+
+
+def upright_pixels(camera, points_raw: np.ndarray) -> tuple[tuple[int, int] | None, ...]:
+    """(N, 3) raw-frame points -> integer upright pixels (the official np.round), None if not
+    visible. `camera` is anything with project_upright (Pinhole, Fisheye624)."""
+    uv, valid = camera.project_upright(np.asarray(points_raw, dtype=np.float64).reshape(-1, 3))
+    return tuple((int(np.round(u)), int(np.round(v))) if ok else None for (u, v), ok in zip(uv, valid))
 
 
 def read_intrinsics(path: str | Path) -> Fisheye624:

@@ -1,20 +1,44 @@
 """Read (and write) the official EgoMAN prediction files (egoman-format.md §1.1, §1.6).
 
-Three different 18/19-vector layouts meet here, so each has exactly one splitter (and joiner):
-  pred_start/contact/end (19): [tau, L_xyz, R_xyz, L_6d, R_6d]
-  ori_pred_wrist_pose   (18): [L_xyz, L_6d, R_xyz, R_6d]   (motion-expert layout)
-  pre_wrist_pose        (18): [L_xyz, R_xyz, L_6d, R_6d]   (reasoning-module layout)
+Three vector layouts meet here, split and joined by egoman.format's one splitter/joiner each:
+  pred_start/contact/end (19): [tau, L_xyz, R_xyz, L_6d, R_6d]   (waypoint)
+  ori_pred_wrist_pose   (18): [L_xyz, L_6d, R_xyz, R_6d]        (FM, motion-expert layout)
+  pre_wrist_pose        (18): [L_xyz, R_xyz, L_6d, R_6d]        (pre, reasoning-module layout)
+A prediction's horizon is cut by format.trusted_steps; its hands come from the intent's text.
 """
 
 from __future__ import annotations
 
 import pickle
-import re
 from pathlib import Path
 
 import numpy as np
 
+from egoman_robot.atomic_write import atomic_write
 from egoman_robot.egoman.camera import read_intrinsics
+from egoman_robot.egoman.format import (
+    FPS,
+    FUTURE_STEPS,
+    LAST_TRUSTED_STEP,
+    MISSING,
+    PAST_FRAMES,
+    PAST_TIMES_S,
+    POSE_DIM,
+    PREDICTION_TEXT,
+    ROW_DIM,
+    STEPS_PER_TAU,
+    WAYPOINT_DIM,
+    join_fm,
+    join_pre,
+    join_waypoint,
+    quaternion_norm_problem,
+    question_for,
+    split_fm,
+    split_pre,
+    split_waypoint,
+    trusted_steps,
+)
+from egoman_robot.egoman.intent_text import acting_hands_from_text
 from egoman_robot.egoman.rotations import (
     matrix_to_rot6d_rows,
     quat_xyzw_to_matrix,
@@ -22,66 +46,16 @@ from egoman_robot.egoman.rotations import (
 )
 from egoman_robot.egoman.safe_pickle import safe_load_pickle
 from egoman_robot.egoman.types import (
-    FPS,
-    HORIZON_S,
-    LAST_TRUSTED_STEP,
     STAGES,
     PastMotion,
     Prediction,
     Waypoint,
     WristTrajectory,
 )
-from egoman_robot.atomic_write import atomic_write
 from egoman_robot.errors import EgomanError
 
-NUM_FUTURE_STEPS = 50  # the motion expert always emits 50 steps; the tail is garbage
-NUM_PAST_FRAMES = 5
-EMBEDDING_DIM = 768
-STEPS_PER_TAU = round(HORIZON_S * FPS)  # tau = seconds / 4.5, so step = round(45 * tau)
-PAST_TIMES_S = np.arange(-NUM_PAST_FRAMES, 0) / FPS  # -0.5 ... -0.1 s
-_QUAT_NORM_TOL = 1e-2
-_LEFT = re.compile(r"\bleft hands?\b")
-_RIGHT = re.compile(r"\bright hands?\b")
-_BOTH = re.compile(r"\bboth hands?\b")
+EMBEDDING_DIM = 768  # CLIP ViT-L/14 text space of the official pred_act_emb
 _STAGE_FIELDS = {stage: f"pred_{stage}" for stage in STAGES}
-
-
-def acting_hands_from_text(text: str) -> tuple[str, ...] | None:
-    """Which hands an intent names ("... with left hand"); None if it does not say."""
-    t = text.lower()
-    left, right = bool(_LEFT.search(t)), bool(_RIGHT.search(t))
-    if _BOTH.search(t) or (left and right):
-        return ("left", "right")
-    if left:
-        return ("left",)
-    if right:
-        return ("right",)
-    return None
-
-
-def tau_to_step(tau: float) -> int:
-    """Official frame index of a normalised time: round(45 * clip(tau, 0, 1))."""
-    return int(np.rint(STEPS_PER_TAU * np.clip(tau, 0.0, 1.0)))
-
-
-# ---------------------------------------------------------------- layout splitters
-
-
-def _split_waypoint_vec(v: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-    """19 -> tau, pos (2, 3), 6D (2, 6)."""
-    return float(v[0]), v[1:7].reshape(2, 3), v[7:19].reshape(2, 6)
-
-
-def _split_trajectory(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(..., 18) motion-expert layout -> pos (..., 2, 3), 6D (..., 2, 6)."""
-    per_hand = x.reshape(x.shape[:-1] + (2, 9))
-    return per_hand[..., :3], per_hand[..., 3:]
-
-
-def _split_past(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(..., 18) reasoning layout -> pos (..., 2, 3), 6D (..., 2, 6)."""
-    lead = x.shape[:-1]
-    return x[..., :6].reshape(lead + (2, 3)), x[..., 6:].reshape(lead + (2, 6))
 
 
 # ---------------------------------------------------------------- reading
@@ -135,30 +109,29 @@ class _Record:
 
 
 def _waypoints(rec: _Record) -> dict[str, Waypoint]:
-    vecs = {stage: rec.array(name, (19,)) for stage, name in _STAGE_FIELDS.items()}
-    # Steps beyond 43 are never trusted, and CONTACT cannot come after END.
-    end_step = min(tau_to_step(vecs["end"][0]), LAST_TRUSTED_STEP)
-    steps = {"start": 0, "contact": min(tau_to_step(vecs["contact"][0]), end_step), "end": end_step}
+    vecs = {stage: rec.array(name, (WAYPOINT_DIM,)) for stage, name in _STAGE_FIELDS.items()}
+    contact_step, end_step = trusted_steps(vecs["contact"][0], vecs["end"][0])
+    steps = {"start": 0, "contact": contact_step, "end": end_step}
     waypoints = {}
     for stage, vec in vecs.items():
-        _, pos, a6 = _split_waypoint_vec(vec)  # START's tau is garbage: START is step 0 by definition
+        _, pos, a6 = split_waypoint(vec)  # START's tau is garbage: START is step 0 by definition
         rot = rec.rotations(_STAGE_FIELDS[stage], a6)
         waypoints[stage] = Waypoint(stage, steps[stage] / FPS, steps[stage], pos, rot)
     return waypoints
 
 
 def _trajectory(rec: _Record, end_step: int) -> WristTrajectory:
-    raw = rec.array("ori_pred_wrist_pose", (None, NUM_FUTURE_STEPS, 18))
-    pos, a6 = _split_trajectory(raw[:, : end_step + 1])  # END is the last valid step, inclusive
+    raw = rec.array("ori_pred_wrist_pose", (None, FUTURE_STEPS, POSE_DIM))
+    pos, a6 = split_fm(raw[:, : end_step + 1])  # END is the last valid step, inclusive
     rot = rec.rotations("ori_pred_wrist_pose", a6)
     return WristTrajectory(np.arange(end_step + 1) / FPS, pos, rot)
 
 
 def _past_from_record(rec: _Record) -> PastMotion | None:
-    raw = rec.array("pre_wrist_pose", (NUM_PAST_FRAMES, 18))
+    raw = rec.array("pre_wrist_pose", (PAST_FRAMES, POSE_DIM))
     if not raw.any():  # the demo writes zeros when no past motion was given
         return None
-    pos, a6 = _split_past(raw)
+    pos, a6 = split_pre(raw)
     return PastMotion(PAST_TIMES_S.copy(), pos, rec.rotations("pre_wrist_pose", a6))
 
 
@@ -233,64 +206,45 @@ def read_past_motion(path: str | Path) -> PastMotion:
         raise EgomanError(f"cannot read {path}: not a plain numpy array ({e})") from None
     if not isinstance(raw, np.ndarray) or raw.dtype.kind not in "fiu":
         raise EgomanError(f"{path}: expected a numeric array")
-    if raw.shape != (NUM_PAST_FRAMES, 2, 7):
-        raise EgomanError(f"{path}: has shape {raw.shape}, expected (5, 2, 7)")
+    if raw.shape != (PAST_FRAMES, 2, 7):
+        raise EgomanError(f"{path}: has shape {raw.shape}, expected ({PAST_FRAMES}, 2, 7)")
     raw = raw.astype(np.float64)
     if not np.all(np.isfinite(raw)):
         raise EgomanError(f"{path}: contains NaN or inf")
-    norms = np.linalg.norm(raw[..., 3:], axis=-1)
-    if np.any(np.abs(norms - 1.0) > _QUAT_NORM_TOL):
-        raise EgomanError(
-            f"{path}: quaternions must have unit norm, got norms {norms.min():.3g}..{norms.max():.3g}"
-        )
+    if (problem := quaternion_norm_problem(raw[..., 3:])) is not None:
+        raise EgomanError(f"{path}: {problem}")
     return PastMotion(PAST_TIMES_S.copy(), raw[..., :3], quat_xyzw_to_matrix(raw[..., 3:]))
 
 
 # ---------------------------------------------------------------- writing
 
 
-def _join_waypoint(tau: float, wp: Waypoint) -> list[float]:
-    """Inverse of _split_waypoint_vec, as plain floats like the official lists."""
-    six = matrix_to_rot6d_rows(wp.rot_cam)
-    return [float(x) for x in (tau, *wp.pos_cam.reshape(6), *six.reshape(12))]
-
-
-def _join_trajectory(pos: np.ndarray, rot: np.ndarray) -> np.ndarray:
-    """Inverse of _split_trajectory: (..., 2, 3) + (..., 2, 3, 3) -> (..., 18)."""
-    per_hand = np.concatenate([pos, matrix_to_rot6d_rows(rot)], axis=-1)
-    return per_hand.reshape(pos.shape[:-2] + (18,))
-
-
-def _join_past(pos: np.ndarray, rot: np.ndarray) -> np.ndarray:
-    """Inverse of _split_past: (..., 2, 3) + (..., 2, 3, 3) -> (..., 18)."""
-    lead = pos.shape[:-2]
-    six = matrix_to_rot6d_rows(rot)
-    return np.concatenate([pos.reshape(lead + (6,)), six.reshape(lead + (12,))], axis=-1)
-
-
 def _record_of(pred: Prediction) -> dict:
-    traj = _join_trajectory(pred.trajectory.pos_cam, pred.trajectory.rot_cam)  # (K, T, 18)
-    pad = np.repeat(traj[:, -1:], NUM_FUTURE_STEPS - traj.shape[1], axis=1)  # tail: hold the last step
-    question = f"Where will the hands move to {pred.intent}?<HOI_QUERY>"  # the demo's wording
+    traj = join_fm(pred.trajectory.pos_cam, matrix_to_rot6d_rows(pred.trajectory.rot_cam))  # (K, T, 18)
+    pad = np.repeat(traj[:, -1:], FUTURE_STEPS - traj.shape[1], axis=1)  # tail: hold the last step
     if pred.past_motion is None:
-        past = np.zeros((NUM_PAST_FRAMES, 18))  # what the demo writes without past motion
+        past = np.zeros((PAST_FRAMES, POSE_DIM))  # what the demo writes without past motion
     else:
-        past = _join_past(pred.past_motion.pos_cam, pred.past_motion.rot_cam)
-        tokens = "<past_motion>" * NUM_PAST_FRAMES
-        question = f"Given the past wrist motion: {tokens}. {question}"
+        past = join_pre(pred.past_motion.pos_cam, matrix_to_rot6d_rows(pred.past_motion.rot_cam))
+    question = question_for(pred.intent, past_motion=pred.past_motion is not None)  # the demo's wording
     emb = np.zeros(EMBEDDING_DIM) if pred.action_embedding is None else pred.action_embedding
+
+    def waypoint(stage: str, tau: float) -> list[float]:
+        wp = pred.waypoints[stage]
+        return join_waypoint(tau, wp.pos_cam, matrix_to_rot6d_rows(wp.rot_cam))
+
     wps = pred.waypoints
     return {
         "intention": pred.intent,
         "question": pred.meta.get("question", question),
         "image": pred.image_path.name if pred.image_path else "",
         "pre_wrist_pose": past,
-        "wrist_pose": np.full((3, 23), -1000.0),  # GT placeholder, as at inference
-        "prediction": "<ACT><START><CONTACT><END><|im_end|>",
+        "wrist_pose": np.full((3, ROW_DIM), MISSING),  # GT placeholder, as at inference
+        "prediction": PREDICTION_TEXT,
         # tau = step / 45 reads back to exactly the same step; START's tau is unused.
-        "pred_start": _join_waypoint(0.0, wps["start"]),
-        "pred_contact": _join_waypoint(wps["contact"].step / STEPS_PER_TAU, wps["contact"]),
-        "pred_end": _join_waypoint(wps["end"].step / STEPS_PER_TAU, wps["end"]),
+        "pred_start": waypoint("start", 0.0),
+        "pred_contact": waypoint("contact", wps["contact"].step / STEPS_PER_TAU),
+        "pred_end": waypoint("end", wps["end"].step / STEPS_PER_TAU),
         "pred_act_emb": [float(x) for x in emb],
         "ori_pred_wrist_pose": np.concatenate([traj, pad], axis=1).astype(np.float32),
     }

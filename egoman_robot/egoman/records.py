@@ -33,127 +33,44 @@ START is frame index 5 of the full arrays (the image frame) with tau 0; CONTACT 
 5 + round(45 tau_c); END is the last frame, so round(45 tau_end) = L - 1. The official step 5
 computes the contact frame as int(10 t / 4.5) (a quirk, §4); our records put CONTACT at the
 sample's true contact step, which is self-consistent in the same way.
+
+The format's constants and layouts come from egoman.format, the intent/hand text rules from
+egoman.intent_text, and the cameras that give the uv from egoman.camera.
 """
 
 from __future__ import annotations
 
 import pickle
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from egoman_robot.atomic_write import atomic_write
-from egoman_robot.egoman.readers import acting_hands_from_text
-from egoman_robot.egoman.rotations import R_UPRIGHT_RAW, matrix_to_quat_xyzw, quat_xyzw_to_matrix
+from egoman_robot.egoman.format import (
+    ANNOTATION_ROW_DIM,
+    ANSWER,
+    FPS,
+    HORIZON_S,
+    MISSING,
+    PAST_FRAMES,
+    PAST_TIMES_S,
+    ROW_TAU,
+    ROW_XYZ,
+    quaternion_norm_problem,
+    question_for,
+    row_uv,
+    tau_to_step,
+)
+from egoman_robot.egoman.intent_text import hands_of_phrase, strip_hand, with_hands
+from egoman_robot.egoman.rotations import matrix_to_quat_xyzw, quat_xyzw_to_matrix
 from egoman_robot.egoman.safe_pickle import safe_load_pickle
-from egoman_robot.egoman.types import FPS, HANDS, HORIZON_S, STAGES, PastMotion
+from egoman_robot.egoman.types import HANDS, STAGES, PastMotion
 from egoman_robot.errors import EgomanError
 
-PAST_FRAMES = 5  # t0-0.5 ... t0-0.1 s; the image frame is index 5 of the full arrays
-STEPS_PER_TAU = round(HORIZON_S * FPS)  # 45: step = round(45 tau)
-MISSING = -1000  # the official sentinel for "no value" (invisible uv)
 FINETUNE_FIELDS = ("act.phrase", "start.timelr", "contact.timelr", "end.timelr", "past_motion")
-ANSWER = "<ACT><START><CONTACT><END>"
-PAST_TOKENS = "<past_motion>" * PAST_FRAMES
 SIM_DATASET = "egoman-robot-sim"
 REQUIRED_KEYS = ("image", "video", "start_sec", "end_sec", "intention", "question", "answer", "field", "value")
-_QUAT_NORM_TOL = 1e-2  # after rounding to 4 decimals, norms stay within ~2e-4 of 1
-_HAND_SUFFIX = re.compile(r"\s+with\s+(?:the\s+|his\s+|her\s+)?(?:left|right|both)\s+hands?\s*$", re.IGNORECASE)
-
-
-def question_for(intention: str) -> str:
-    """The step-5 finetune question for a (hand-free) intention."""
-    return f"Given the past wrist motion: {PAST_TOKENS}. Where will the hands move to {intention}?<HOI_QUERY>"
-
-
-def strip_hand(intent: str) -> str:
-    """'open cabinet with right hand' -> 'open cabinet' (the official `intention` names no hand)."""
-    return _HAND_SUFFIX.sub("", intent).strip()
-
-
-def hand_word(hands: tuple[str, ...]) -> str:
-    """The official phrase's hand: 'left', 'right' or 'both'."""
-    return hands[0] if len(hands) == 1 else "both"
-
-
-def action_phrase(intent: str, hands: tuple[str, ...]) -> str:
-    """The official act phrase f'{hand} hand {verb} {object}', from an intent and its hands."""
-    return f"{hand_word(hands)} hand {strip_hand(intent)}"
-
-
-def _hands_of_phrase(phrase: str) -> tuple[str, ...]:
-    """As the joint-finetune loader decides: left-only, right-only, else both (L587-622)."""
-    p = phrase.lower()
-    left, right = "left hand" in p, "right hand" in p
-    if left and not right:
-        return ("left",)
-    if right and not left:
-        return ("right",)
-    return ("left", "right")
-
-
-def _intent_of(intention: str, hands: tuple[str, ...]) -> str:
-    """What the model is conditioned on: the intention with the hand, as the loader appends it."""
-    if acting_hands_from_text(intention) is not None:
-        return intention
-    return intention + (f" with {hands[0]} hand" if len(hands) == 1 else " with both hands")
-
-
-# ---------------------------------------------------------------- camera
-
-
-@dataclass(frozen=True)
-class Pinhole:
-    """A pinhole camera of an UPRIGHT image (OpenCV: x right, y down, z forward; pixel centres
-    at integer coordinates). Our simulated ego camera renders the upright image directly, so
-    its 3D frame is Rz(+90°)·raw (egoman_robot/retarget/calibration.py) and project_upright
-    takes raw-frame points like Fisheye624.project_upright does."""
-
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-    width: int
-    height: int
-
-    @classmethod
-    def from_fovy(cls, fovy_deg: float, width: int, height: int) -> Pinhole:
-        """A MuJoCo camera: vertical field of view, square pixels, centred principal point."""
-        f = (height / 2) / np.tan(np.radians(fovy_deg) / 2)
-        return cls(float(f), float(f), (width - 1) / 2, (height - 1) / 2, int(width), int(height))
-
-    def project(self, points_up: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(..., 3) upright-frame points -> pixels (..., 2) and validity (...,).
-
-        Invalid: z <= 0 (uv NaN there) or the point falls outside every pixel of the image.
-        """
-        p = np.asarray(points_up, dtype=np.float64)
-        z = p[..., 2]
-        in_front = z > 0
-        z_safe = np.where(in_front, z, 1.0)
-        uv = np.stack([self.fx * p[..., 0] / z_safe + self.cx, self.fy * p[..., 1] / z_safe + self.cy], axis=-1)
-        uv[~in_front] = np.nan
-        u, v = uv[..., 0], uv[..., 1]
-        with np.errstate(invalid="ignore"):
-            inside = (u >= -0.5) & (u < self.width - 0.5) & (v >= -0.5) & (v < self.height - 0.5)
-        return uv, in_front & inside
-
-    def project_upright(self, points_raw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(..., 3) raw Aria-frame points -> upright-image pixels and validity (as Fisheye624)."""
-        return self.project(np.asarray(points_raw, dtype=np.float64) @ R_UPRIGHT_RAW.T)
-
-    def to_dict(self) -> dict:
-        return {"model": "pinhole", "fx": self.fx, "fy": self.fy, "cx": self.cx, "cy": self.cy,
-                "width": self.width, "height": self.height}
-
-
-def upright_pixels(camera, points_raw: np.ndarray) -> tuple[tuple[int, int] | None, ...]:
-    """(N, 3) raw-frame points -> integer upright pixels (the official np.round), None if not
-    visible. `camera` is anything with project_upright (Pinhole, Fisheye624)."""
-    uv, valid = camera.project_upright(np.asarray(points_raw, dtype=np.float64).reshape(-1, 3))
-    return tuple((int(np.round(u)), int(np.round(v))) if ok else None for (u, v), ok in zip(uv, valid))
 
 
 # ---------------------------------------------------------------- the record
@@ -211,7 +128,8 @@ class TrainingRecord:
             raise EgomanError(f"record {self.name}: future must be (L, 2, 3) positions and (L, 2, 3, 3) rotations, "
                               f"got {self.future_pos.shape} and {self.future_rot.shape}")
         if self.past.pos_cam.shape != (PAST_FRAMES, 2, 3) or self.past.rot_cam.shape != (PAST_FRAMES, 2, 3, 3):
-            raise EgomanError(f"record {self.name}: past motion must be (5, 2, 3) and (5, 2, 3, 3)")
+            raise EgomanError(f"record {self.name}: past motion must be ({PAST_FRAMES}, 2, 3) and "
+                              f"({PAST_FRAMES}, 2, 3, 3)")
         if set(self.waypoints) != set(STAGES):
             raise EgomanError(f"record {self.name}: waypoints must be {', '.join(STAGES)}, got {', '.join(self.waypoints)}")
         steps = {s: self.waypoints[s].step for s in STAGES}
@@ -267,12 +185,12 @@ def _continuous_quats(R: np.ndarray) -> np.ndarray:
 
 
 def _waypoint_row(wp: RecordWaypoint) -> list[float]:
-    row = [float(MISSING)] * 11
-    row[0] = 0.0 if wp.stage == "start" else wp.tau
-    row[1:7] = np.round(wp.pos_cam.reshape(6), 3).tolist()
+    row = [float(MISSING)] * ANNOTATION_ROW_DIM
+    row[ROW_TAU] = [0.0 if wp.stage == "start" else wp.tau]
+    row[ROW_XYZ] = np.round(wp.pos_cam.reshape(6), 3).tolist()
     for h, uv in enumerate(wp.uv):
         if uv is not None:
-            row[7 + 2 * h: 9 + 2 * h] = [float(int(uv[0])), float(int(uv[1]))]
+            row[row_uv(h)] = [float(int(uv[0])), float(int(uv[1]))]
     return row
 
 
@@ -358,10 +276,64 @@ class _Reader:
 
 
 def _uv(row: np.ndarray, hand: int) -> tuple[int, int] | None:
-    u, v = row[7 + 2 * hand: 9 + 2 * hand]
+    u, v = row[row_uv(hand)]
     if u <= MISSING + 0.5 or v <= MISSING + 0.5:
         return None
     return int(np.round(u)), int(np.round(v))
+
+
+def _value_arrays(r: _Reader) -> tuple[np.ndarray, str, np.ndarray, np.ndarray]:
+    """value[0] waypoint rows (3, 11), the act phrase, full positions (T, 6) and quaternions
+    (T, 8), checked for shape, frame count and unit norm (value[1] only for its shape)."""
+    fields = r.d["field"]
+    if not isinstance(fields, (list, tuple)) or tuple(fields) != FINETUNE_FIELDS:
+        raise r.fail("field", f"is {fields!r}, expected {list(FINETUNE_FIELDS)} (only finetune/test records are read)")
+    value = r.d["value"]
+    if not isinstance(value, (list, tuple)) or len(value) != 5:
+        raise r.fail("value", f"must be a list of 5 entries, got {type(value).__name__}"
+                     + (f" of {len(value)}" if isinstance(value, (list, tuple)) else ""))
+    waypoint_rows = r.array("value[0]", value[0], (3, ANNOTATION_ROW_DIM))
+    r.array("value[1]", value[1], (PAST_FRAMES, 6))
+    action = r.text("value[2]", value[2])
+    full_pos = r.array("value[-2]", value[3], (None, 6))
+    full_quat = r.array("value[-1]", value[4], (None, 8))
+    T = full_pos.shape[0]
+    if T < PAST_FRAMES + 1:
+        raise r.fail("value[-2]", f"has {T} frames, expected at least {PAST_FRAMES + 1} "
+                     f"({PAST_FRAMES} past, then the image frame)")
+    if full_quat.shape[0] != T:
+        raise r.fail("value[-1]", f"has {full_quat.shape[0]} frames but value[-2] has {T}")
+    if (problem := quaternion_norm_problem(full_quat.reshape(T, 2, 4))) is not None:
+        raise r.fail("value[-1]", problem)
+    return waypoint_rows, action, full_pos, full_quat
+
+
+def _waypoints(r: _Reader, rows: np.ndarray, L: int) -> dict[str, RecordWaypoint]:
+    """The three waypoints of value[0]; END must be the last of the L future frames. The stored
+    tau is checked as it is, not clipped to 0..1."""
+    end_step = tau_to_step(rows[2, 0], clip=False)
+    if end_step != L - 1:
+        raise r.fail("value[0]", f"END tau {rows[2, 0]:g} means step {end_step}, but the trajectory has "
+                     f"{L} future frames (END must be the last, step {L - 1})")
+    contact_step = tau_to_step(rows[1, 0], clip=False)
+    if not 0 <= contact_step <= L - 1:
+        raise r.fail("value[0]", f"CONTACT tau {rows[1, 0]:g} means step {contact_step}, outside 0..{L - 1}")
+    steps = {"start": 0, "contact": contact_step, "end": L - 1}
+    return {stage: RecordWaypoint(stage, steps[stage], rows[i, ROW_XYZ].reshape(2, 3), (_uv(rows[i], 0), _uv(rows[i], 1)))
+            for i, stage in enumerate(STAGES)}
+
+
+def _provenance(r: _Reader) -> tuple[str, int | None, str | None, int, bool]:
+    """(task, seed, split, sample, end_cut) from our provenance dict; a real record has none:
+    its `dataset` names the task, seed is None and split None (the caller's)."""
+    prov = r.d.get("provenance")
+    if not isinstance(prov, dict):
+        return str(r.d.get("dataset", "")), None, None, 0, False
+    try:
+        return (str(prov["task"]), int(prov["seed"]), str(prov["split"]), int(prov.get("sample", 0)),
+                bool(prov.get("end_cut", False)))
+    except (KeyError, TypeError, ValueError):
+        raise r.fail("provenance", f"must hold task, seed, sample and split, got {prov!r}") from None
 
 
 def record_from_official(d: dict, image_root: str | Path, *, split: str = "", where: str = "record") -> TrainingRecord:
@@ -371,73 +343,31 @@ def record_from_official(d: dict, image_root: str | Path, *, split: str = "", wh
     the error messages (e.g. "file.pkl record 3").
     """
     r = _Reader(d, where)
-    fields = r.d["field"]
-    if not isinstance(fields, (list, tuple)) or tuple(fields) != FINETUNE_FIELDS:
-        raise r.fail("field", f"is {fields!r}, expected {list(FINETUNE_FIELDS)} (only finetune/test records are read)")
-    value = r.d["value"]
-    if not isinstance(value, (list, tuple)) or len(value) != 5:
-        raise r.fail("value", f"must be a list of 5 entries, got {type(value).__name__}"
-                     + (f" of {len(value)}" if isinstance(value, (list, tuple)) else ""))
-    waypoint_rows = r.array("value[0]", value[0], (3, 11))
-    r.array("value[1]", value[1], (PAST_FRAMES, 6))
-    action = r.text("value[2]", value[2])
-    full_pos = r.array("value[-2]", value[3], (None, 6))
-    full_quat = r.array("value[-1]", value[4], (None, 8))
+    waypoint_rows, action, full_pos, full_quat = _value_arrays(r)
     T = full_pos.shape[0]
-    if T < PAST_FRAMES + 1:
-        raise r.fail("value[-2]", f"has {T} frames, expected at least {PAST_FRAMES + 1} (5 past, then the image frame)")
-    if full_quat.shape[0] != T:
-        raise r.fail("value[-1]", f"has {full_quat.shape[0]} frames but value[-2] has {T}")
-    quats = full_quat.reshape(T, 2, 4)
-    norms = np.linalg.norm(quats, axis=-1)
-    if np.any(np.abs(norms - 1.0) > _QUAT_NORM_TOL):
-        raise r.fail("value[-1]", f"quaternions must have unit norm, got norms {norms.min():.3g}..{norms.max():.3g}")
-    L = T - PAST_FRAMES
-    end_step = int(np.rint(STEPS_PER_TAU * waypoint_rows[2, 0]))
-    if end_step != L - 1:
-        raise r.fail("value[0]", f"END tau {waypoint_rows[2, 0]:g} means step {end_step}, but the trajectory has "
-                     f"{L} future frames (END must be the last, step {L - 1})")
-    contact_step = int(np.rint(STEPS_PER_TAU * waypoint_rows[1, 0]))
-    if not 0 <= contact_step <= L - 1:
-        raise r.fail("value[0]", f"CONTACT tau {waypoint_rows[1, 0]:g} means step {contact_step}, outside 0..{L - 1}")
-
+    waypoints = _waypoints(r, waypoint_rows, T - PAST_FRAMES)
     pos = full_pos.reshape(T, 2, 3)
-    rot = quat_xyzw_to_matrix(quats)
-    steps = {"start": 0, "contact": contact_step, "end": L - 1}
-    waypoints = {
-        stage: RecordWaypoint(stage, steps[stage], waypoint_rows[i, 1:7].reshape(2, 3),
-                              (_uv(waypoint_rows[i], 0), _uv(waypoint_rows[i], 1)))
-        for i, stage in enumerate(STAGES)
-    }
-    hands = _hands_of_phrase(action)
+    rot = quat_xyzw_to_matrix(full_quat.reshape(T, 2, 4))
+    hands = hands_of_phrase(action)
     intention = r.text("intention")
     image = r.text("image")
     video = r.d["video"] if isinstance(r.d["video"], str) else str(r.d["video"])
-
-    prov = r.d.get("provenance")
-    if isinstance(prov, dict):
-        try:
-            task, seed, split = str(prov["task"]), int(prov["seed"]), str(prov["split"])
-            sample, end_cut = int(prov.get("sample", 0)), bool(prov.get("end_cut", False))
-        except (KeyError, TypeError, ValueError):
-            raise r.fail("provenance", f"must hold task, seed, sample and split, got {prov!r}") from None
-    else:
-        task, seed, sample, end_cut = str(r.d.get("dataset", "")), None, 0, False
+    task, seed, own_split, sample, end_cut = _provenance(r)
     known = (set(REQUIRED_KEYS) | {"provenance", "dataset"}) if seed is not None else set(REQUIRED_KEYS)
     extra = {k: v for k, v in r.d.items() if k not in known}
     return TrainingRecord(
-        intent=_intent_of(intention, hands),
+        intent=with_hands(intention, hands),  # what the model is conditioned on: the hand appended
         acting_hands=hands,
         image=image,
         image_root=Path(image_root),
-        past=PastMotion(np.arange(-PAST_FRAMES, 0) / FPS, pos[:PAST_FRAMES], rot[:PAST_FRAMES]),
+        past=PastMotion(PAST_TIMES_S.copy(), pos[:PAST_FRAMES], rot[:PAST_FRAMES]),
         future_pos=pos[PAST_FRAMES:],
         future_rot=rot[PAST_FRAMES:],
         waypoints=waypoints,
         action=action,
         task=task,
         seed=seed,
-        split=split,
+        split=split if own_split is None else own_split,
         sample=sample,
         end_cut=end_cut,
         video=video,

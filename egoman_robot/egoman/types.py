@@ -3,6 +3,7 @@
 
 Hand axis order is always (left, right), index 0 = left, 1 = right.
 Rotations are R_cam_wrist (wrist axes are the columns), already Gram-Schmidt'ed.
+The time grid and the horizon rule are in egoman.format.
 """
 
 from __future__ import annotations
@@ -14,9 +15,6 @@ import numpy as np
 
 HANDS = ("left", "right")
 STAGES = ("start", "contact", "end")
-FPS = 10.0  # EgoMAN trajectories are sampled at 10 Hz
-HORIZON_S = 4.5  # normalised time tau = seconds / 4.5
-LAST_TRUSTED_STEP = 43  # steps >= 44 are never trained and diverge (egoman-format.md §1.6)
 
 
 @dataclass(frozen=True)
@@ -67,7 +65,7 @@ class Prediction:
     action_embedding: np.ndarray | None = None  # (768,) L2-normalised, CLIP-L/14 text space
     past_motion: PastMotion | None = None
     image_path: Path | None = None  # upright RGB image at t0, if known
-    intrinsics: "Fisheye624 | None" = None  # noqa: F821 (see egoman_robot.egoman.camera)
+    intrinsics: Fisheye624 | None = None  # noqa: F821 (see egoman_robot.egoman.camera)
     source: str = ""  # file (and index) it was read from, for provenance
     meta: dict = field(default_factory=dict)
 

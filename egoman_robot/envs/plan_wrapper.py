@@ -6,10 +6,12 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
-from egoman_robot.egoman.types import Prediction
 from egoman_robot.compose.episodes import EpisodeConfig, plan_for_task
-from egoman_robot.plan.plan_file import Plan
 from egoman_robot.compose.execution import reference_for_task
+from egoman_robot.egoman.types import Prediction
+from egoman_robot.envs.task_env import EgomanTaskEnv
+from egoman_robot.errors import EgomanError
+from egoman_robot.plan.plan_file import Plan
 from egoman_robot.timing.limits import JointLimits
 
 
@@ -24,15 +26,18 @@ class PlanFollowingWrapper(gym.Wrapper):
                  episode_config: EpisodeConfig = EpisodeConfig()):
         super().__init__(env)
         self.fixed_plan, self.prediction, self.episode_config = plan, prediction, episode_config
-        robot = env.unwrapped.robot
-        self.limits = JointLimits.from_spec(robot)
+        if not isinstance(env.unwrapped, EgomanTaskEnv):
+            raise EgomanError(f"a plan can only be followed in an EgomanTaskEnv, not {type(env.unwrapped).__name__}")
+        self.task_env: EgomanTaskEnv = env.unwrapped
+        self.limits = JointLimits.from_spec(self.task_env.robot)
         self.plan: Plan | None = None
-        self._targets = self._gripper = None
+        self._targets: np.ndarray | None = None  # (M, n) joint targets at the control rate, set by reset
+        self._gripper: np.ndarray | None = None  # (M, A)
         self._step = 0
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         obs, info = self.env.reset(seed=seed, options=options)
-        task = self.env.unwrapped.task
+        task = self.task_env.task
         if self.fixed_plan is not None:
             self.plan = self.fixed_plan
         else:
@@ -47,6 +52,8 @@ class PlanFollowingWrapper(gym.Wrapper):
         return obs, info
 
     def reference_action(self) -> np.ndarray:
+        if self._targets is None or self._gripper is None:
+            raise EgomanError("no plan yet: reset() the environment first")
         k = min(self._step, len(self._targets) - 1)  # after the plan: hold its last target
         return np.concatenate([self._targets[k], self._gripper[k]])
 

@@ -20,7 +20,6 @@ from egoman_robot.sim.interface import CAMERAS, SimTask
 from egoman_robot.sim.registry import make_task
 
 
-
 class EgomanTaskEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
 
@@ -37,14 +36,14 @@ class EgomanTaskEnv(gym.Env):
         self.robot = robot
         arms = len(robot.arms)
         h, w = self.image_size
-        observation = {
+        observation: dict[str, spaces.Space] = {
             "qpos": spaces.Box(robot.stacked("q_min"), robot.stacked("q_max"), dtype=np.float64),
             "qvel": spaces.Box(-4.0 * robot.stacked("qd_max"), 4.0 * robot.stacked("qd_max"), dtype=np.float64),
             "gripper": spaces.Box(0.0, 1.0, (arms,), dtype=np.float64),
         }
         if self.cameras:  # gymnasium has no empty Dict space: without cameras there is no "images" key
             observation["images"] = spaces.Dict({c: spaces.Box(0, 255, (h, w, 3), dtype=np.uint8) for c in self.cameras})
-        self.observation_space = spaces.Dict(observation)
+        self.observation_space: spaces.Dict = spaces.Dict(observation)
         self.action_space = spaces.Box(np.concatenate([robot.stacked("q_min"), np.zeros(arms)]),
                                        np.concatenate([robot.stacked("q_max"), np.ones(arms)]), dtype=np.float64)
         self._steps = 0
@@ -54,10 +53,11 @@ class EgomanTaskEnv(gym.Env):
         return self.task.info.intents[0]
 
     def _observation(self) -> dict[str, Any]:
-        low, high = self.observation_space["qpos"].low, self.observation_space["qpos"].high
-        vlim = self.observation_space["qvel"].high
+        qpos, qvel = self.observation_space["qpos"], self.observation_space["qvel"]
+        assert isinstance(qpos, spaces.Box) and isinstance(qvel, spaces.Box)
+        low, high, vlim = qpos.low, qpos.high, qvel.high
         h, w = self.image_size
-        observation = {
+        observation: dict[str, Any] = {
             # Clipped into the declared space: physics may sit a hair outside a joint limit.
             "qpos": np.clip(self.task.joint_positions(), low, high),
             "qvel": np.clip(self.task.joint_velocities(), -vlim, vlim),

@@ -40,7 +40,7 @@ def state_names(robot: RobotSpec) -> list[str]:
 def dataset_features(robot: RobotSpec, cameras: tuple[str, ...], image_size: tuple[int, int]) -> dict[str, dict]:
     """lerobot feature specs: state and action vectors, one video per camera, provenance."""
     names = state_names(robot)
-    features = {
+    features: dict[str, dict] = {
         STATE: {"dtype": "float32", "shape": (len(names),), "names": names},
         ACTION: {"dtype": "float32", "shape": (len(names),), "names": names},
     }

@@ -9,6 +9,7 @@ visible in every camera, and for the predictor a second instance that renders th
 from __future__ import annotations
 
 import time
+from typing import Protocol, runtime_checkable
 
 from egoman_robot.compose.episodes import EpisodeConfig, run_episode
 from egoman_robot.compose.execution import RolloutConfig
@@ -31,10 +32,15 @@ def _cached(key, make):
     return _worker_cache[key]
 
 
+@runtime_checkable
+class _Closable(Protocol):
+    def close(self) -> None: ...
+
+
 def close_worker_cache() -> None:
     """Close this process's simulators (their GL contexts) and forget the predictor."""
     for value in _worker_cache.values():
-        if hasattr(value, "close"):
+        if isinstance(value, _Closable):
             value.close()
     _worker_cache.clear()
 
@@ -69,7 +75,9 @@ def _predict(settings: ExportSettings, spec: EpisodeSpec) -> Prediction | None:
     if settings.source == "file":
         from egoman_robot.egoman.readers import read_predictions
 
-        predictions = _cached(("predictions", settings.predictions), lambda: read_predictions(settings.predictions))
+        path = settings.predictions
+        assert path is not None  # ExportSettings requires it for the file source
+        predictions = _cached(("predictions", path), lambda: read_predictions(path))
         return predictions[spec.attempt % len(predictions)]
     import torch
 

@@ -13,17 +13,18 @@ that crashes, or runs past `episode_timeout_s` (it is killed), costs that attemp
 
 from __future__ import annotations
 
+import logging
 import time
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from egoman_robot.errors import EgomanError
-from egoman_robot.export.frames import dataset_features, stride_for
 from egoman_robot.export.faults import Fault
+from egoman_robot.export.frames import dataset_features, stride_for
 from egoman_robot.export.generate import close_worker_cache, generate_episode, kitchen_target
-from egoman_robot.export.settings import EpisodeResult, EpisodeSpec, ExportSettings
 from egoman_robot.export.journal import failure_category
+from egoman_robot.export.settings import EpisodeResult, EpisodeSpec, ExportSettings
 from egoman_robot.export.writer import DatasetWriter
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.sim.registry import TASKS
@@ -102,7 +103,8 @@ class InlineExecutor:
     capacity = 1
 
     def __init__(self, settings: ExportSettings) -> None:
-        self.settings, self.queue = settings, []
+        self.settings = settings
+        self.queue: list[EpisodeSpec] = []
 
     def submit(self, spec: EpisodeSpec) -> None:
         self.queue.append(spec)
@@ -127,11 +129,12 @@ class RayExecutor:
         self.ray = ray
         try:
             if address:
-                ray.init(address=address, log_to_driver=False, logging_level="WARNING")
+                ray.init(address=address, log_to_driver=False, logging_level=logging.WARNING)
                 self.capacity = workers or int(ray.cluster_resources().get("CPU", 1))
             else:
                 self.capacity = workers or 1
-                ray.init(num_cpus=self.capacity, include_dashboard=False, log_to_driver=False, logging_level="WARNING")
+                ray.init(num_cpus=self.capacity, include_dashboard=False, log_to_driver=False,
+                         logging_level=logging.WARNING)
         except Exception as exc:  # Ray's own errors vary (ConnectionError, RuntimeError, ...)
             raise EgomanError(f"could not {'join Ray at ' + address if address else 'start Ray'}: "
                               f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
@@ -195,7 +198,7 @@ class _Tally:
 def _run_attempts(executor, writer: DatasetWriter, settings: ExportSettings, run: RunConfig, max_attempts: int,
                   done: dict[int, EpisodeResult], tally: _Tally, bar) -> None:
     """Keep the workers busy with the next attempts until the dataset could be complete."""
-    next_attempt, in_flight = writer.next_attempt, set()
+    next_attempt, in_flight = writer.next_attempt, set[int]()
     known = writer.episodes  # successes written or finished
     while True:
         while (known + len(in_flight) < run.episodes and len(in_flight) < executor.capacity
@@ -253,7 +256,7 @@ def export(settings: ExportSettings, run: RunConfig, out: Path, resume: bool = F
     # leaving the writer committed what was buffered (also after an exception or Ctrl-C)
     stage_s = {**tally.stage_s, "encode": writer.encode_s, "commit": writer.commit_s - writer.encode_s}
     frames = sum(a["frames"] for a in writer.journal["attempts"][start_attempts:])
-    cores = getattr(executor, "capacity", 1) if executor is not None else 1
+    cores = executor.capacity if executor is not None else 1
     return ExportReport(writer.root, writer.committed_episodes, writer.committed_episodes - start_episodes, frames,
                         tally.attempts, tally.failures, stage_s, time.perf_counter() - t_start, cores, writer.commits,
                         interrupted)

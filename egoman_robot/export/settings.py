@@ -53,7 +53,7 @@ class ExportSettings:
         return {**self.__dict__, "cameras": list(self.cameras), "image_size": list(self.image_size)}
 
     @classmethod
-    def from_json(cls, data: dict) -> "ExportSettings":
+    def from_json(cls, data: dict) -> ExportSettings:
         return cls(**{**data, "cameras": tuple(data["cameras"]), "image_size": tuple(data["image_size"])})
 
 

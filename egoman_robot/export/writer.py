@@ -15,7 +15,6 @@ failed ones too, with its provenance: `--resume` continues at the first attempt 
 from __future__ import annotations
 
 import ctypes
-import json
 import os
 import shutil
 import time
@@ -24,12 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
-from egoman_robot.atomic_write import atomic_write
 from egoman_robot.errors import EgomanError, ResumableError
-from egoman_robot.export.journal import JOURNAL, JOURNAL_FORMAT, read_journal, write_journal
+from egoman_robot.export.journal import JOURNAL_FORMAT, read_journal, write_journal
 from egoman_robot.export.keys import ACTION, IMAGE_PREFIX, PROVENANCE, STATE
 from egoman_robot.export.settings import EpisodeResult, ExportSettings
-from egoman_robot.export.json_file import read_json_object
 
 LINKED = ("data", "videos", str(Path("meta") / "episodes"))  # files lerobot only ever adds to
 ENCODER_QUEUE_FRAMES = 1_000_000  # more than any episode has: lerobot's encoder never drops one
@@ -90,7 +87,8 @@ class DatasetWriter:
                 raise ResumableError(f"{self.root} exists: resuming continues that export; or choose another folder")
             self.journal = read_journal(self.root)
             if self.journal["settings"] != settings.to_json():
-                raise EgomanError(f"{self.root} was exported with other settings: {_diff(self.journal['settings'], settings.to_json())}")
+                changed = _diff(self.journal["settings"], settings.to_json())
+                raise EgomanError(f"{self.root} was exported with other settings: {changed}")
         else:
             self.journal = {"format": JOURNAL_FORMAT, "repo_id": repo_id or f"egoman/{settings.task}",
                             "fps": settings.fps, "settings": settings.to_json(), "attempts": []}
@@ -185,6 +183,8 @@ class DatasetWriter:
 
         datasets.disable_progress_bars()  # a bar per episode otherwise (lerobot turns them on after loading)
         frames = result.frames
+        if frames is None:
+            raise EgomanError(f"attempt {result.attempt} succeeded but carries no frames")
         provenance = dict(zip(PROVENANCE, (result.seed, result.sample, result.attempt)))
         for j in range(len(frames)):
             frame = {STATE: frames.state[j], ACTION: frames.action[j], "task": result.intent}
@@ -200,7 +200,7 @@ class DatasetWriter:
         if any(dropped.values()):  # videos would no longer line up with the frames
             raise EgomanError(f"attempt {result.attempt}: the video encoder dropped frames {dropped}")
 
-    def __enter__(self) -> "DatasetWriter":
+    def __enter__(self) -> DatasetWriter:
         return self
 
     def __exit__(self, *exc) -> None:

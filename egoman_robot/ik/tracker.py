@@ -11,18 +11,17 @@ error is recorded; steps beyond tolerance are reported with index and reason.
 from __future__ import annotations
 
 import itertools
-from typing import Literal
 from dataclasses import dataclass
+from typing import Literal
 
 import mink
 import numpy as np
 
 from egoman_robot.errors import EgomanError
-from egoman_robot.ik.interpolate import spanning_grid, resample_poses, resample_steps
+from egoman_robot.ik.interpolate import resample_poses, resample_steps, spanning_grid
 from egoman_robot.retarget.tool_trajectory import ToolTrajectory
 from egoman_robot.robots.model import RobotModel
 from egoman_robot.robots.spec import axis_vector
-
 
 Flip = Literal["auto", "none", "flip"]  # auto: plan both gripper turns and keep the better
 FLIPS: tuple[Flip, ...] = ("auto", "none", "flip")
@@ -145,7 +144,8 @@ def _flip_rotation(approach_axis: str) -> np.ndarray:
     return 2.0 * np.outer(a, a) - np.eye(3)
 
 
-def _failure_reason(solver: _Solver, q: np.ndarray, q_prev: np.ndarray, arm_index: int, target_pos: np.ndarray, qp_ok: bool) -> str:
+def _failure_reason(solver: _Solver, q: np.ndarray, q_prev: np.ndarray, arm_index: int, target_pos: np.ndarray,
+                    qp_ok: bool) -> str:
     arm = solver.robot.spec.arms[arm_index]
     idx = solver.robot.qpos_index[arm_index]
     if not qp_ok:
@@ -167,7 +167,8 @@ def _failure_reason(solver: _Solver, q: np.ndarray, q_prev: np.ndarray, arm_inde
     return "local minimum of the IK"
 
 
-def _track_once(solver: _Solver, times: np.ndarray, pos: np.ndarray, rot: np.ndarray, q_start: np.ndarray, gripper: np.ndarray, flipped: tuple[bool, ...]) -> JointPath:
+def _track_once(solver: _Solver, times: np.ndarray, pos: np.ndarray, rot: np.ndarray, q_start: np.ndarray,
+                gripper: np.ndarray, flipped: tuple[bool, ...]) -> JointPath:
     cfg = solver.config
     dt = 1.0 / cfg.rate_hz
     num_arms, num_steps = pos.shape[:2]
@@ -263,6 +264,7 @@ def track_tool_path(robot: RobotModel, tool_trajectory: ToolTrajectory, config: 
         score = ik_score(path, config)
         if best is None or score < best[0]:
             best = (score, path)
+    assert best is not None  # choices is never empty
     return best[1]
 
 

@@ -16,10 +16,8 @@ from typing import Literal
 import numpy as np
 
 from egoman_robot.errors import EgomanError
-
 from egoman_robot.ik.tracker import IKConfig, JointPath, track_from
-from egoman_robot.plan.plan_file import (SEGMENT_APPROACH, SEGMENT_MOTION, SEGMENT_RELEASE, SEGMENT_RETREAT,
-                                         SEGMENT_RETURN)
+from egoman_robot.plan.plan_file import SEGMENT_APPROACH, SEGMENT_MOTION, SEGMENT_RELEASE, SEGMENT_RETREAT, SEGMENT_RETURN
 from egoman_robot.robots.model import RobotModel
 from egoman_robot.robots.spec import axis_vector
 from egoman_robot.timing import ruckig_motion
@@ -27,7 +25,6 @@ from egoman_robot.timing.human_pacing import human_paced
 from egoman_robot.timing.limits import JointLimits
 from egoman_robot.timing.timed_path import TimedPath
 from egoman_robot.timing.toppra_timing import time_optimal_with_waypoint_times
-
 
 TimingMode = Literal["optimal", "human"]
 TIMING_MODES: tuple[TimingMode, ...] = ("optimal", "human")
@@ -58,7 +55,8 @@ class Piece:
     source: JointPath | None = None  # the JointPath ik_index refers to
 
 
-def _timed(q: np.ndarray, times_s: np.ndarray, limits: JointLimits, mode: str, dt: float, inverse_dynamics) -> tuple[TimedPath, np.ndarray]:
+def _timed(q: np.ndarray, times_s: np.ndarray, limits: JointLimits, mode: str, dt: float,
+           inverse_dynamics) -> tuple[TimedPath, np.ndarray]:
     """A rest-to-rest timing of q (N, n) and the robot time of each of its samples."""
     if mode == "human":
         timed, pacing = human_paced(q, times_s - times_s[0], limits, dt=dt)

@@ -18,7 +18,8 @@ def summarize(t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, rob
     dt = np.diff(t)
     jerk = np.diff(qdd, axis=0) / dt[:, None] if len(t) > 1 else np.zeros_like(qdd)
     margin = np.minimum(q - robot.stacked("q_min"), robot.stacked("q_max") - q)
-    pos_err, rot_err = ik_position_error_m[np.isfinite(ik_position_error_m)], ik_rotation_error_deg[np.isfinite(ik_rotation_error_deg)]
+    pos_err = ik_position_error_m[np.isfinite(ik_position_error_m)]
+    rot_err = ik_rotation_error_deg[np.isfinite(ik_rotation_error_deg)]
     within = (pos_err <= TOLERANCE_POSITION_M) & (rot_err <= TOLERANCE_ROTATION_DEG)
     return {
         "duration_s": float(t[-1] - t[0]),

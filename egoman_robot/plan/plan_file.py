@@ -66,7 +66,8 @@ def write_plan(plan: Plan, path: str | Path) -> Path:
     header = dict(plan.header, format_version=PLAN_FORMAT_VERSION)
     arrays = {name: np.asarray(getattr(plan, name)) for name in ARRAY_FIELDS}
     with atomic_write(path) as handle:
-        np.savez_compressed(handle, header=np.array(json.dumps(header)), **arrays)
+        # numpy's stub reads **arrays as if it could name allow_pickle; the keys are ARRAY_FIELDS
+        np.savez_compressed(handle, header=np.array(json.dumps(header)), **arrays)  # type: ignore[arg-type]
     return path
 
 

@@ -20,22 +20,31 @@ exact, not lifted from 2D) and mask only its uv.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import torch
 from PIL import Image
 
-from egoman_robot.egoman.records import MISSING, TrainingRecord, question_for
+from egoman_robot.egoman.format import (
+    FUTURE_STEPS,
+    MISSING,
+    ROW_DIM,
+    join_pre,
+    question_for,
+    row_rot,
+    row_uv,
+    row_xyz,
+)
+from egoman_robot.egoman.records import TrainingRecord
 from egoman_robot.egoman.rotations import matrix_to_rot6d_rows
 from egoman_robot.egoman.types import HANDS, STAGES
 from egoman_robot.errors import EgomanError
 from egoman_robot.predictor.layouts import pre_to_fm
 from egoman_robot.predictor.text import TextEncoder, action_caption
-
-FUTURE_STEPS = 50
 
 
 def image_tensor(rgb: np.ndarray, size: int) -> torch.Tensor:
@@ -57,8 +66,7 @@ def load_image(path: Path, size: int) -> torch.Tensor:
 
 def pre_vector(pos: np.ndarray, rot: np.ndarray) -> np.ndarray:
     """(..., 2, 3) positions + (..., 2, 3, 3) rotations -> (..., 18) pre layout."""
-    six = matrix_to_rot6d_rows(rot)  # (..., 2, 6)
-    return np.concatenate([pos[..., 0, :], pos[..., 1, :], six[..., 0, :], six[..., 1, :]], axis=-1)
+    return join_pre(pos, matrix_to_rot6d_rows(rot))
 
 
 def past_vector(record_past) -> np.ndarray:
@@ -66,7 +74,7 @@ def past_vector(record_past) -> np.ndarray:
 
 
 def _waypoint_rows(rec: TrainingRecord) -> np.ndarray:
-    rows = np.full((3, 23), MISSING, dtype=np.float32)
+    rows = np.full((3, ROW_DIM), MISSING, dtype=np.float32)
     one_hand = len(rec.acting_hands) == 1
     for i, stage in enumerate(STAGES):
         wp = rec.waypoints[stage]
@@ -77,10 +85,10 @@ def _waypoint_rows(rec: TrainingRecord) -> np.ndarray:
         for h, hand in enumerate(HANDS):
             if one_hand and stage != "start" and hand not in rec.acting_hands:
                 continue  # the idle hand's contact/end are not supervised (L587-622)
-            rows[i, 1 + 3 * h: 4 + 3 * h] = wp.pos_cam[h]
-            rows[i, 11 + 6 * h: 17 + 6 * h] = six[h]
+            rows[i, row_xyz(h)] = wp.pos_cam[h]
+            rows[i, row_rot(h)] = six[h]
             if wp.uv[h] is not None:
-                rows[i, 7 + 2 * h: 9 + 2 * h] = wp.uv[h]
+                rows[i, row_uv(h)] = wp.uv[h]
     return rows
 
 

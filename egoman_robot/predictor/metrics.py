@@ -13,9 +13,10 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from egoman_robot.egoman.format import MISSING
+from egoman_robot.egoman.intent_text import hands_of_phrase
 from egoman_robot.egoman.rotations import matrix_to_rot6d_rows, rot6d_rows_to_matrix
 
-SENTINEL = -1000.0  # missing-value marker everywhere in EgoMAN (§0)
 K_CAPS = (1, 5, 10)  # best-of-K caps of the paper's Table 1 (§3.1)
 TRAJ_METRICS = ("ADE", "FDE", "DTW", "ROT")
 ROT_TIEBREAK = 0.001  # best-of-K score = ADE_both + 0.001 * ROT_both(deg) (§3.1)
@@ -28,7 +29,7 @@ PAPER_SHIFT_RADIUS = 0.06  # m, baselines only; EgoMAN itself is unshifted (§3.
 def gt_valid_mask(gt_pos: np.ndarray) -> np.ndarray:
     """(T, 2, 3) -> (T,) bool: a GT step is valid if any coordinate != -1000 (§3.1)."""
     gt_pos = np.asarray(gt_pos, dtype=np.float64)
-    return np.any(gt_pos.reshape(gt_pos.shape[0], -1) != SENTINEL, axis=-1)
+    return np.any(gt_pos.reshape(gt_pos.shape[0], -1) != MISSING, axis=-1)
 
 
 def gram_schmidt_rotations(rot: np.ndarray) -> np.ndarray:
@@ -183,8 +184,7 @@ def acting_hand(intent: str) -> int:
 
     Both-hand actions count as right, like the official waypoint_metrics.py L207-231.
     """
-    text = intent.lower()
-    return 0 if ("left hand" in text and "right hand" not in text) else 1
+    return 0 if hands_of_phrase(intent) == ("left",) else 1
 
 
 def waypoint_metrics(
@@ -208,7 +208,7 @@ def waypoint_metrics(
     """
     h = acting_hand(intent)
     traj = np.asarray(gt_traj, float)[:, h]
-    traj = traj[np.any(traj != SENTINEL, axis=-1)]
+    traj = traj[np.any(traj != MISSING, axis=-1)]
     if len(traj) == 0:
         raise ValueError("GT trajectory of the acting hand is empty")
     c_hat, e_hat = np.asarray(pred_contact, float)[h], np.asarray(pred_end, float)[h]

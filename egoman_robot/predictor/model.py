@@ -8,18 +8,20 @@ tensors; egoman_robot/predictor/predict.py turns them into official prediction r
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, replace
-from typing import Any, Mapping
+from typing import Any
 
 import torch
 from torch import Tensor, nn
 
+from egoman_robot.egoman.format import ROW_ROT, ROW_XYZ, STEPS_PER_TAU
 from egoman_robot.errors import EgomanError
-from egoman_robot.predictor.sampling import SamplingConfig
 from egoman_robot.predictor.backbones.small import SmallBackbone, SmallBackboneConfig
-from egoman_robot.predictor.layouts import FRAMES_PER_TAU, pre_to_fm
+from egoman_robot.predictor.layouts import pre_to_fm
 from egoman_robot.predictor.motion_expert import MotionExpert, MotionExpertConfig, sample
 from egoman_robot.predictor.reasoning import ReasoningModule, TrajectoryTokens
+from egoman_robot.predictor.sampling import SamplingConfig
 from egoman_robot.predictor.text import TEXT_DIM
 
 VARIANTS = ("full", "fm-base", "static")
@@ -50,7 +52,7 @@ class PredictorConfig:
                 "qwen_path": self.qwen_path}
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> "PredictorConfig":
+    def from_dict(cls, d: Mapping[str, Any]) -> PredictorConfig:
         try:
             return cls(backbone=SmallBackboneConfig.from_dict(d["backbone"]), head_hidden=int(d["head_hidden"]),
                        act_dim=int(d["act_dim"]), motion=MotionExpertConfig(**d["motion"]) if d.get("motion") else None,
@@ -69,10 +71,11 @@ def build_backbone(cfg: PredictorConfig) -> nn.Module:
 
 def waypoint_tokens(rows: Tensor) -> tuple[Tensor, Tensor]:
     """Predicted rows (B, 3, 23) -> FM-layout waypoint tokens (B, 3, 18) and their future steps
-    (B, 3) = [0, round(45·clip τ_c), round(45·clip τ_e)] (§2.3; START's τ is never used)."""
-    pre = torch.cat([rows[..., 1:7], rows[..., 11:23]], dim=-1)
+    (B, 3) = [0, round(45·clip τ_c), round(45·clip τ_e)] (§2.3; START's τ is never used).
+    The steps are format.tau_to_step's rule in the rows' own dtype: a float32 τ rounds as float32."""
+    pre = torch.cat([rows[..., ROW_XYZ], rows[..., ROW_ROT]], dim=-1)
     tau = rows[..., 0].detach().clamp(0.0, 1.0)
-    steps = torch.round(FRAMES_PER_TAU * tau).long()
+    steps = torch.round(STEPS_PER_TAU * tau).long()
     steps[:, 0] = 0
     return pre_to_fm(pre), steps
 
@@ -112,7 +115,8 @@ class EgomanModel(nn.Module):
         return backbone(batch).image_feature
 
     @torch.no_grad()
-    def trajectories(self, batch: Mapping[str, Any], variant: str = "full", samples: int = SamplingConfig.samples, steps: int = SamplingConfig.flow_steps,
+    def trajectories(self, batch: Mapping[str, Any], variant: str = "full", samples: int = SamplingConfig.samples,
+                     steps: int = SamplingConfig.flow_steps,
                      generator: torch.Generator | None = None) -> tuple[TrajectoryTokens, Tensor]:
         """(trajectory tokens, (B, K, 50, 18) FM-layout futures) of one variant."""
         if variant not in VARIANTS:

@@ -18,23 +18,23 @@ logits (§2.2 "Masks"). With everything valid (inference) the two are identical.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
-from typing import Any, Mapping
+from typing import Any
 
 import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from egoman_robot.predictor.sampling import SamplingConfig
+from egoman_robot.egoman.format import FM_ROT_DIMS, FM_XYZ_DIMS, FUTURE_STEPS, PAST_FRAMES, POSE_DIM
 from egoman_robot.predictor.layouts import (  # re-exported for convenience
-    ROT_DIMS,
-    XYZ_DIMS,
     fm_to_positions_rotations,
     fm_to_pre,
     pre_to_fm,
     pred19_to_fm,
     waypoint_steps_from_tau,
 )
+from egoman_robot.predictor.sampling import SamplingConfig
 
 __all__ = [
     "MotionExpertConfig",
@@ -47,8 +47,6 @@ __all__ = [
     "pred19_to_fm",
     "waypoint_steps_from_tau",
     "fm_to_positions_rotations",
-    "XYZ_DIMS",
-    "ROT_DIMS",
 ]
 
 CONTEXT_KEYS = (
@@ -65,7 +63,7 @@ CONTEXT_KEYS = (
 @dataclass(frozen=True)
 class MotionExpertConfig:
     cond_dim: int = 768  # width of the context token before cond_proj
-    action_dim: int = 18
+    action_dim: int = POSE_DIM
     hidden_dim: int = 768
     num_encoder_layers: int = 6
     num_decoder_layers: int = 6
@@ -73,11 +71,11 @@ class MotionExpertConfig:
     ffn_dim: int = 2048
     dropout: float = 0.1
     time_emb_dim: int = 256
-    future_steps: int = 50
+    future_steps: int = FUTURE_STEPS
     max_positions: int = 56
     image_dim: int = 1024  # DINOv3 feature (vis_proj input)
     act_emb_dim: int = 768  # CLIP ACT embedding (text_proj input)
-    num_past: int = 5
+    num_past: int = PAST_FRAMES
     num_waypoints: int = 3
     num_self_attn_layers: int = 2  # the residual SelfAttnEncoder in the decoder branch
     film_clamp: float = 3.0
@@ -88,7 +86,7 @@ class MotionExpertConfig:
             raise ValueError("hidden_dim must be divisible by nhead")
         if self.time_emb_dim % 2 or self.time_emb_dim < 4:
             raise ValueError("time_emb_dim must be even and >= 4")
-        if self.action_dim != 18:
+        if self.action_dim != POSE_DIM:
             raise ValueError("the xyz/6D heads assume the 18-d two-hand FM layout")
         if self.num_past + self.future_steps + 1 > self.max_positions:
             raise ValueError("max_positions must be >= num_past + future_steps + 1")
@@ -98,12 +96,12 @@ class MotionExpertConfig:
         return 1 + self.num_past + self.num_waypoints
 
     @classmethod
-    def paper(cls, **overrides: Any) -> "MotionExpertConfig":
+    def paper(cls, **overrides: Any) -> MotionExpertConfig:
         """The released layout: 768 wide, 6 encoder + 6 decoder layers, 8 heads, FFN 2048."""
         return replace(cls(), **overrides)
 
     @classmethod
-    def small(cls, cond_dim: int = 768, **overrides: Any) -> "MotionExpertConfig":
+    def small(cls, cond_dim: int = 768, **overrides: Any) -> MotionExpertConfig:
         """A CPU-trainable default (hidden 128, 2+2 layers, 4 heads, FFN 256)."""
         base = cls(
             cond_dim=cond_dim,
@@ -315,8 +313,8 @@ def flow_matching_loss(
     v = model(x_t, t, future_valid=fv, **kw)
     valid = torch.ones(B, T, dtype=torch.bool, device=dev) if fv is None else fv.to(dev)
     err2 = (v - target) ** 2
-    xyz = torch.as_tensor(XYZ_DIMS, device=dev)
-    rot = torch.as_tensor(ROT_DIMS, device=dev)
+    xyz = torch.as_tensor(FM_XYZ_DIMS, device=dev)
+    rot = torch.as_tensor(FM_ROT_DIMS, device=dev)
     l_xyz = _masked_mse(err2[..., xyz], valid)
     l_rot = _masked_mse(err2[..., rot], valid)
     loss = l_xyz + rot_weight * l_rot

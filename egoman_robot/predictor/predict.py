@@ -8,20 +8,30 @@ MiniLM space), ori_pred_wrist_pose (K, 50, 18) FM layout, pre_wrist_pose (5, 18)
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 import torch
 
-from egoman_robot.egoman.readers import acting_hands_from_text, prediction_from_record
-from egoman_robot.egoman.records import question_for
-from egoman_robot.egoman.types import PastMotion, Prediction
+from egoman_robot.egoman.format import (
+    MISSING,
+    PAST_FRAMES,
+    POSE_DIM,
+    PREDICTION_TEXT,
+    ROW_DIM,
+    question_for,
+    waypoint_of_row,
+)
+from egoman_robot.egoman.intent_text import with_hands
+from egoman_robot.egoman.readers import prediction_from_record
+from egoman_robot.egoman.types import HANDS, PastMotion, Prediction
 from egoman_robot.errors import EgomanError
-from egoman_robot.predictor.sampling import SamplingConfig
 from egoman_robot.predictor.dataset import image_tensor, past_vector
 from egoman_robot.predictor.model import VARIANTS, EgomanModel
+from egoman_robot.predictor.sampling import SamplingConfig
 from egoman_robot.predictor.text import TextEncoder
 
 ASSET_CHECKPOINT = Path(__file__).resolve().parents[2] / "assets" / "checkpoints" / "egoman_small.pt"
@@ -41,17 +51,15 @@ class PredictorInput:
 def with_hand(intent: str, hand: str | None) -> str:
     """The intent as the model was trained on it: naming the hand ('... with right hand').
     An intent that already names a hand is kept; otherwise `hand` (default right) is appended."""
-    intent = " ".join(intent.split())
-    if acting_hands_from_text(intent) is not None:
-        return intent
-    return f"{intent} with {hand or 'right'} hand" if hand != "both" else f"{intent} with both hands"
+    return with_hands(" ".join(intent.split()), HANDS if hand == "both" else (hand or "right",))
 
 
 def make_batch(inputs: Sequence[PredictorInput], image_size: int, text: TextEncoder) -> dict[str, Any]:
     if not inputs:
         raise EgomanError("nothing to predict")
     intents = [q.intent for q in inputs]
-    past = [past_vector(q.past) if q.past is not None else np.zeros((5, 18), np.float32) for q in inputs]
+    past = [past_vector(q.past) if q.past is not None else np.zeros((PAST_FRAMES, POSE_DIM), np.float32)
+            for q in inputs]
     batch = {
         "image": torch.stack([image_tensor(q.image, image_size) for q in inputs]),
         "past": torch.from_numpy(np.stack(past)),
@@ -65,7 +73,7 @@ def make_batch(inputs: Sequence[PredictorInput], image_size: int, text: TextEnco
 
 
 def _row19(row23: np.ndarray) -> list[float]:
-    return [float(x) for x in np.concatenate([row23[:7], row23[11:23]])]
+    return [float(x) for x in waypoint_of_row(row23)]
 
 
 def official_records(inputs: Sequence[PredictorInput], batch: dict[str, Any], waypoints: np.ndarray,
@@ -78,8 +86,8 @@ def official_records(inputs: Sequence[PredictorInput], batch: dict[str, Any], wa
             "question": batch["question"][i],
             "image": q.image_name,
             "pre_wrist_pose": batch["past"][i].numpy().astype(np.float64),
-            "wrist_pose": np.full((3, 23), -1000.0),
-            "prediction": "<ACT><START><CONTACT><END><|im_end|>",
+            "wrist_pose": np.full((3, ROW_DIM), MISSING),
+            "prediction": PREDICTION_TEXT,
             "pred_start": _row19(waypoints[i, 0]),
             "pred_contact": _row19(waypoints[i, 1]),
             "pred_end": _row19(waypoints[i, 2]),
@@ -98,7 +106,7 @@ class Predictor:
         self.source = source
 
     @classmethod
-    def load(cls, path: str | Path | None = None) -> "Predictor":
+    def load(cls, path: str | Path | None = None) -> Predictor:
         from egoman_robot.predictor.checkpoint import load_predictor
 
         path = Path(path) if path else ASSET_CHECKPOINT
@@ -108,7 +116,8 @@ class Predictor:
     def image_size(self) -> int:
         return self.model.cfg.backbone.image_size
 
-    def records(self, inputs: Sequence[PredictorInput], samples: int = SamplingConfig.samples, steps: int = SamplingConfig.flow_steps, seed: int = 0,
+    def records(self, inputs: Sequence[PredictorInput], samples: int = SamplingConfig.samples,
+                steps: int = SamplingConfig.flow_steps, seed: int = 0,
                 variant: str = "full") -> list[dict]:
         if samples < 1 or steps < 1:
             raise EgomanError(f"samples ({samples}) and flow steps ({steps}) must be >= 1")
@@ -120,7 +129,8 @@ class Predictor:
         return official_records(inputs, batch, tokens.waypoints.numpy(), tokens.action_embedding.numpy(),
                                 futures.numpy())
 
-    def predict(self, inputs: Sequence[PredictorInput], samples: int = SamplingConfig.samples, steps: int = SamplingConfig.flow_steps, seed: int = 0,
+    def predict(self, inputs: Sequence[PredictorInput], samples: int = SamplingConfig.samples,
+                steps: int = SamplingConfig.flow_steps, seed: int = 0,
                 variant: str = "full") -> list[Prediction]:
         preds = []
         for q, rec in zip(inputs, self.records(inputs, samples, steps, seed, variant)):

@@ -4,29 +4,38 @@ action embedding and the START / CONTACT / END waypoints, and the paper's losses
 
 The backbone is interchangeable (`ReasoningBackbone`): a small CPU model
 (`backbones/small.py`) or Qwen2.5-VL / Qwen3-VL (`backbones/qwen_vl.py`). Every backbone hands
-over one hidden state per token, in TOKENS order, and an image feature for the motion
-expert's context token; the heads and losses here are shared.
+over one hidden state per token, in TRAJECTORY_TOKENS order, and an image feature for the
+motion expert's context token; the heads and losses here are shared.
 
-Waypoint rows use the official 23-vector (`gt_traj` rows, §1.5):
+Waypoint rows use the official 23-vector (`gt_traj` rows, §1.5; egoman.format's row layout):
     [τ, L_xyz, R_xyz, uL, vL, uR, vR, L_6d, R_6d]      MISSING (-1000) = not supervised
 uv are pixels of the upright image divided by `image_size` in the 2D loss.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Mapping, Protocol
+from typing import Any, Protocol
 
 import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-TOKENS = ("<ACT>", "<START>", "<CONTACT>", "<END>")
-SPECIAL_TOKENS = ("<ACT>", "<START>", "<CONTACT>", "<END>", "<HAND_BOTH>", "<HAND_LEFT>", "<HAND_RIGHT>",
-                  "<past_motion>", "<HOI_QUERY>")  # the official order (reason_pretrain.py L151-173)
-MISSING = -1000.0
-ROW = 23
-TIME, XYZ, UV, ROT = slice(0, 1), slice(1, 7), slice(7, 11), slice(11, 23)
+from egoman_robot.egoman.format import (
+    HOI_QUERY,
+    MISSING,
+    PAST_TOKEN,
+    POSE_DIM,
+    ROW_ROT,
+    ROW_UV,
+    ROW_XYZ,
+    TRAJECTORY_TOKENS,
+    row_rot,
+)
+
+# the official order (reason_pretrain.py L151-173)
+SPECIAL_TOKENS = (*TRAJECTORY_TOKENS, "<HAND_BOTH>", "<HAND_LEFT>", "<HAND_RIGHT>", PAST_TOKEN, HOI_QUERY)
 
 # The paper's weights (hand_decoder.py L205-342, model.py L902-955).
 HEAD_WEIGHTS = {"time": 1.0, "xyz": 2.0, "uv": 0.5, "rot6d": 0.5, "geo": 0.15}
@@ -44,10 +53,11 @@ class BackboneOutput:
 
 
 class ReasoningBackbone(Protocol):
-    """What a backbone offers. `batch` keys (see predictor/batch.py): image (B,3,H,W) float in
-    [0,1], optional image_feature (B, D_img) precomputed (e.g. DINOv3), intent list[str],
-    question list[str] (the official question with <past_motion>x5 and <HOI_QUERY>),
-    intent_embedding (B, 384), past (B, 5, 18) pre layout [L_xyz, R_xyz, L_6d, R_6d]."""
+    """What a backbone offers. `batch` keys (built by predictor/dataset.py for training and
+    predictor/predict.py's make_batch for inference): image (B,3,H,W) float in [0,1], optional
+    image_feature (B, D_img) precomputed (e.g. DINOv3), intent list[str], question list[str]
+    (the official question with <past_motion>x5 and <HOI_QUERY>), intent_embedding (B, 384),
+    past (B, 5, 18) pre layout [L_xyz, R_xyz, L_6d, R_6d]."""
 
     hidden_dim: int
     image_dim: int
@@ -89,7 +99,7 @@ class PastMotionEncoder(nn.Module):
 
     def __init__(self, token_dim: int) -> None:
         super().__init__()
-        self.net = nn.Sequential(nn.Linear(18, 256), nn.ReLU(), nn.Linear(256, 512), nn.ReLU(),
+        self.net = nn.Sequential(nn.Linear(POSE_DIM, 256), nn.ReLU(), nn.Linear(256, 512), nn.ReLU(),
                                  nn.Linear(512, token_dim), nn.ReLU(), nn.Linear(token_dim, token_dim))
         self.norm = nn.LayerNorm(token_dim)
 
@@ -163,16 +173,16 @@ def waypoint_loss(pred: Tensor, gt: Tensor, image_size: float, return_parts: boo
         l_time = pred.sum() * 0.0
     w = torch.where(t_valid, torch.exp(-0.5 * ((pred[:, 0].detach() - gt[:, 0]).abs() / TIME_SIGMA) ** 2),
                     torch.ones_like(pred[:, 0]))
-    l_xyz = _weighted_huber(pred[:, XYZ], gt[:, XYZ], HUBER_BETA["xyz"], w)
-    l_uv = _weighted_huber(pred[:, UV] / image_size, torch.where(_valid(gt[:, UV]), gt[:, UV] / image_size,
-                                                                 gt[:, UV]), HUBER_BETA["uv"], w)
-    l_rot = _weighted_huber(pred[:, ROT], gt[:, ROT], HUBER_BETA["rot6d"], w)
+    l_xyz = _weighted_huber(pred[:, ROW_XYZ], gt[:, ROW_XYZ], HUBER_BETA["xyz"], w)
+    uv_gt = torch.where(_valid(gt[:, ROW_UV]), gt[:, ROW_UV] / image_size, gt[:, ROW_UV])
+    l_uv = _weighted_huber(pred[:, ROW_UV] / image_size, uv_gt, HUBER_BETA["uv"], w)
+    l_rot = _weighted_huber(pred[:, ROW_ROT], gt[:, ROW_ROT], HUBER_BETA["rot6d"], w)
     geo_terms = []
     for hand in range(2):
-        g = gt[:, 11 + 6 * hand: 17 + 6 * hand]
+        g = gt[:, row_rot(hand)]
         ok = _valid(g).all(-1)
         if ok.any():
-            geo_terms.append((geodesic_angle(pred[ok, 11 + 6 * hand: 17 + 6 * hand], g[ok]) * w[ok]).sum()
+            geo_terms.append((geodesic_angle(pred[ok, row_rot(hand)], g[ok]) * w[ok]).sum()
                              / w[ok].sum().clamp_min(1e-6))
     l_geo = torch.stack(geo_terms).mean() if geo_terms else pred.sum() * 0.0
     parts = {"time": l_time, "xyz": l_xyz, "uv": l_uv, "rot6d": l_rot, "geo": l_geo}

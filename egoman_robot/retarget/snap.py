@@ -45,5 +45,5 @@ def snap_to_site(point: np.ndarray, sites: dict[str, np.ndarray]) -> SnapChoice:
     if not sites:
         raise EgomanError("snap mode needs the scene's grasp sites; this scene lists none")
     distances = {name: float(np.linalg.norm(np.asarray(pos) - point)) for name, pos in sites.items()}
-    site = min(distances, key=distances.get)
+    site = min(distances, key=distances.__getitem__)
     return SnapChoice(site, distances[site], np.asarray(point, dtype=float), distances)

@@ -104,8 +104,9 @@ def load_mjcf(path: Path) -> mujoco.MjSpec:
             if key in seen:
                 assets.remove(element)
             seen.add(key)
-            if element.get("file"):
-                element.set("file", str(path.parent / element.get("file")))
+            file = element.get("file")
+            if file:
+                element.set("file", str(path.parent / file))
     spec = mujoco.MjSpec.from_string(ET.tostring(root, encoding="unicode"))
     spec.compiler.degree = False
     return spec

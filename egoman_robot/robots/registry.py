@@ -116,7 +116,7 @@ def _hand_to_tool(raw: Any) -> HandToTool:
     return HandToTool(
         approach_axis_wrist=str(raw.get("approach_axis_wrist", default.approach_axis_wrist)),
         closing_axis_wrist=str(raw.get("closing_axis_wrist", default.closing_axis_wrist)),
-        tcp_offset_wrist=tuple(float(x) for x in offset),
+        tcp_offset_wrist=(float(offset[0]), float(offset[1]), float(offset[2])),
     )
 
 

@@ -26,17 +26,23 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
-from egoman_robot.egoman.readers import acting_hands_from_text
-from egoman_robot.egoman.types import FPS, HANDS, LAST_TRUSTED_STEP, PastMotion, Prediction, Waypoint, WristTrajectory
+from egoman_robot.egoman.format import FPS, LAST_TRUSTED_STEP, PAST_FRAMES
+from egoman_robot.egoman.intent_text import acting_hands_from_text, with_hands
+from egoman_robot.egoman.types import HANDS, PastMotion, Prediction, Waypoint, WristTrajectory
 from egoman_robot.errors import EgomanError
 from egoman_robot.retarget.calibration import Calibration
 from egoman_robot.robots.spec import HAND_TO_TOOL_PRESETS, HandToTool
 from egoman_robot.scripted.profiles import MINIMUM_JERK, bell
-from egoman_robot.scripted.wrist_pose import (axis_rotations, relaxed_rotation, rotvecs_to_matrices, slerp,
-                                              turn_towards, wrist_rotation_for_tool)
+from egoman_robot.scripted.wrist_pose import (
+    axis_rotations,
+    relaxed_rotation,
+    rotvecs_to_matrices,
+    slerp,
+    turn_towards,
+    wrist_rotation_for_tool,
+)
 from egoman_robot.sim.interface import Interaction, TaskInfo
 
-PAST_FRAMES = 5  # EgoMAN's past motion: t0-0.5 ... t0-0.1 s
 _UP = np.array([0.0, 0.0, 1.0])
 
 
@@ -292,18 +298,20 @@ def _sample(scene: _Scene, var: _Variation, times: np.ndarray, config: DemoConfi
     return pos, rot, t_contact, t_end
 
 
-def _intent_text(intent: str, hand: str) -> str:
-    """The intent, naming the acting hand like EgoMAN's training questions (" with right hand").
+def _intent_text(intent: str, hands: tuple[str, ...]) -> str:
+    """The intent, naming the acting hands like EgoMAN's training questions (" with right hand").
 
-    A "both hands" intent is kept as it is (e.g. a two-arm lift whose Interaction describes
-    one hand's job); naming only the other hand is a contradiction.
+    An intent that names the acting hands, or more, is kept as it is (e.g. a "both hands" intent
+    for a two-arm lift whose Interaction describes one hand's job); one that names a hand
+    that does not act is a contradiction.
     """
     named = acting_hands_from_text(intent)
-    if named is None:
-        return f"{intent} with {hand} hand"
-    if hand not in named:
-        raise EgomanError(f"intent {intent!r} names the {named[0]} hand, but the interaction is for the {hand} hand")
-    return intent
+    if named is not None and not set(hands) <= set(named):
+        if len(hands) == 1:
+            raise EgomanError(f"intent {intent!r} names the {named[0]} hand, but the interaction is for the "
+                              f"{hands[0]} hand")
+        raise EgomanError(f"intent {intent!r} names only the {named[0]} hand, but both hands act")
+    return with_hands(intent, hands)
 
 
 SampleFn = Callable[[object, np.ndarray, "np.random.Generator | None"], tuple[np.ndarray, np.ndarray, float, float]]
@@ -402,7 +410,7 @@ def demonstrate(interaction: Interaction, calibration: Calibration, intent: str,
     if samples < 1:
         raise EgomanError(f"samples must be >= 1, got {samples}")
     scene = _scene(interaction, hand_to_tool, config)
-    intent = _intent_text(intent, interaction.hand)
+    intent = _intent_text(intent, (interaction.hand,))
     end_step = scene.approach_steps + scene.manipulation_steps
     return _to_prediction(
         lambda var, times, rng: _sample(scene, var, times, config, rng), lambda rng: _draw_variation(rng, config),
@@ -415,7 +423,8 @@ def _bimanual_scenes(interactions: dict[str, Interaction], hand_to_tool: HandToT
     """Each hand's scene, reaching from in front of its own arm, on one nominal timeline: the
     slower hand's approach and manipulation set both (a two-handed lift moves together)."""
     if set(interactions) != set(HANDS) or any(ix.hand != hand for hand, ix in interactions.items()):
-        raise EgomanError(f"a two-hand demonstration needs one Interaction per hand, keyed by its hand; got {sorted(interactions)}")
+        raise EgomanError(f"a two-hand demonstration needs one Interaction per hand, keyed by its hand; "
+                          f"got {sorted(interactions)}")
     start_config = replace(config, start_pos=config.bimanual_start_pos)
     scenes = {hand: _scene(interactions[hand], hand_to_tool, start_config) for hand in HANDS}
     approach = max(sc.approach_steps for sc in scenes.values())
@@ -449,15 +458,6 @@ def _bimanual_sample(scenes: dict[str, _Scene], var: dict[str, _Variation], time
     return pos, rot, t_contact, t_end  # the same times for both hands (shared timing)
 
 
-def _bimanual_intent_text(intent: str) -> str:
-    named = acting_hands_from_text(intent)
-    if named is None:
-        return f"{intent} with both hands"
-    if named != HANDS:
-        raise EgomanError(f"intent {intent!r} names only the {named[0]} hand, but both hands act")
-    return intent
-
-
 def demonstrate_bimanual(interactions: dict[str, Interaction], calibration: Calibration, intent: str,
                          samples: int = 10, seed: int = 0, hand_to_tool: HandToTool = HAND_TO_TOOL_PRESETS["palm"],
                          config: DemoConfig = DemoConfig()) -> Prediction:
@@ -473,7 +473,7 @@ def demonstrate_bimanual(interactions: dict[str, Interaction], calibration: Cali
     return _to_prediction(
         lambda var, times, rng: _bimanual_sample(scenes, var, times, config, rng),
         lambda rng: _draw_bimanual_variation(rng, config), {hand: _Variation() for hand in HANDS},
-        approach_steps, end_step, calibration, _bimanual_intent_text(intent), HANDS, samples, seed,
+        approach_steps, end_step, calibration, _intent_text(intent, HANDS), HANDS, samples, seed,
         {"interactions": dict(interactions), "hand_to_tool": hand_to_tool, "config": config})
 
 

@@ -4,7 +4,7 @@ multi-object scene's targets."""
 from __future__ import annotations
 
 import re
-from typing import Mapping
+from collections.abc import Mapping
 
 # Words that tell no task apart: articles, the hand, and words every door task shares.
 _STOP = {"the", "a", "an", "with", "hand", "hands", "left", "right", "both", "up", "door", "to", "of"}

@@ -17,7 +17,6 @@ import numpy as np
 
 from egoman_robot.retarget.calibration import Calibration
 
-
 CAMERAS = ("ego", "front", "wrist")  # every task has these: the person's head view, a front view, the wrist
 
 

@@ -31,8 +31,9 @@ class MujocoTask:
     """Base class: a subclass sets `info`, adds its objects in `build_objects` and implements
     interaction, success and progress from the physics state."""
 
-    info: ClassVar[TaskInfo]
+    info: TaskInfo  # set by each subclass (a multi-object scene's instance follows its target)
     object_body: ClassVar[str]  # the root body of the task's object (its geoms: subtree_geoms)
+    layout: dict[str, float]  # the sizes and poses build_objects drew from the seed
     control_dt: float = CONTROL_DT
     camera_names: tuple[str, ...] = CAMERAS
     ego_fovy_deg: float = EGO_FOVY_DEG
@@ -45,7 +46,7 @@ class MujocoTask:
         self.reset(seed)
 
     @classmethod
-    def part(cls, robot: RobotSpec, calibration: Calibration) -> "MujocoTask":
+    def part(cls, robot: RobotSpec, calibration: Calibration) -> MujocoTask:
         """The task's object as a part of another task's scene (a multi-object scene's delegate):
         no model or renderer of its own; it adds its bodies in `build_objects` and reads the
         scene's physics once `attach`ed to the compiled model."""

@@ -17,6 +17,7 @@ import os
 import sys
 import weakref
 from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -62,7 +63,7 @@ class SceneRenderer:
 
     def __init__(self, options: RenderOptions = RenderOptions()) -> None:
         self.options = options
-        self._gl = None
+        self._gl: Any = None  # mujoco's GLContext of the platform's backend (EGL, OSMesa, GLFW)
         self._model: mujoco.MjModel | None = None
         self._context: mujoco.MjrContext | None = None
         self._scene: mujoco.MjvScene | None = None
@@ -88,7 +89,8 @@ class SceneRenderer:
         """(height, width) int32: the geom id seen at each pixel, -1 where none."""
         image = self._render(model, data, camera, width, height, segment=True).astype(np.int64)
         segid = image[..., 0] + (image[..., 1] << 8) + (image[..., 2] << 16)  # 0 = nothing, else index + 1
-        geoms = self._scene.geoms[: self._scene.ngeom]
+        scene = self._bound()[1]
+        geoms = scene.geoms[: scene.ngeom]
         lookup = np.full(len(geoms) + 1, -1, dtype=np.int32)
         for index, geom in enumerate(geoms):
             if geom.objtype == mujoco.mjtObj.mjOBJ_GEOM:
@@ -105,17 +107,24 @@ class SceneRenderer:
             raise EgomanError(f"image size {width}x{height} outside 1x1 .. {max_w}x{max_h} (the offscreen buffer)")
         if model is not self._model:
             self._bind(model)
+        context, scene = self._bound()
         self._gl.make_current()
         self._camera.fixedcamid = model.camera(camera).id
         option = self._option_no_robot if camera in self.options.hide_robot_in else self._option
-        mujoco.mjv_updateScene(model, data, option, None, self._camera, mujoco.mjtCatBit.mjCAT_ALL, self._scene)
-        self._scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = segment
-        self._scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = segment
+        mujoco.mjv_updateScene(model, data, option, None, self._camera, mujoco.mjtCatBit.mjCAT_ALL, scene)
+        scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = segment
+        scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = segment
         rect = mujoco.MjrRect(0, 0, width, height)
-        mujoco.mjr_render(rect, self._scene, self._context)
+        mujoco.mjr_render(rect, scene, context)
         image = np.empty((height, width, 3), dtype=np.uint8)
-        mujoco.mjr_readPixels(image, None, rect, self._context)
+        mujoco.mjr_readPixels(image, None, rect, context)
         return image[::-1].copy()  # OpenGL's rows run bottom-up; contiguous for video and torch
+
+    def _bound(self) -> tuple[mujoco.MjrContext, mujoco.MjvScene]:
+        """The render context and scene of the bound model."""
+        if self._context is None or self._scene is None:
+            raise EgomanError("the renderer has no model bound (closed, or nothing rendered yet)")
+        return self._context, self._scene
 
     def _bind(self, model: mujoco.MjModel) -> None:
         if self._gl is None:

@@ -45,6 +45,7 @@ import os
 import sys
 import types
 from pathlib import Path
+from typing import Any
 from xml.etree import ElementTree as ET
 
 import mujoco
@@ -79,11 +80,11 @@ def _quiet_robosuite() -> None:
     spec = importlib.util.find_spec("robosuite")  # finds, does not import
     if spec is None or "robosuite" in sys.modules:
         return
-    if not (Path(spec.origin).parent / "macros_private.py").is_file():
+    if spec.origin is not None and not (Path(spec.origin).parent / "macros_private.py").is_file():
         # robosuite warns "No private macro file found!" unless robosuite.macros_private exists;
         # an in-memory one (with its INFO chatter off) avoids writing into site-packages.
         macros = types.ModuleType("robosuite.macros_private")
-        macros.CONSOLE_LOGGING_LEVEL = "WARNING"
+        macros.CONSOLE_LOGGING_LEVEL = "WARNING"  # type: ignore[attr-defined]  # a module made here
         sys.modules["robosuite.macros_private"] = macros
     logging.getLogger("robosuite_logs").addFilter(_DropOptionalNotices())
 
@@ -138,13 +139,13 @@ def _env_class(name: str) -> type:
         os.environ.pop("MUJOCO_GL", None)
     else:
         os.environ["MUJOCO_GL"] = mujoco_gl
-    base = getattr(robosuite, name)
+    base: Any = getattr(robosuite, name)  # one of robosuite's environment classes, chosen by name
 
     class Env(base):
         def __init__(self, *args, ego_T_base_cam: np.ndarray, arm_ys: tuple[float, ...] | None = None, **kwargs):
             self._ego_T_base_cam = ego_T_base_cam  # read by _load_model, inside robosuite's __init__
             self._arm_ys = arm_ys
-            self._robot_geom = None
+            self._robot_geom: np.ndarray | None = None
             self.peak_robot_force = 0.0
             self.step_robot_force = 0.0  # the largest during the current control step
             super().__init__(*args, **kwargs)
@@ -183,9 +184,9 @@ def _env_class(name: str) -> type:
         def _update_observables(self, force: bool = False) -> None:
             super()._update_observables(force)
             # robosuite calls this after every physics substep, where contacts and forces agree.
-            force = self._robot_contact_force()
-            self.peak_robot_force = max(self.peak_robot_force, force)
-            self.step_robot_force = max(self.step_robot_force, force)
+            peak = self._robot_contact_force()
+            self.peak_robot_force = max(self.peak_robot_force, peak)
+            self.step_robot_force = max(self.step_robot_force, peak)
 
         def _robot_contact_force(self) -> float:
             m, d = self.sim.model._model, self.sim.data._data
@@ -304,7 +305,7 @@ class _RobosuiteTask:
                              f"got {q.shape} and {g.shape}")
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(g))):
             raise ValueError("joint targets and gripper commands must be finite")
-        actions = [None] * len(self.env.robots)
+        actions: list[np.ndarray] = [np.zeros(0)] * len(self.env.robots)
         for arm, (i, robot) in enumerate(zip(self._arm_robots, self._robots)):
             actions[i] = robot.create_action_vector(
                 {"right": q[7 * arm : 7 * arm + 7], "right_gripper": [2.0 * np.clip(g[arm], 0.0, 1.0) - 1.0]})
@@ -544,6 +545,6 @@ class RobosuiteTwoArmLift(_RobosuiteTask):
         return {"right_grasp_pos": self._handle(0)[0], "left_grasp_pos": self._handle(1)[0]}
 
 
-ROBOSUITE_TASKS: dict[str, type] = {
+ROBOSUITE_TASKS: dict[str, type[_RobosuiteTask]] = {
     task.info.name: task for task in (RobosuiteDoor, RobosuiteLift, RobosuiteTwoArmLift)
 }

@@ -123,7 +123,7 @@ def human_paced(
     h = human_h.copy()
     v_lim, a_lim = margin * limits.qd_max, margin * limits.qdd_max
     converged = False
-    for iterations in range(1, max_iterations + 1):
+    for iterations in range(1, max_iterations + 1):  # noqa: B007  (the count is reported after the loop)
         spline = CubicSpline(np.concatenate([[0.0], np.cumsum(h)]), q, bc_type="clamped")
         overload = _segment_overload(spline, h, v_lim, a_lim)
         if np.max(overload) <= 1.0:

@@ -3,9 +3,25 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
+
+
+class ArmLimits(Protocol):
+    """One arm's limits (robots.spec.ArmSpec has them): rad/s, rad/s^2, rad/s^3, N m; (n,) each."""
+
+    qd_max: np.ndarray
+    qdd_max: np.ndarray
+    qddd_max: np.ndarray
+    tau_max: np.ndarray | None
+
+
+@runtime_checkable
+class StackedLimits(Protocol):
+    """A robot's limits stacked over its arms (robots.spec.RobotSpec)."""
+
+    def stacked(self, attribute: str) -> np.ndarray: ...
 
 
 def _positive_vector(name: str, value: Any, n: int | None) -> np.ndarray:
@@ -50,8 +66,8 @@ class JointLimits:
         return JointLimits(self.qd_max, self.qdd_max, self.qddd_max, None)
 
     @classmethod
-    def from_spec(cls, spec: Any) -> JointLimits:
-        """From an `ArmSpec` (attributes qd_max, ...) or a `RobotSpec` (stacked over its arms)."""
-        get = spec.stacked if hasattr(spec, "stacked") else (lambda name: getattr(spec, name))
-        tau = get("tau_max")
-        return cls(get("qd_max"), get("qdd_max"), get("qddd_max"), tau if tau is not None else None)
+    def from_spec(cls, spec: ArmLimits | StackedLimits) -> JointLimits:
+        """From an arm's limits (an `ArmSpec`) or a robot's stacked over its arms (a `RobotSpec`)."""
+        if isinstance(spec, StackedLimits):
+            return cls(spec.stacked("qd_max"), spec.stacked("qdd_max"), spec.stacked("qddd_max"), spec.stacked("tau_max"))
+        return cls(spec.qd_max, spec.qdd_max, spec.qddd_max, spec.tau_max)

@@ -120,7 +120,7 @@ def _gridpoints(s: np.ndarray, min_points: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class _Toppra:
-    trajectory: object  # toppra ParametrizeConstAccel: callable (ts, order)
+    trajectory: Callable[..., np.ndarray]  # toppra's ParametrizeConstAccel: trajectory(ts, order)
     duration: float
     knot_times: np.ndarray  # (K,) time at each kept waypoint
 
@@ -139,7 +139,7 @@ def _solve(prep: _Prepared, limits: JointLimits, margin: float, min_points: int,
         constraint.JointAccelerationConstraint(np.column_stack([-amax, amax])),
     ]
     if inverse_dynamics is not None:
-        taumax = margin * limits.tau_max
+        taumax = margin * _tau_max(limits)
         constraints.append(constraint.JointTorqueConstraint(
             inverse_dynamics, np.column_stack([-taumax, taumax]), np.zeros(limits.num_joints),
             discretization_scheme=constraint.DiscretizationType.Interpolation))
@@ -155,7 +155,7 @@ def _solve(prep: _Prepared, limits: JointLimits, margin: float, min_points: int,
     return _Toppra(trajectory, float(trajectory.duration), np.interp(prep.s, grid, t_grid))
 
 
-def _sample(traj: object, raw_duration: float, duration: float, dt: float) -> TimedPath:
+def _sample(traj: Callable[..., np.ndarray], raw_duration: float, duration: float, dt: float) -> TimedPath:
     # q(t) = p(t / k), k = T / raw_duration >= 1: a uniform slow-down to T, which is
     # `duration` rounded up to whole control cycles.
     times = covering_grid(duration, dt)
@@ -183,12 +183,18 @@ def _needed_slowdown(path: TimedPath, limits: JointLimits, inverse_dynamics: Inv
     return math.sqrt(k2) * (1.0 + 1e-9) if k2 > 1.0 else 1.0
 
 
+def _tau_max(limits: JointLimits) -> np.ndarray:
+    if limits.tau_max is None:
+        raise TimingError("torque limits were asked for, but the joint limits have no tau_max")
+    return limits.tau_max
+
+
 def _check_static_torque(q: np.ndarray, limits: JointLimits, margin: float, inverse_dynamics: InverseDynamics) -> None:
     # Holding still must be possible everywhere, or no timing exists: say where and why
     # instead of toppra's bare "not controllable".
     zeros = np.zeros(limits.num_joints)
     for i, qi in enumerate(q):
-        ratio = np.abs(np.asarray(inverse_dynamics(qi, zeros, zeros))) / (margin * limits.tau_max)
+        ratio = np.abs(np.asarray(inverse_dynamics(qi, zeros, zeros))) / (margin * _tau_max(limits))
         if np.max(ratio) > 1.0:
             j = int(np.argmax(ratio))
             raise TimingError(f"gravity torque at q_path[{i}] is {ratio[j]:.2f}x the torque limit "

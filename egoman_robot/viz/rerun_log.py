@@ -11,6 +11,7 @@ Entities:
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -27,6 +28,9 @@ from egoman_robot.robots.model import RobotModel
 HAND_COLORS = {"left": (60, 120, 255), "right": (255, 70, 60)}
 STAGE_COLORS = {"start": (255, 255, 255), "contact": (255, 230, 0), "end": (0, 220, 90)}
 FRAME_STRIDE = 2  # log every 2nd control step of the robot motion (50 Hz is plenty to watch)
+
+if TYPE_CHECKING:
+    from egoman_robot.compose.execution import Rollout
 
 
 def _log_image(rec: rr.RecordingStream, prediction: Prediction) -> None:
@@ -59,7 +63,7 @@ def _log_camera_frame(rec: rr.RecordingStream, prediction: Prediction) -> None:
 def _arm_bodies(robot: RobotModel) -> list[list[int]]:
     """Per arm: the chain of body ids from the base to the tool site's body."""
     chains = []
-    for arm, site in zip(robot.spec.arms, robot.tool_site_ids):
+    for site in robot.tool_site_ids:
         body, chain = int(robot.model.site_bodyid[site]), []
         while body > 0:
             chain.append(body)
@@ -84,7 +88,8 @@ def write_recording(path: str | Path, prediction: Prediction, plan: Plan, robot:
 
     T = calibration.T_base_cam_upright
     rec.log("base_frame/camera", rr.Transform3D(translation=T[:3, 3], mat3x3=T[:3, :3]), static=True)
-    rec.log("base_frame/camera/pinhole", rr.Pinhole(focal_length=300.0, width=600, height=600, image_plane_distance=0.1), static=True)
+    rec.log("base_frame/camera/pinhole", rr.Pinhole(focal_length=300.0, width=600, height=600, image_plane_distance=0.1),
+            static=True)
     sample = int(plan.header["provenance"]["sample"])
     R_raw = calibration.T_base_cam_raw
     for h, hand in enumerate(HANDS):
@@ -92,8 +97,10 @@ def write_recording(path: str | Path, prediction: Prediction, plan: Plan, robot:
         rec.log(f"base_frame/wrists/{hand}", rr.LineStrips3D([pos], colors=HAND_COLORS[hand], radii=0.004), static=True)
     motion = plan.segment == SEGMENT_MOTION
     for a, arm in enumerate(robot.spec.arms):
-        rec.log(f"base_frame/plan/{arm.name}/target", rr.LineStrips3D([plan.tool_pos_planned[motion, a]], colors=(255, 200, 0), radii=0.002), static=True)
-        rec.log(f"base_frame/plan/{arm.name}/achieved", rr.LineStrips3D([plan.tool_pos_achieved[:, a]], colors=(0, 200, 255), radii=0.002), static=True)
+        rec.log(f"base_frame/plan/{arm.name}/target",
+                rr.LineStrips3D([plan.tool_pos_planned[motion, a]], colors=(255, 200, 0), radii=0.002), static=True)
+        rec.log(f"base_frame/plan/{arm.name}/achieved",
+                rr.LineStrips3D([plan.tool_pos_achieved[:, a]], colors=(0, 200, 255), radii=0.002), static=True)
 
     data = mujoco.MjData(robot.model)
     chains = _arm_bodies(robot)
@@ -115,13 +122,14 @@ def write_recording(path: str | Path, prediction: Prediction, plan: Plan, robot:
     return path
 
 
-def write_rollout_recording(path: str | Path, rollout: "Rollout", joint_names: list[str]) -> Path:  # noqa: F821
+def write_rollout_recording(path: str | Path, rollout: Rollout, joint_names: list[str]) -> Path:
     """Camera images, the simulated vs planned tool paths, joints and gripper over simulated time."""
     path = Path(path)
     rec = _open_recording(path, "egoman-robot-rollout")
     arms = rollout.tool_pos.shape[1]
     for a in range(arms):
-        rec.log(f"world/arm{a}/planned", rr.LineStrips3D([rollout.tool_pos_plan[:, a]], colors=(255, 200, 0), radii=0.002), static=True)
+        rec.log(f"world/arm{a}/planned", rr.LineStrips3D([rollout.tool_pos_plan[:, a]], colors=(255, 200, 0), radii=0.002),
+                static=True)
     frame_at = {int(step): i for i, step in enumerate(rollout.image_steps)}
     for k in range(len(rollout.t)):
         rec.set_time("sim_time", duration=float(rollout.t[k]))

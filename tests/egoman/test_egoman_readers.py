@@ -6,11 +6,11 @@ import pickle
 import numpy as np
 import pytest
 
+from egoman_robot.egoman.format import tau_to_step
+from egoman_robot.egoman.intent_text import acting_hands_from_text
 from egoman_robot.egoman.readers import (
-    acting_hands_from_text,
     read_past_motion,
     read_predictions,
-    tau_to_step,
     write_predictions,
 )
 from egoman_robot.egoman.safe_pickle import safe_load_pickle

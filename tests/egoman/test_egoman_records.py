@@ -8,18 +8,16 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from egoman_robot.egoman.camera import Pinhole, upright_pixels
+from egoman_robot.egoman.format import ANSWER, MISSING
+from egoman_robot.egoman.intent_text import action_phrase
 from egoman_robot.egoman.records import (
-    ANSWER,
     FINETUNE_FIELDS,
-    MISSING,
-    Pinhole,
     RecordWaypoint,
     TrainingRecord,
-    action_phrase,
     read_records,
     record_from_official,
     record_to_official,
-    upright_pixels,
     write_records,
 )
 from egoman_robot.egoman.rotations import R_UPRIGHT_RAW

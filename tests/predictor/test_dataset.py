@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from egoman_robot.egoman.records import MISSING
+from egoman_robot.egoman.format import MISSING
 from egoman_robot.predictor.layouts import fm_to_positions_rotations
 
 

@@ -4,9 +4,9 @@ four trajectory tokens' outputs come out, and the motion expert samples from the
 import pytest
 import torch
 
-from egoman_robot.predictor.backbones.qwen_vl import tiny_qwen_vl
 from egoman_robot.predictor.model import EgomanModel, PredictorConfig
 from egoman_robot.predictor.train import TrainConfig, train
+from tiny_qwen import tiny_qwen_vl  # loaded by path in tests/predictor/conftest.py
 
 
 @pytest.mark.parametrize("kind", ["qwen2_5_vl", "qwen3_vl"])

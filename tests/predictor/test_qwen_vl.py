@@ -5,24 +5,20 @@ import json
 import pytest
 import torch
 
-from egoman_robot.egoman.records import question_for
+from egoman_robot.egoman.format import ANSWER, MISSING, TRAJECTORY_TOKENS as TOKENS, question_for
 from egoman_robot.errors import EgomanError
 from egoman_robot.predictor.backbones.qwen_vl import (
-    ANSWER,
     IM_END,
     QwenVLBackbone,
     _to_uint8_hwc,
     prompt_text,
-    tiny_qwen_vl,
-    tiny_tokenizer,
 )
 from egoman_robot.predictor.reasoning import (
-    MISSING,
     SPECIAL_TOKENS,
-    TOKENS,
     ReasoningModule,
     reasoning_loss,
 )
+from tiny_qwen import tiny_qwen_vl, tiny_tokenizer  # loaded by path in tests/predictor/conftest.py
 
 torch.set_num_threads(1)
 

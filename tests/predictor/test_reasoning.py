@@ -8,8 +8,9 @@ import torch
 from scipy.spatial.transform import Rotation
 
 from egoman_robot.egoman.rotations import matrix_to_rot6d_rows
+from egoman_robot.egoman.format import MISSING
 from egoman_robot.predictor.reasoning import (
-    MISSING, ReasoningModule, action_loss, geodesic_angle, reasoning_loss, waypoint_loss,
+    ReasoningModule, action_loss, geodesic_angle, reasoning_loss, waypoint_loss,
 )
 from egoman_robot.predictor.backbones.small import SmallBackbone, SmallBackboneConfig
 

@@ -11,7 +11,7 @@ from egoman_robot.retarget.calibration import load_calibration
 from egoman_robot.retarget.retarget import retarget
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.robots.spec import HAND_TO_TOOL_PRESETS, axis_vector
-from egoman_robot.egoman.types import LAST_TRUSTED_STEP
+from egoman_robot.egoman.format import LAST_TRUSTED_STEP
 from egoman_robot.scripted.human_demo import (SCRIPTED_INTERACTIONS, DemoConfig, cut_at_end, demonstrate,
                                              demonstrate_bimanual, scripted_prediction)
 from egoman_robot.scripted.profiles import MINIMUM_JERK, bell, peak_rate

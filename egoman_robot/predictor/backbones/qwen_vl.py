@@ -27,8 +27,10 @@ forward hook on `model.visual` during the LLM forward (no second vision pass).
 
 Inputs are prepared with the tokenizer and the image processor: one `<|image_pad|>` per sample is
 expanded to `image_grid_thw.prod() // merge_size**2` pads, exactly what Qwen2_5_VLProcessor /
-Qwen3VLProcessor.__call__ do in transformers 4.57. When a full processor object is given (it needs
-torchvision for its video processor, which this environment lacks), its own __call__ is used.
+Qwen3VLProcessor.__call__ do in transformers 4.57. When a full processor object is given (its
+video processor needs torchvision), its own __call__ is used; from_pretrained never builds one.
+
+Tiny randomly initialised models for tests are in tests/predictor/tiny_qwen.py.
 
 Workarounds for transformers 4.57.6 behaviour:
 * Qwen3VLModel.forward refuses input_ids together with inputs_embeds, and without input_ids both
@@ -44,7 +46,7 @@ Workarounds for transformers 4.57.6 behaviour:
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -53,10 +55,10 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+from egoman_robot.egoman.format import ANSWER, PAST_FRAMES, PAST_TOKEN, POSE_DIM, TRAJECTORY_TOKENS
 from egoman_robot.errors import EgomanError
 from egoman_robot.predictor.reasoning import (
     SPECIAL_TOKENS,
-    TOKENS,
     BackboneOutput,
     PastMotionEncoder,
 )
@@ -64,18 +66,11 @@ from egoman_robot.predictor.reasoning import (
 SYSTEM_PROMPT = "You are a helpful assistant."
 IMAGE_PAD, VISION_START, VISION_END = "<|image_pad|>", "<|vision_start|>", "<|vision_end|>"
 IM_START, IM_END, ENDOFTEXT = "<|im_start|>", "<|im_end|>", "<|endoftext|>"
-PAST_TOKEN = "<past_motion>"
-PAST_FRAMES = 5
-ANSWER = "".join(TOKENS)  # "<ACT><START><CONTACT><END>"
 MIN_PIXELS, MAX_PIXELS = 784, 50176  # infer_batch_aria_examples.py L132-147
 ASSISTANT_HEADER = f"{IM_START}assistant\n"
 PAST_ENCODER_FILE = "egoman_past_motion_encoder.safetensors"
 SETTINGS_FILE = "egoman_qwen_vl.json"
 SUPPORTED = ("qwen2_5_vl", "qwen3_vl")
-# Qwen's own added tokens that the tiny tokenizer carries (the real vocabulary has more).
-QWEN_SPECIAL = (ENDOFTEXT, IM_START, IM_END, "<|object_ref_start|>", "<|object_ref_end|>", "<|box_start|>",
-                "<|box_end|>", "<|quad_start|>", "<|quad_end|>", VISION_START, VISION_END, "<|vision_pad|>",
-                IMAGE_PAD, "<|video_pad|>")
 
 
 def prompt_text(question: str, answer: str | None = None) -> str:
@@ -136,7 +131,7 @@ class QwenVLBackbone(nn.Module):
 
         self.special_token_ids = self._add_special_tokens()
         tok = self.tokenizer
-        self.token_ids = tuple(self.special_token_ids[t] for t in TOKENS)
+        self.token_ids = tuple(self.special_token_ids[t] for t in TRAJECTORY_TOKENS)
         self.past_token_id = self.special_token_ids[PAST_TOKEN]
         self.im_end_id = tok.convert_tokens_to_ids(IM_END)
         self.image_pad_id = tok.convert_tokens_to_ids(IMAGE_PAD)
@@ -299,8 +294,8 @@ class QwenVLBackbone(nn.Module):
         if not bool((mask.sum(1) == PAST_FRAMES).all()):
             raise EgomanError(f"every sample needs {PAST_FRAMES} {PAST_TOKEN} tokens, got {mask.sum(1).tolist()}")
         past = torch.as_tensor(past, dtype=torch.float32, device=emb.device)
-        if past.shape != (input_ids.shape[0], PAST_FRAMES, 18):
-            raise EgomanError(f"batch['past'] must be (B, 5, 18), got {tuple(past.shape)}")
+        if past.shape != (input_ids.shape[0], PAST_FRAMES, POSE_DIM):
+            raise EgomanError(f"batch['past'] must be (B, {PAST_FRAMES}, {POSE_DIM}), got {tuple(past.shape)}")
         enc_dev = next(self.past_encoder.parameters())
         pe = self.past_encoder(past.to(enc_dev.device, enc_dev.dtype)).to(emb.device, emb.dtype)
         return emb.masked_scatter(mask[..., None].expand_as(emb), pe)  # row-major: sample, then frame
@@ -346,11 +341,11 @@ class QwenVLBackbone(nn.Module):
         # The answer starts after the LAST assistant header; left padding puts every end at L.
         n_answer = len(self.tokenizer(answer, add_special_tokens=False).input_ids)
         start = L - n_answer
-        pos = torch.empty(B, len(TOKENS), dtype=torch.long, device=ids.device)
+        pos = torch.empty(B, len(TRAJECTORY_TOKENS), dtype=torch.long, device=ids.device)
         for k, tid in enumerate(self.token_ids):
             hits = ids[:, start:] == tid
             if not bool(hits.any(1).all()):
-                raise EgomanError(f"answer token {TOKENS[k]} missing from the tokenized answer")
+                raise EgomanError(f"answer token {TRAJECTORY_TOKENS[k]} missing from the tokenized answer")
             pos[:, k] = start + hits.float().argmax(1) - 1
         rows = torch.arange(B, device=ids.device)[:, None]
         h = hidden[rows, pos]  # (B, 4, D)
@@ -399,7 +394,7 @@ class QwenVLBackbone(nn.Module):
         h = out.last_hidden_state[:, -1]  # left padding: the last position is every sample's last token
         states, generated = [], []
         done = torch.zeros(B, dtype=torch.bool, device=am.device)
-        found = torch.zeros(B, len(TOKENS), dtype=torch.bool, device=am.device)
+        found = torch.zeros(B, len(TRAJECTORY_TOKENS), dtype=torch.bool, device=am.device)
         token_ids = torch.tensor(self.token_ids, device=am.device)
         embed = self.model.get_input_embeddings()
         for step in range(max_new_tokens):
@@ -424,7 +419,7 @@ class QwenVLBackbone(nn.Module):
         hs = torch.stack(states, 1)  # (B, T, D)
         self.last_generated = gen
         D = hs.shape[-1]
-        hidden = torch.zeros(B, len(TOKENS), D, dtype=torch.float32, device=hs.device)
+        hidden = torch.zeros(B, len(TRAJECTORY_TOKENS), D, dtype=torch.float32, device=hs.device)
         ok = torch.zeros(B, dtype=torch.bool, device=hs.device)
         for b in range(B):
             row = gen[b].tolist()
@@ -447,75 +442,3 @@ def _is_full_processor(processor: Any) -> bool:
     except ImportError:  # pragma: no cover
         return False
     return isinstance(processor, ProcessorMixin)
-
-
-# ---------------------------------------------------------------- tiny models for tests and smoke runs
-
-
-def tiny_tokenizer(extra_text: Sequence[str] = ()):
-    """A byte-level tokenizer (one token per byte, no merges) with Qwen's special tokens, built
-    locally with `tokenizers` and wrapped in Qwen2TokenizerFast. Ids: 256 bytes, then QWEN_SPECIAL."""
-    from tokenizers import AddedToken, Tokenizer, decoders, models
-    from tokenizers.pre_tokenizers import ByteLevel
-    from transformers import Qwen2TokenizerFast
-
-    alphabet = sorted(ByteLevel.alphabet())
-    tok = Tokenizer(models.BPE(vocab={c: i for i, c in enumerate(alphabet)}, merges=[]))
-    tok.pre_tokenizer = ByteLevel(add_prefix_space=False)
-    tok.decoder = decoders.ByteLevel()
-    tok.add_special_tokens([AddedToken(s, special=True, normalized=False) for s in QWEN_SPECIAL])
-    return Qwen2TokenizerFast(tokenizer_object=tok, eos_token=IM_END, pad_token=ENDOFTEXT, unk_token=None,
-                              bos_token=None)
-
-
-def tiny_qwen_vl(kind: str = "qwen2_5_vl", hidden_size: int = 64, layers: int = 2, heads: int = 4,
-                 kv_heads: int = 2, intermediate_size: int = 128, vision_hidden: int = 32, vision_depth: int = 1,
-                 seed: int = 0, freeze_vision: bool = True, **backbone_kwargs: Any) -> QwenVLBackbone:
-    """A randomly initialised tiny Qwen2.5-VL or Qwen3-VL (float32, transformers' default attention) as a backbone.
-
-    Qwen2.5-VL: 14-px patches, window attention (window 112, the one block full-attention);
-    Qwen3-VL: 16-px patches, learned position embeddings (8×8 grid), deepstack after block 0.
-    head_dim = hidden_size // heads must be 16 for the mrope sections used ([2,3,3] / [4,2,2]).
-    """
-    from transformers import Qwen2VLImageProcessor
-
-    if kind not in SUPPORTED:
-        raise EgomanError(f"unsupported Qwen-VL model type {kind!r}: expected one of {', '.join(SUPPORTED)}")
-    head_dim = hidden_size // heads
-    if head_dim != 16:
-        raise EgomanError(f"tiny_qwen_vl needs hidden_size // heads == 16, got {head_dim}")
-    tok = tiny_tokenizer()
-    ids = {t: tok.convert_tokens_to_ids(t) for t in QWEN_SPECIAL}
-    token_ids = {"image_token_id": ids[IMAGE_PAD], "video_token_id": ids["<|video_pad|>"],
-                 "vision_start_token_id": ids[VISION_START], "vision_end_token_id": ids[VISION_END]}
-    text = {"vocab_size": len(tok), "hidden_size": hidden_size, "intermediate_size": intermediate_size,
-            "num_hidden_layers": layers, "num_attention_heads": heads, "num_key_value_heads": kv_heads,
-            "max_position_embeddings": 4096, "rope_theta": 10000.0, "tie_word_embeddings": False,
-            "bos_token_id": None, "eos_token_id": ids[IM_END], "pad_token_id": ids[ENDOFTEXT]}
-    torch.manual_seed(seed)
-    if kind == "qwen2_5_vl":
-        from transformers import Qwen2_5_VLConfig, Qwen2_5_VLForConditionalGeneration
-        text["rope_scaling"] = {"type": "mrope", "mrope_section": [2, 3, 3]}
-        vision = {"depth": vision_depth, "hidden_size": vision_hidden, "intermediate_size": 2 * vision_hidden,
-                  "num_heads": 2, "out_hidden_size": hidden_size, "patch_size": 14, "spatial_merge_size": 2,
-                  "temporal_patch_size": 2, "window_size": 112, "fullatt_block_indexes": [vision_depth - 1],
-                  "tokens_per_second": 2}
-        config = Qwen2_5_VLConfig(text_config=text, vision_config=vision, tie_word_embeddings=False, **token_ids)
-        model = Qwen2_5_VLForConditionalGeneration(config)
-        image_processor = Qwen2VLImageProcessor(patch_size=14, merge_size=2, temporal_patch_size=2,
-                                                min_pixels=MIN_PIXELS, max_pixels=MAX_PIXELS)
-    else:
-        from transformers import Qwen3VLConfig, Qwen3VLForConditionalGeneration
-        text["head_dim"] = head_dim
-        text["rope_scaling"] = {"rope_type": "default", "mrope_section": [4, 2, 2], "mrope_interleaved": True}
-        vision = {"depth": vision_depth, "hidden_size": vision_hidden, "intermediate_size": 2 * vision_hidden,
-                  "num_heads": 2, "out_hidden_size": hidden_size, "patch_size": 16, "spatial_merge_size": 2,
-                  "temporal_patch_size": 2, "num_position_embeddings": 64, "deepstack_visual_indexes": [0]}
-        config = Qwen3VLConfig(text_config=text, vision_config=vision, tie_word_embeddings=False, **token_ids)
-        model = Qwen3VLForConditionalGeneration(config)
-        image_processor = Qwen2VLImageProcessor(patch_size=16, merge_size=2, temporal_patch_size=2,
-                                                image_mean=[0.5, 0.5, 0.5], image_std=[0.5, 0.5, 0.5],
-                                                min_pixels=MIN_PIXELS, max_pixels=MAX_PIXELS)
-    model.eval()
-    return QwenVLBackbone(model, tokenizer=tok, image_processor=image_processor, freeze_vision=freeze_vision,
-                          **backbone_kwargs)

@@ -14,14 +14,16 @@ feature for the motion expert is the mean of the CNN's grid (or the given featur
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
-from typing import Any, Mapping
+from typing import Any
 
 import torch
 from torch import Tensor, nn
 
+from egoman_robot.egoman.format import PAST_FRAMES, TRAJECTORY_TOKENS
 from egoman_robot.errors import EgomanError
-from egoman_robot.predictor.reasoning import TOKENS, BackboneOutput, PastMotionEncoder
+from egoman_robot.predictor.reasoning import BackboneOutput, PastMotionEncoder
 from egoman_robot.predictor.text import TEXT_DIM
 
 
@@ -41,7 +43,7 @@ class SmallBackboneConfig:
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> "SmallBackboneConfig":
+    def from_dict(cls, d: Mapping[str, Any]) -> SmallBackboneConfig:
         d = dict(d)
         d["channels"] = tuple(d.get("channels", cls.channels))
         return cls(**d)
@@ -88,8 +90,8 @@ class SmallBackbone(nn.Module):
             self.image_dim = cfg.feature_dim
         self.text_proj = nn.Linear(cfg.text_dim, D)
         self.past_encoder = PastMotionEncoder(D)
-        self.past_pos = nn.Parameter(torch.randn(1, 5, D) * 0.02)
-        self.queries = nn.Parameter(torch.randn(1, len(TOKENS), D) * 0.02)
+        self.past_pos = nn.Parameter(torch.randn(1, PAST_FRAMES, D) * 0.02)
+        self.queries = nn.Parameter(torch.randn(1, len(TRAJECTORY_TOKENS), D) * 0.02)
         self.kind = nn.Parameter(torch.randn(4, D) * 0.02)  # image, intent, past, query
         layer = nn.TransformerEncoderLayer(D, cfg.heads, cfg.ffn_dim, cfg.dropout, activation="gelu",
                                            batch_first=True, norm_first=True)
@@ -116,4 +118,4 @@ class SmallBackbone(nn.Module):
         k = self.kind
         x = torch.cat([img + k[0], text + k[1], past + k[2], queries + k[3]], dim=1)
         h = self.norm(self.encoder(x))
-        return BackboneOutput(hidden=h[:, -len(TOKENS):], image_feature=feature)
+        return BackboneOutput(hidden=h[:, -len(TRAJECTORY_TOKENS):], image_feature=feature)

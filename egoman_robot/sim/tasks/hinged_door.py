@@ -22,7 +22,15 @@ import numpy as np
 from egoman_robot.sim.interface import Interaction
 from egoman_robot.sim.mujoco_task import MujocoTask
 from egoman_robot.sim.tasks.parts import (
-    PANEL_GAP, WHITE, bar_handle, box, carcass, front_grasp, grasp_site, sample, table_body,
+    PANEL_GAP,
+    WHITE,
+    bar_handle,
+    box,
+    carcass,
+    front_grasp,
+    grasp_site,
+    sample,
+    table_body,
 )
 
 

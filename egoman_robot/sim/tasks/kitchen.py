@@ -107,7 +107,7 @@ def slot_pose(target: str, jitter: dict[str, float] | None = None) -> tuple[floa
 
 
 class Kitchen(MujocoTask):
-    info: ClassVar[TaskInfo] = task_info_for(DEFAULT_TARGET)  # instances: the current target's (set_target)
+    info = task_info_for(DEFAULT_TARGET)  # instances: the current target's (set_target)
     targets: ClassVar[tuple[str, ...]] = TARGETS
 
     def __init__(self, seed: int | None = 0, target: str = DEFAULT_TARGET,
@@ -149,7 +149,7 @@ class Kitchen(MujocoTask):
         return self._delegates[target]
 
     @property
-    def object_body(self) -> str:  # the target's root body
+    def object_body(self) -> str:  # type: ignore[override]  # the target's root body: it follows the target
         return OBJECTS[self._target][0].object_body
 
     @property

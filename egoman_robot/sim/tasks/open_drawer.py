@@ -20,7 +20,16 @@ import numpy as np
 from egoman_robot.sim.interface import Interaction
 from egoman_robot.sim.mujoco_task import MujocoTask
 from egoman_robot.sim.tasks.parts import (
-    PANEL_GAP, WOOD, bar_handle, box, carcass, front_grasp, grasp_site, panda_task_info, sample, table_body,
+    PANEL_GAP,
+    WOOD,
+    bar_handle,
+    box,
+    carcass,
+    front_grasp,
+    grasp_site,
+    panda_task_info,
+    sample,
+    table_body,
 )
 
 RANGES = {

@@ -1,0 +1,11 @@
+"""Composition: the only package where the pipeline's stages meet.
+
+- `planning`: prediction -> retarget -> IK -> timing -> ranked plans (`plan_prediction`).
+- `execution`: a plan executed in a simulated task -> a `Rollout`.
+- `episodes`: a task scene -> its prediction (given or scripted) -> plans -> a rollout.
+- `scene_prediction`: which task an intent names, what the person sees there, one prediction.
+- `training_records`: simulated scenes -> EgoMAN-format training records.
+
+The stages below (egoman, robots, retarget, ik, timing, plan, sim, predictor, scripted) never
+import this package; cli, envs, export and viz call it (tests/test_layers.py keeps the order).
+"""
