@@ -109,8 +109,10 @@ def records_of_scene(pred: Prediction, camera, *, task: str, seed: int, split: s
         pos = pred.trajectory.pos_cam[k, : end + 1]
         rot = pred.trajectory.rot_cam[k, : end + 1]
         steps = {"start": 0, "contact": contact, "end": end}
-        waypoints = {s: RecordWaypoint(s, steps[s], pos[steps[s]].copy(), upright_pixels(camera, pos[steps[s]]))
-                     for s in STAGES}
+        waypoints: dict[str, RecordWaypoint] = {}
+        for s in STAGES:
+            left, right = upright_pixels(camera, pos[steps[s]])  # pos is (T, 2, 3): one pixel per hand
+            waypoints[s] = RecordWaypoint(s, steps[s], pos[steps[s]].copy(), (left, right))
         records.append(TrainingRecord(
             intent=pred.intent, acting_hands=pred.acting_hands, image=image, image_root=image_root, past=past,
             future_pos=pos.copy(), future_rot=rot.copy(), waypoints=waypoints,

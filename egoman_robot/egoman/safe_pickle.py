@@ -17,6 +17,9 @@ from numpy._core import numeric as _numeric
 
 from egoman_robot.errors import EgomanError
 
+# Private, so numpy's stubs leave it out; protocol 5 pickles name it all the same.
+_FROMBUFFER = _numeric._frombuffer  # type: ignore[attr-defined]
+
 
 def _empty_bytes() -> bytes:
     """Protocol 2 writes b"" (e.g. an empty array's data) as bytes(); allow only that call."""
@@ -31,8 +34,8 @@ _ALLOWED_GLOBALS = {
     ("numpy._core.multiarray", "scalar"): _multiarray.scalar,
     ("numpy.core.multiarray", "scalar"): _multiarray.scalar,
     # Protocol 5 pickles rebuild arrays from out-of-band buffers through _frombuffer.
-    ("numpy._core.numeric", "_frombuffer"): _numeric._frombuffer,
-    ("numpy.core.numeric", "_frombuffer"): _numeric._frombuffer,
+    ("numpy._core.numeric", "_frombuffer"): _FROMBUFFER,
+    ("numpy.core.numeric", "_frombuffer"): _FROMBUFFER,
     ("numpy", "ndarray"): np.ndarray,
     ("numpy", "dtype"): np.dtype,
     ("_codecs", "encode"): codecs.encode,  # protocol 2 stores bytes as encode(str, "latin1")

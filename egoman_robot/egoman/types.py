@@ -10,8 +10,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:  # camera.py needs nothing from here, but keep the import off the run-time path
+    from egoman_robot.egoman.camera import Fisheye624
 
 HANDS = ("left", "right")
 STAGES = ("start", "contact", "end")
@@ -65,7 +69,7 @@ class Prediction:
     action_embedding: np.ndarray | None = None  # (768,) L2-normalised, CLIP-L/14 text space
     past_motion: PastMotion | None = None
     image_path: Path | None = None  # upright RGB image at t0, if known
-    intrinsics: Fisheye624 | None = None  # noqa: F821 (see egoman_robot.egoman.camera)
+    intrinsics: Fisheye624 | None = None
     source: str = ""  # file (and index) it was read from, for provenance
     meta: dict = field(default_factory=dict)
 

@@ -51,7 +51,7 @@ def image_tensor(rgb: np.ndarray, size: int) -> torch.Tensor:
     """(H, W, 3) uint8 upright image -> (3, size, size) float in [0, 1] (bilinear resize)."""
     if rgb.ndim != 3 or rgb.shape[2] != 3:
         raise EgomanError(f"expected an (H, W, 3) RGB image, got shape {rgb.shape}")
-    img = Image.fromarray(np.ascontiguousarray(rgb, dtype=np.uint8)).resize((size, size), Image.BILINEAR)
+    img = Image.fromarray(np.ascontiguousarray(rgb, dtype=np.uint8)).resize((size, size), Image.Resampling.BILINEAR)
     return torch.from_numpy(np.asarray(img, dtype=np.float32) / 255.0).permute(2, 0, 1).contiguous()
 
 

@@ -213,17 +213,18 @@ def waypoint_metrics(
         raise ValueError("GT trajectory of the acting hand is empty")
     c_hat, e_hat = np.asarray(pred_contact, float)[h], np.asarray(pred_end, float)[h]
 
-    def err(d: float) -> float:
+    def err(d: float | np.floating) -> float:
         return max(0.0, float(d) - shift_radius)
 
     nn = np.linalg.norm(traj[None] - np.stack([c_hat, e_hat])[:, None], axis=-1).min(axis=1)
+    traj_contact, traj_end = err(nn[0]), err(nn[1])
     out: dict[str, float | str] = {
         "hand": ("left", "right")[h],
         "Contact": err(np.linalg.norm(c_hat - np.asarray(gt_contact, float)[h])),
-        "Traj_contact": err(nn[0]),
-        "Traj_end": err(nn[1]),
+        "Traj_contact": traj_contact,
+        "Traj_end": traj_end,
     }
-    out["Traj"] = 0.5 * (out["Traj_contact"] + out["Traj_end"])
+    out["Traj"] = 0.5 * (traj_contact + traj_end)
     if gt_end is not None:
         out["End"] = err(np.linalg.norm(e_hat - np.asarray(gt_end, float)[h]))
     return out

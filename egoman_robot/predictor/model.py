@@ -20,7 +20,7 @@ from egoman_robot.errors import EgomanError
 from egoman_robot.predictor.backbones.small import SmallBackbone, SmallBackboneConfig
 from egoman_robot.predictor.layouts import pre_to_fm
 from egoman_robot.predictor.motion_expert import MotionExpert, MotionExpertConfig, sample
-from egoman_robot.predictor.reasoning import ReasoningModule, TrajectoryTokens
+from egoman_robot.predictor.reasoning import BackboneModule, ReasoningModule, TrajectoryTokens
 from egoman_robot.predictor.sampling import SamplingConfig
 from egoman_robot.predictor.text import TEXT_DIM
 
@@ -61,7 +61,7 @@ class PredictorConfig:
             raise EgomanError(f"bad predictor configuration: {e}") from None
 
 
-def build_backbone(cfg: PredictorConfig) -> nn.Module:
+def build_backbone(cfg: PredictorConfig) -> BackboneModule:
     if cfg.qwen_path:
         from egoman_robot.predictor.backbones.qwen_vl import QwenVLBackbone
 
@@ -91,7 +91,7 @@ class EgomanModel(nn.Module):
     """`backbone`: an already built ReasoningBackbone (e.g. a tiny Qwen-VL in tests); default
     from the configuration (the small CPU backbone, or Qwen-VL from cfg.qwen_path)."""
 
-    def __init__(self, cfg: PredictorConfig = PredictorConfig(), backbone: nn.Module | None = None) -> None:
+    def __init__(self, cfg: PredictorConfig = PredictorConfig(), backbone: BackboneModule | None = None) -> None:
         super().__init__()
         backbone = backbone if backbone is not None else build_backbone(cfg)
         if cfg.motion is None:
@@ -110,8 +110,9 @@ class EgomanModel(nn.Module):
     def image_feature(self, batch: Mapping[str, Any]) -> Tensor:
         """The context token's image feature alone (the small backbone skips its transformer)."""
         backbone = self.reasoning.backbone
-        if hasattr(backbone, "image_tokens"):
-            return backbone.image_tokens(batch)[1]
+        image_tokens = getattr(backbone, "image_tokens", None)  # SmallBackbone's
+        if image_tokens is not None:
+            return image_tokens(batch)[1]
         return backbone(batch).image_feature
 
     @torch.no_grad()
@@ -125,10 +126,10 @@ class EgomanModel(nn.Module):
         past = batch["past"]
         if variant == "static":
             last = pre_to_fm(past[:, -1])  # the last observed pose, held for every future step
-            futures = last[:, None, None].expand(-1, samples, self.cfg.motion.future_steps, -1).clone()
+            futures = last[:, None, None].expand(-1, samples, self.motion.cfg.future_steps, -1).clone()
             return tokens, futures
         cond = self.motion_condition(tokens, out.image_feature, past)
         if variant == "fm-base":
-            cond["context_valid"] = fm_base_valid(past.shape[0], self.cfg.motion.context_len, past.device)
+            cond["context_valid"] = fm_base_valid(past.shape[0], self.fm_base.cfg.context_len, past.device)
             return tokens, sample(self.fm_base, num_samples=samples, steps=steps, generator=generator, **cond)
         return tokens, sample(self.motion, num_samples=samples, steps=steps, generator=generator, **cond)

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, overload
 
 import torch
 import torch.nn.functional as F
@@ -118,6 +118,8 @@ class MotionExpertConfig:
 class SinusoidalPosEmb(nn.Module):
     """t (B,) -> (B, dim) = [sin(t·f_k), cos(t·f_k)], f_k = period^(-k/(half-1)); t not rescaled."""
 
+    freqs: Tensor  # buffer
+
     def __init__(self, dim: int, max_period: float = 1e4) -> None:
         super().__init__()
         half = dim // 2
@@ -137,6 +139,8 @@ def _encoder(cfg: MotionExpertConfig, n_layers: int) -> nn.TransformerEncoder:
 
 
 class MotionExpert(nn.Module):
+    future_pos_ids: Tensor  # buffer
+
     def __init__(self, cfg: MotionExpertConfig | None = None) -> None:
         super().__init__()
         cfg = cfg or MotionExpertConfig.paper()
@@ -155,9 +159,10 @@ class MotionExpert(nn.Module):
         # decoder branch
         self.noisy_proj = nn.Linear(cfg.action_dim, H)
         self.time_emb = SinusoidalPosEmb(cfg.time_emb_dim, cfg.time_max_period)
-        self.film = nn.Sequential(nn.Linear(cfg.time_emb_dim, H), nn.SiLU(), nn.Linear(H, 2 * H))
-        nn.init.zeros_(self.film[-1].weight)
-        nn.init.zeros_(self.film[-1].bias)
+        film_in, film_out = nn.Linear(cfg.time_emb_dim, H), nn.Linear(H, 2 * H)
+        self.film = nn.Sequential(film_in, nn.SiLU(), film_out)
+        nn.init.zeros_(film_out.weight)
+        nn.init.zeros_(film_out.bias)
         self.decoder_norm = nn.LayerNorm(H)
         self.self_attn = _encoder(cfg, cfg.num_self_attn_layers)
         dec_layer = nn.TransformerDecoderLayer(
@@ -324,6 +329,14 @@ def flow_matching_loss(
 
 
 # ---------------------------------------------------------------------------- sampling
+
+
+@overload
+def _repeat(x: Tensor, k: int) -> Tensor: ...
+
+
+@overload
+def _repeat(x: Tensor | None, k: int) -> Tensor | None: ...
 
 
 def _repeat(x: Tensor | None, k: int) -> Tensor | None:

@@ -65,6 +65,14 @@ class ReasoningBackbone(Protocol):
     def __call__(self, batch: Mapping[str, Any]) -> BackboneOutput: ...
 
 
+class BackboneModule(nn.Module):
+    """The nn.Module base of the backbones (a ReasoningBackbone that is also a module): it
+    declares the two widths, which every backbone sets in __init__."""
+
+    hidden_dim: int
+    image_dim: int
+
+
 @dataclass
 class TrajectoryTokens:
     """What the reasoning module predicts for a batch."""
@@ -110,7 +118,7 @@ class PastMotionEncoder(nn.Module):
 class ReasoningModule(nn.Module):
     """Backbone + the three waypoint heads + the ACT head (SemanticAligner)."""
 
-    def __init__(self, backbone: nn.Module, act_dim: int = 384, head_hidden: int = 512) -> None:
+    def __init__(self, backbone: BackboneModule, act_dim: int = 384, head_hidden: int = 512) -> None:
         super().__init__()
         self.backbone = backbone
         D = backbone.hidden_dim

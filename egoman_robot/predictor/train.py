@@ -135,7 +135,7 @@ class _Stage:
                   "image_feature": feature, "action_embedding": batch["target_act"]}
             expert = m.motion
             if self.name == "fm-base":
-                fm["context_valid"] = fm_base_valid(len(feature), m.cfg.motion.context_len, feature.device)
+                fm["context_valid"] = fm_base_valid(len(feature), m.fm_base.cfg.context_len, feature.device)
                 expert = m.fm_base
             loss, parts = flow_matching_loss(expert, fm, generator=generator, return_parts=True)
             return loss, {k: float(v) for k, v in parts.items()}
@@ -236,7 +236,8 @@ def _run_stage(name: str, model: EgomanModel, data: EncodedRecords, val: Encoded
                            "cursor": cursor}, path)
 
     stage.set_mode(True)
-    t0, first_loss, recent = time.perf_counter(), None, []
+    t0, first_loss = time.perf_counter(), None
+    recent: list[float] = []
     try:
         while step < total:
             if perm is None or cursor + cfg.batch_size > len(perm):

@@ -22,6 +22,7 @@ from __future__ import annotations
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from typing import TypeVar
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
@@ -153,12 +154,20 @@ def _motion_direction(ix: Interaction) -> np.ndarray:
     raise EgomanError(f"unknown interaction motion {ix.motion!r} (arc, line, lift, push)")
 
 
+def _hinge(ix: Interaction) -> tuple[np.ndarray, np.ndarray]:
+    """An 'arc' interaction's hinge_pos and hinge_axis (_scene has checked that both are given)."""
+    if ix.hinge_pos is None or ix.hinge_axis is None:
+        raise EgomanError("an 'arc' interaction needs hinge_pos and hinge_axis")
+    return ix.hinge_pos, ix.hinge_axis
+
+
 def _manipulation_path_m(ix: Interaction) -> float:
     """How far the TCP travels during the manipulation."""
     if ix.motion != "arc":
         return abs(ix.amount)
-    radial = np.asarray(ix.grasp_pos, dtype=float) - np.asarray(ix.hinge_pos, dtype=float)
-    radial = radial - (radial @ _unit(ix.hinge_axis)) * _unit(ix.hinge_axis)
+    hinge_pos, hinge_axis = _hinge(ix)
+    radial = np.asarray(ix.grasp_pos, dtype=float) - np.asarray(hinge_pos, dtype=float)
+    radial = radial - (radial @ _unit(hinge_axis)) * _unit(hinge_axis)
     return abs(ix.amount) * float(np.linalg.norm(radial))
 
 
@@ -219,8 +228,9 @@ def _reach_path(start: np.ndarray, pregrasp: np.ndarray, grasp: np.ndarray, s: n
 def _manipulate(ix: Interaction, grasp: np.ndarray, R_contact: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """TCP positions and wrist rotations at manipulation progress m (0 at CONTACT, 1 at its end)."""
     if ix.motion == "arc":  # the grasp pose turns rigidly about the hinge: the palm stays on the handle
-        turns = axis_rotations(ix.hinge_axis, m * ix.amount)
-        hinge = np.asarray(ix.hinge_pos, dtype=float)
+        hinge_pos, hinge_axis = _hinge(ix)
+        turns = axis_rotations(hinge_axis, m * ix.amount)
+        hinge = np.asarray(hinge_pos, dtype=float)
         return hinge + turns @ (grasp - hinge), turns @ R_contact
     return grasp + np.outer(m * ix.amount, _motion_direction(ix)), np.repeat(R_contact[None], len(m), axis=0)
 
@@ -314,10 +324,11 @@ def _intent_text(intent: str, hands: tuple[str, ...]) -> str:
     return with_hands(intent, hands)
 
 
-SampleFn = Callable[[object, np.ndarray, "np.random.Generator | None"], tuple[np.ndarray, np.ndarray, float, float]]
+V = TypeVar("V")  # one sample's variation: a _Variation, or one per hand
+SampleFn = Callable[[V, np.ndarray, "np.random.Generator | None"], tuple[np.ndarray, np.ndarray, float, float]]
 
 
-def _to_prediction(sample: SampleFn, draw: Callable[[np.random.Generator], object], nominal: object,
+def _to_prediction(sample: SampleFn[V], draw: Callable[[np.random.Generator], V], nominal: V,
                    approach_steps: int, end_step: int, calibration: Calibration, intent: str,
                    acting_hands: tuple[str, ...], samples: int, seed: int, meta: dict) -> Prediction:
     """K samples of `sample(variation, times, rng)` (base-frame wrists (N, 2, 3), (N, 2, 3, 3)
@@ -436,9 +447,9 @@ def _draw_bimanual_variation(rng: np.random.Generator, config: DemoConfig) -> di
     """Per hand its own geometry; the timing (durations, profile shape) is the first hand's for
     both, so the two hands reach CONTACT and END together in every sample."""
     first, second = (_draw_variation(rng, config) for _ in HANDS)
-    timing = {"approach_scale": first.approach_scale, "manipulation_scale": first.manipulation_scale,
-              "shape_scale": first.shape_scale}
-    return {HANDS[0]: first, HANDS[1]: replace(second, **timing)}
+    return {HANDS[0]: first, HANDS[1]: replace(second, approach_scale=first.approach_scale,
+                                               manipulation_scale=first.manipulation_scale,
+                                               shape_scale=first.shape_scale)}
 
 
 def _bimanual_sample(scenes: dict[str, _Scene], var: dict[str, _Variation], times: np.ndarray, config: DemoConfig,

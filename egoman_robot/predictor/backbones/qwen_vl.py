@@ -59,6 +59,7 @@ from egoman_robot.egoman.format import ANSWER, PAST_FRAMES, PAST_TOKEN, POSE_DIM
 from egoman_robot.errors import EgomanError
 from egoman_robot.predictor.reasoning import (
     SPECIAL_TOKENS,
+    BackboneModule,
     BackboneOutput,
     PastMotionEncoder,
 )
@@ -86,7 +87,7 @@ def prompt_text(question: str, answer: str | None = None) -> str:
     return text
 
 
-def _model_class(model_type: str):
+def _model_class(model_type: str | None):
     if model_type == "qwen2_5_vl":
         from transformers import Qwen2_5_VLForConditionalGeneration
         return Qwen2_5_VLForConditionalGeneration
@@ -104,7 +105,7 @@ def _to_uint8_hwc(images: Tensor) -> list[np.ndarray]:
     return [np.ascontiguousarray(x) for x in u8]
 
 
-class QwenVLBackbone(nn.Module):
+class QwenVLBackbone(BackboneModule):
     """A Qwen2.5-VL / Qwen3-VL ForConditionalGeneration model as a `ReasoningBackbone`.
 
     `processor` is a transformers Qwen-VL processor (or anything with .tokenizer and
@@ -119,13 +120,14 @@ class QwenVLBackbone(nn.Module):
         if model_type not in SUPPORTED:
             raise EgomanError(f"unsupported Qwen-VL model type {model_type!r}: expected one of {', '.join(SUPPORTED)}")
         self.model_type = model_type
-        self.processor = processor if _is_full_processor(processor) else None
-        self.tokenizer = tokenizer if tokenizer is not None else getattr(processor, "tokenizer", None)
-        self.image_processor = (image_processor if image_processor is not None
-                                else getattr(processor, "image_processor", None))
+        # transformers objects picked by model type: typed Any, their attributes depend on the class
+        self.processor: Any = processor if _is_full_processor(processor) else None
+        self.tokenizer: Any = tokenizer if tokenizer is not None else getattr(processor, "tokenizer", None)
+        self.image_processor: Any = (image_processor if image_processor is not None
+                                     else getattr(processor, "image_processor", None))
         if self.tokenizer is None or self.image_processor is None:
             raise EgomanError("QwenVLBackbone needs a processor, or a tokenizer and an image processor")
-        self.model = model
+        self.model: Any = model
         self.min_pixels, self.max_pixels = int(min_pixels), int(max_pixels)
         self.freeze_vision = bool(freeze_vision)
 
@@ -135,7 +137,7 @@ class QwenVLBackbone(nn.Module):
         self.past_token_id = self.special_token_ids[PAST_TOKEN]
         self.im_end_id = tok.convert_tokens_to_ids(IM_END)
         self.image_pad_id = tok.convert_tokens_to_ids(IMAGE_PAD)
-        cfg = model.config
+        cfg: Any = model.config  # the model's transformers config
         if cfg.image_token_id != self.image_pad_id:
             raise EgomanError(f"config image_token_id {cfg.image_token_id} != tokenizer id of {IMAGE_PAD} "
                               f"{self.image_pad_id}")
@@ -228,8 +230,8 @@ class QwenVLBackbone(nn.Module):
     # ------------------------------------------------------------ parts
 
     @property
-    def inner(self) -> nn.Module:
-        """The Qwen2_5_VLModel / Qwen3VLModel (visual + language_model)."""
+    def inner(self) -> Any:
+        """The Qwen2_5_VLModel / Qwen3VLModel (visual + language_model), an nn.Module."""
         return self.model.model
 
     @property

@@ -23,7 +23,7 @@ from torch import Tensor, nn
 
 from egoman_robot.egoman.format import PAST_FRAMES, TRAJECTORY_TOKENS
 from egoman_robot.errors import EgomanError
-from egoman_robot.predictor.reasoning import BackboneOutput, PastMotionEncoder
+from egoman_robot.predictor.reasoning import BackboneModule, BackboneOutput, PastMotionEncoder
 from egoman_robot.predictor.text import TEXT_DIM
 
 
@@ -57,6 +57,9 @@ def _conv_block(c_in: int, c_out: int) -> nn.Sequential:
 class ImageEncoder(nn.Module):
     """(B, 3, S, S) in [0, 1] -> (B, (S/16)^2, C) grid tokens."""
 
+    mean: Tensor  # buffers
+    std: Tensor
+
     def __init__(self, channels: tuple[int, ...]) -> None:
         super().__init__()
         blocks, c = [], 3
@@ -72,7 +75,7 @@ class ImageEncoder(nn.Module):
         return x.flatten(2).transpose(1, 2)
 
 
-class SmallBackbone(nn.Module):
+class SmallBackbone(BackboneModule):
     def __init__(self, cfg: SmallBackboneConfig = SmallBackboneConfig()) -> None:
         super().__init__()
         self.cfg = cfg
