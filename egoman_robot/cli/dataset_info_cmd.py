@@ -7,13 +7,14 @@ import json
 from pathlib import Path
 
 from egoman_robot.errors import EgomanError
-from egoman_robot.export.info import summarize, write_previews
+from egoman_robot.export.info import summarize, write_force_histogram, write_previews
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("dir", type=Path, metavar="DIR", help="dataset folder (e.g. the --out of `egoman-robot export`)")
     p.add_argument("--previews", type=Path, metavar="OUT_DIR",
-                   help="write PNGs of a few frames (cameras side by side) and a plot of action and state here")
+                   help="write PNGs of a few frames (cameras side by side) and a plot of action and state here; "
+                        "for an export also a histogram of its attempts' peak contact forces")
     p.add_argument("--episode", type=int, default=0, help="episode the previews show (default 0)")
     p.add_argument("--frames", type=int, default=4, help="evenly spaced frames previewed (default 4)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -24,6 +25,8 @@ def run(args: argparse.Namespace) -> int:
         raise EgomanError("--frames must be at least 1")
     summary = summarize(args.dir)  # validates DIR before anything is decoded
     previews = write_previews(args.dir, args.previews, args.episode, args.frames) if args.previews else []
+    histogram = write_force_histogram(args.dir, args.previews) if args.previews else None
+    previews += [histogram] if histogram is not None else []
     if args.json:
         data = summary.to_json()
         if args.previews:

@@ -43,6 +43,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                      help="HxW of the videos (default %(default)s)")
     rec.add_argument("--robot-meshes", default=SETTINGS.robot_meshes, choices=ROBOT_MESHES,
                      help="how cameras draw the robot: detailed meshes, or its collision meshes (about 5x faster)")
+    keep = p.add_argument_group("what is kept")
+    keep.add_argument("--max-contact-n", default=_limit_text(SETTINGS.max_contact_n), metavar="N",
+                      help="reject an episode that met the task's rule but whose peak robot contact force exceeded N newtons "
+                           "(recorded as 'too forceful'; default %(default)s; off: no limit)")
     run = p.add_argument_group("workers")
     run.add_argument("--workers", type=int, default=None,
                      help="Ray worker processes (default 1, or with --ray-address all the cluster's CPUs; "
@@ -53,6 +57,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     run.add_argument("--max-attempts", type=int, help="give up after this many attempts in all (default 3 x episodes + 10)")
     run.add_argument("--commit-every", type=float, default=RunConfig.commit_every_s,
                      help="seconds between commits to disk (default %(default)g; 0: after every successful episode)")
+
+
+def _limit_text(limit: float | None) -> str:
+    return "off" if limit is None else f"{limit:g}"
+
+
+def contact_limit(text: str) -> float | None:
+    """--max-contact-n: a positive number of newtons, or 'off' (no limit)."""
+    if text.strip().lower() == "off":
+        return None
+    try:
+        limit = float(text)
+    except ValueError:
+        limit = float("nan")
+    if not limit > 0 or limit == float("inf"):
+        raise EgomanError(f"--max-contact-n must be a positive number of newtons or 'off', not {text!r}")
+    return limit
 
 
 def settings_from(args: argparse.Namespace) -> ExportSettings:
@@ -76,7 +97,8 @@ def settings_from(args: argparse.Namespace) -> ExportSettings:
         predictions=str(args.predictions.resolve()) if args.predictions else None,
         checkpoint=str(args.checkpoint.resolve()) if args.checkpoint else None, samples=args.samples,
         flow_steps=args.flow_steps, mode=args.mode, selection=args.selection, fps=args.fps, cameras=cameras,
-        image_size=image_size(args.image_size, "--image-size", (1024, 1024)), robot_meshes=args.robot_meshes)
+        image_size=image_size(args.image_size, "--image-size", (1024, 1024)), robot_meshes=args.robot_meshes,
+        max_contact_n=contact_limit(args.max_contact_n))
 
 
 def _stop(signum, frame) -> None:
@@ -88,6 +110,13 @@ def run(args: argparse.Namespace) -> int:
     settings = settings_from(args)
     if args.out.exists() and not args.resume:
         raise EgomanError(f"{args.out} exists: --resume continues that export; or choose another --out")
+    for flag, value, low, what in (("--episodes", args.episodes, 1, "at least 1"),
+                                   ("--commit-every", args.commit_every, 0, "0 or more"),
+                                   ("--workers", args.workers, 0, "0 (in this process) or more")):
+        if value is not None and value < low:
+            raise EgomanError(f"{flag} must be {what}, not {value:g}")
+    if not args.episode_timeout > 0:
+        raise EgomanError(f"--episode-timeout must be positive, not {args.episode_timeout:g}")
     config = RunConfig(episodes=args.episodes, workers=args.workers, ray_address=args.ray_address,
                        episode_timeout_s=args.episode_timeout, max_attempts=args.max_attempts,
                        commit_every_s=args.commit_every)

@@ -18,10 +18,12 @@ import numpy as np
 from egoman_robot.errors import EgomanError
 from egoman_robot.plan.plan_file import SEGMENT_MOTION, Plan
 from egoman_robot.robots.registry import load_robot
-from egoman_robot.sim.interface import SimTask
+from egoman_robot.sim.interface import Controller, SimTask
 from egoman_robot.timing.limits import JointLimits
 from egoman_robot.timing.ruckig_motion import track_reference
 from egoman_robot.timing.timed_path import TimedPath
+
+FREE_SPACE_FORCE_N = 1.0  # below this the robot counts as touching nothing
 
 
 @dataclass(frozen=True)
@@ -30,6 +32,11 @@ class RolloutConfig:
     image_size: tuple[int, int] = (128, 128)  # (height, width)
     image_every: int = 1
     settle_s: float = 1.0
+    controller: Controller = "stiff"  # how the task's joints follow the targets (sim.interface.Controller)
+    # compliant only: above this robot contact force (N) the arm yields and the reference waits,
+    # for at most guard_wait_s in all; a reference not finished by then ends the rollout there.
+    force_guard_n: float = 60.0
+    guard_wait_s: float = 3.0
     progress: Callable[[int, int], None] | None = None  # called with (step, total) for long rollouts
 
 
@@ -54,10 +61,19 @@ class Rollout:
     peak_contact_force: float = 0.0
     wall_s: float = 0.0
     render_s: float = 0.0  # of wall_s, the time spent rendering camera images
+    guard_steps: int = 0  # control steps the force guard held the reference back
+    completed: bool = True  # the whole reference was executed (False: the guard ran out of time)
 
     @property
     def sim_s(self) -> float:
         return float(self.t[-1]) if len(self.t) else 0.0
+
+    def free_space_tracking_error(self) -> dict[str, float]:
+        """Distance between the planned and the simulated tool path (m) where the robot moves
+        free: gripper open and touching nothing (contact force below FREE_SPACE_FORCE_N)."""
+        free = (self.action_gripper.max(axis=1) < 0.5) & (self.contact_force < FREE_SPACE_FORCE_N)
+        gap = np.linalg.norm(self.tool_pos[free] - self.tool_pos_plan[free], axis=-1)
+        return {"mean_m": float(gap.mean()) if gap.size else 0.0, "max_m": float(gap.max()) if gap.size else 0.0}
 
     def tracking_error(self) -> dict[str, float]:
         """Distance between the planned and the simulated tool path during the motion (m)."""
@@ -102,6 +118,7 @@ def rollout(task: SimTask, plan: Plan, limits: JointLimits, seed: int | None = N
         raise EgomanError(f"plan is for {plan.header.get('robot')} with {plan.q.shape[1]} joints; "
                           f"task {task.info.name} drives {joints}")
     start = time.perf_counter()
+    task.set_controller(config.controller)
     task.reset(seed)
     reference, gripper, segment = reference_for_task(plan, task.control_dt, limits)
     settle = int(round(config.settle_s / task.control_dt))
@@ -111,30 +128,46 @@ def rollout(task: SimTask, plan: Plan, limits: JointLimits, seed: int | None = N
     plan_tool = np.concatenate([plan.tool_pos_achieved[_plan_index(plan, reference.t)],
                                 np.repeat(plan.tool_pos_achieved[-1:], settle, axis=0)])
 
-    steps = len(targets)
+    guard = config.force_guard_n if config.controller == "compliant" else None
+    limit = len(targets) + (int(round(config.guard_wait_s / task.control_dt)) if guard is not None else 0)
     arms = gripper.shape[1]
-    q, qd, g_state, tool = (np.empty((steps,) + shape) for shape in ((joints,), (joints,), (arms,), (arms, 3)))
-    force = np.empty(steps)
+    q, qd, g_state, tool = (np.empty((limit,) + shape) for shape in ((joints,), (joints,), (arms,), (arms, 3)))
+    force, sent, sent_gripper = np.empty(limit), np.empty((limit, joints)), np.empty((limit, arms))
+    at = np.empty(limit, dtype=int)  # the reference step each control step followed
     frames: dict[str, list[np.ndarray]] = {c: [] for c in config.cameras}
     frame_steps = []
     render_s = 0.0
-    for k in range(steps):
-        task.step(targets[k], gripper[k])
+    cursor, yielding, k = 0, False, 0
+    while cursor < len(targets) and k < limit:
+        # The guard: above force_guard_n the arm yields (its target becomes where it is) and the
+        # reference waits; it goes on once the force is below half the guard.
+        sent[k] = q[k - 1] if yielding else targets[cursor]
+        sent_gripper[k], at[k] = gripper[cursor], cursor
+        task.step(sent[k], sent_gripper[k])
         q[k], qd[k], g_state[k] = task.joint_positions(), task.joint_velocities(), task.gripper_state()
         tool[k] = np.array([p for p, _ in task.tool_poses()])
         force[k] = task.step_contact_force()
+        if guard is not None:
+            yielding = force[k] > guard or (yielding and force[k] > 0.5 * guard)
+        if not yielding:
+            cursor += 1
         if config.cameras and k % config.image_every == 0:
             t_render = time.perf_counter()
             for camera in config.cameras:
                 frames[camera].append(task.render(camera, config.image_size[1], config.image_size[0]))
             frame_steps.append(k)
             render_s += time.perf_counter() - t_render
+        k += 1
         if config.progress:
-            config.progress(k + 1, steps)
+            config.progress(cursor, len(targets))
+    steps = k
     return Rollout(
         task=task.info.name, seed=seed, success=bool(task.success()), progress=float(task.progress()),
-        t=(np.arange(steps) + 1) * task.control_dt, q=q, qd=qd, gripper_state=g_state, action_q=targets,
-        action_gripper=gripper, tool_pos=tool, tool_pos_plan=plan_tool, segment=segment, contact_force=force,
+        t=(np.arange(steps) + 1) * task.control_dt, q=q[:steps], qd=qd[:steps], gripper_state=g_state[:steps],
+        action_q=sent[:steps], action_gripper=sent_gripper[:steps], tool_pos=tool[:steps],
+        tool_pos_plan=plan_tool[at[:steps]], segment=segment[at[:steps]], contact_force=force[:steps],
+        guard_steps=steps - cursor,
+        completed=cursor >= len(targets),
         images={c: np.array(f) for c, f in frames.items()}, image_steps=np.array(frame_steps, dtype=int),
         peak_contact_force=float(task.peak_contact_force()), wall_s=time.perf_counter() - start, render_s=render_s,
     )

@@ -5,7 +5,9 @@ Frame j is the robot after control step j * stride (stride = control steps per f
 moment, and `action` = the absolute joint targets and gripper commands of step (j + 1) * stride,
 the target the next `stride` control steps lead to. A policy that replays the actions, moving
 its target linearly from one to the next over `stride` steps (policies/evaluate_policy.py),
-reproduces the rollout's reference.
+reproduces the rollout's reference. `observation.contact_force` = the largest robot contact
+normal force (N) over the control steps frame j stands for, j * stride ... (j + 1) * stride - 1
+(the last frame: up to the rollout's end).
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from egoman_robot.errors import EgomanError
-from egoman_robot.export.keys import ACTION, IMAGE_PREFIX, PROVENANCE, STATE
+from egoman_robot.export.keys import ACTION, CONTACT_FORCE, IMAGE_PREFIX, PROVENANCE, STATE
 from egoman_robot.robots.spec import RobotSpec
 
 if TYPE_CHECKING:  # frames only read a rollout's arrays; no simulator import here
@@ -38,11 +40,12 @@ def state_names(robot: RobotSpec) -> list[str]:
 
 
 def dataset_features(robot: RobotSpec, cameras: tuple[str, ...], image_size: tuple[int, int]) -> dict[str, dict]:
-    """lerobot feature specs: state and action vectors, one video per camera, provenance."""
+    """lerobot feature specs: state and action vectors, the contact force, one video per camera, provenance."""
     names = state_names(robot)
     features: dict[str, dict] = {
         STATE: {"dtype": "float32", "shape": (len(names),), "names": names},
         ACTION: {"dtype": "float32", "shape": (len(names),), "names": names},
+        CONTACT_FORCE: {"dtype": "float32", "shape": (1,), "names": ["contact_force_n"]},
     }
     for camera in cameras:
         features[IMAGE_PREFIX + camera] = {"dtype": "video", "shape": (image_size[0], image_size[1], 3),
@@ -59,6 +62,7 @@ class EpisodeFrames:
     state: np.ndarray  # (F, n + A) float32
     action: np.ndarray  # (F, n + A) float32
     images: dict[str, np.ndarray]  # camera -> (F, H, W, 3) uint8
+    contact_force: np.ndarray  # (F, 1) float32, N: the largest robot contact normal force over each frame's steps
 
     def __len__(self) -> int:
         return len(self.state)
@@ -73,4 +77,5 @@ def frames_from_rollout(rollout: Rollout, stride: int) -> EpisodeFrames:
     target = np.minimum(at + stride, steps - 1)
     state = np.hstack([rollout.q[at], rollout.gripper_state[at]]).astype(np.float32)
     action = np.hstack([rollout.action_q[target], rollout.action_gripper[target]]).astype(np.float32)
-    return EpisodeFrames(state, action, dict(rollout.images))
+    force = np.maximum.reduceat(rollout.contact_force, at) if steps else np.zeros(0)  # steps at[j] .. at[j + 1] - 1
+    return EpisodeFrames(state, action, dict(rollout.images), force.reshape(-1, 1).astype(np.float32))

@@ -18,6 +18,7 @@ from egoman_robot.egoman.types import Prediction
 from egoman_robot.errors import EgomanError
 from egoman_robot.export.faults import inject
 from egoman_robot.export.frames import frames_from_rollout, stride_for
+from egoman_robot.export.journal import ROLLOUT_FAILED
 from egoman_robot.export.settings import EpisodeResult, EpisodeSpec, ExportSettings
 from egoman_robot.predictor.sampling import SamplingConfig
 from egoman_robot.sim.registry import TASKS, make_task
@@ -91,8 +92,9 @@ def _predict(settings: ExportSettings, spec: EpisodeSpec) -> Prediction | None:
 
 
 def generate_episode(settings: ExportSettings, spec: EpisodeSpec) -> EpisodeResult:
-    """Make one episode. Expected failures (unplannable prediction, failed rollout) come back as
-    a result with success False and a reason; anything else raises."""
+    """Make one episode. Expected failures (unplannable prediction, failed rollout, a successful
+    one above the contact force limit) come back as a result with success False and a reason;
+    anything else raises."""
     inject(spec.fault)
     task = _robot_task(settings, spec.target)
     stage_s: dict[str, float] = {}
@@ -122,7 +124,10 @@ def generate_episode(settings: ExportSettings, spec: EpisodeSpec) -> EpisodeResu
     result.sample = episode.planned.sample
     result.progress, result.peak_contact_force_n = run.progress, run.peak_contact_force
     if not run.success:
-        result.reason = f"rollout failed: {task.info.success_rule} not met (final {run.progress:.3f})"
+        result.reason = f"{ROLLOUT_FAILED}: {task.info.success_rule} not met (final {run.progress:.3f})"
+        return result
+    result.reason = settings.too_forceful(run.peak_contact_force)
+    if result.reason:
         return result
     result.success = True
     result.frames = frames_from_rollout(run, stride)

@@ -3,7 +3,8 @@
 `summarize` reads meta/info.json, the episode metadata and, for an egoman-robot export, its
 journal (meta/egoman_export.json): no video is decoded, so it is fast on any size of dataset.
 `write_previews` decodes a few frames of one episode through `LeRobotDataset` and plots that
-episode's action and state.
+episode's action and state; `write_force_histogram` plots an export's peak contact forces
+(from its journal).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from egoman_robot.errors import EgomanError
-from egoman_robot.export.journal import JOURNAL, failure_category, read_journal
+from egoman_robot.export.journal import JOURNAL, TOO_FORCEFUL, failure_category, read_journal, rolled_out
 from egoman_robot.export.json_file import read_json_object
 from egoman_robot.export.keys import ACTION, IMAGE_PREFIX, STATE
 
@@ -47,6 +48,10 @@ class JournalSummary:
     mean_peak_contact_force_n: float | None  # of the successful attempts
     frames: int  # of the successful attempts: what the dataset should hold
     stage_s: dict[str, float]  # summed over all attempts
+    max_contact_n: float | None = None  # the export's contact force limit (None: none, or a journal from before it)
+    too_forceful: int = 0  # attempts that met the task's rule but pressed harder than max_contact_n
+    # per-episode peak contact force of the kept episodes: min, median, p95, max (N); None without any
+    peak_contact_force_n: dict[str, float] | None = None
 
 
 @dataclass
@@ -96,6 +101,13 @@ def _journal_lines(j: JournalSummary) -> list[str]:
     if j.mean_progress is not None:
         out.append(f"  successful episodes: mean final progress {j.mean_progress:.3f}, "
                    f"mean peak contact force {j.mean_peak_contact_force_n:.1f} N")
+    limit = f"limit {j.max_contact_n:g} N" if j.max_contact_n is not None else "no limit"
+    if j.peak_contact_force_n is not None:
+        f = j.peak_contact_force_n
+        out.append(f"  peak contact force of the kept episodes: min {f['min']:.1f}, median {f['median']:.1f}, "
+                   f"95th percentile {f['p95']:.1f}, max {f['max']:.1f} N ({limit}; {j.too_forceful} rejected as too forceful)")
+    elif j.too_forceful:
+        out.append(f"  no kept episodes ({limit}; {j.too_forceful} rejected as too forceful)")
     if j.stage_s:
         out.append("  stage times, all attempts: " + ", ".join(f"{k} {v:.1f} s" for k, v in j.stage_s.items()))
     return out
@@ -166,7 +178,17 @@ def summarize_journal(journal: dict) -> JournalSummary:
         failures=dict(Counter(failure_category(a.get("reason", "")) for a in attempts if not a.get("success"))),
         mean_progress=float(np.mean([a["progress"] for a in good])) if good else None,
         mean_peak_contact_force_n=float(np.mean([a["peak_contact_force_n"] for a in good])) if good else None,
-        frames=sum(a.get("frames", 0) for a in good), stage_s={k: round(v, 4) for k, v in stage_s.items()})
+        frames=sum(a.get("frames", 0) for a in good), stage_s={k: round(v, 4) for k, v in stage_s.items()},
+        max_contact_n=journal.get("settings", {}).get("max_contact_n"),  # absent from journals before the limit
+        too_forceful=sum(1 for a in attempts if not a.get("success") and failure_category(a.get("reason", "")) == TOO_FORCEFUL),
+        peak_contact_force_n=_distribution([a["peak_contact_force_n"] for a in good]))
+
+
+def _distribution(values: list[float]) -> dict[str, float] | None:
+    if not values:
+        return None
+    v = np.asarray(values, dtype=float)
+    return {"min": float(v.min()), "median": float(np.median(v)), "p95": float(np.percentile(v, 95)), "max": float(v.max())}
 
 
 def summarize(root: Path) -> DatasetSummary:
@@ -276,6 +298,45 @@ def write_previews(root: Path, out_dir: Path, episode: int = 0, frames: int = 4)
                       f"{root.name} episode {episode}")
         written.append(path)
     return written
+
+
+FORCE_HISTOGRAM = "peak_contact_forces.png"
+
+
+def write_force_histogram(root: Path, out_dir: Path) -> Path | None:
+    """A histogram PNG of an export's per-attempt peak contact forces, from its journal: every
+    attempt that was rolled out, the kept ones and the rejected ones (task not done, or too
+    forceful) in two colours, the export's limit as a vertical line. None without a journal or
+    without rolled-out attempts."""
+    root, out_dir = Path(root), Path(out_dir)
+    if not (root / JOURNAL).is_file():
+        return None
+    journal = read_journal(root)
+    attempts = [a for a in journal.get("attempts", []) if rolled_out(a)]
+    if not attempts:
+        return None
+    kept = [float(a["peak_contact_force_n"]) for a in attempts if a.get("success")]
+    rejected = [float(a["peak_contact_force_n"]) for a in attempts if not a.get("success")]
+    limit = journal.get("settings", {}).get("max_contact_n")
+    from matplotlib.figure import Figure  # no pyplot: no global backend or figure state
+
+    fig = Figure(figsize=(8, 4), layout="constrained")
+    ax = fig.subplots()
+    values = kept + rejected + ([limit] if limit is not None else [])
+    edges = np.histogram_bin_edges(values, bins=min(40, max(10, len(attempts))))
+    ax.hist([kept, rejected], bins=edges.tolist(), stacked=True, color=["tab:green", "tab:red"],
+            label=[f"kept ({len(kept)})", f"rejected ({len(rejected)}): task not done or too forceful"])
+    if limit is not None:
+        ax.axvline(limit, color="black", linestyle="--", linewidth=1.2, label=f"limit {limit:g} N")
+    ax.set_xlabel("peak robot contact force per attempt (N)")
+    ax.set_ylabel("attempts")
+    ax.set_title(f"{root.name}: peak contact force of {len(attempts)} rolled-out attempts")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, frameon=False)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / FORCE_HISTOGRAM
+    fig.savefig(path, format="png", dpi=80)
+    return path
 
 
 def _check_episode_files(root: Path, info: dict, episode: int) -> None:

@@ -13,6 +13,10 @@ from egoman_robot.export.json_file import read_json_object
 
 JOURNAL = Path("meta") / "egoman_export.json"
 JOURNAL_FORMAT = 1
+# Failure categories of attempts that were rolled out (their peak contact force is measured):
+ROLLOUT_FAILED = "rollout failed"  # the task's success rule not met
+TOO_FORCEFUL = "too forceful"  # met, but the peak contact force exceeded the export's limit
+ROLLED_OUT = (ROLLOUT_FAILED, TOO_FORCEFUL)
 
 
 def read_journal(root: Path) -> dict:
@@ -31,3 +35,8 @@ def write_journal(root: Path, journal: dict) -> None:
 def failure_category(reason: str) -> str:
     """What kind of failure a reason names: its text before the first ':' ("rollout failed", ...)."""
     return reason.split(":")[0]
+
+
+def rolled_out(attempt: dict) -> bool:
+    """Whether a journal's attempt was rolled out: kept, or rejected after its rollout."""
+    return bool(attempt.get("success")) or failure_category(attempt.get("reason", "")) in ROLLED_OUT

@@ -4,3 +4,4 @@ STATE = "observation.state"  # measured joint positions, then the gripper states
 ACTION = "action"  # absolute joint targets, then the gripper commands, of the next frame
 IMAGE_PREFIX = "observation.images."  # + camera name: one video per camera
 PROVENANCE = ("provenance.seed", "provenance.sample", "provenance.attempt")  # per frame, int64 (1,)
+CONTACT_FORCE = "observation.contact_force"  # float32 (1,), N: the largest robot contact normal force over the frame's steps

@@ -9,6 +9,7 @@ from typing import Literal
 from egoman_robot.errors import EgomanError
 from egoman_robot.export.faults import Fault
 from egoman_robot.export.frames import EpisodeFrames
+from egoman_robot.export.journal import TOO_FORCEFUL
 from egoman_robot.predictor.sampling import SamplingConfig
 from egoman_robot.sim.interface import CAMERAS
 
@@ -17,6 +18,9 @@ SOURCES: tuple[Source, ...] = ("model", "scripted", "file")
 MODES = ("snap", "anchored", "rigid")
 SELECTIONS = ("first", "best")
 ROBOT_MESHES = ("visual", "collision")
+DEFAULT_MAX_CONTACT_N = 150.0  # N: a successful rollout pressing harder than this on anything is not kept
+# Settings added after the first exports, and what a journal without them had: no such check.
+LEGACY_SETTINGS = {"max_contact_n": None}
 
 
 @dataclass(frozen=True)
@@ -37,6 +41,7 @@ class ExportSettings:
     image_size: tuple[int, int] = (128, 128)  # (height, width)
     robot_meshes: str = "visual"  # render the robot's "visual" or (faster) "collision" meshes
     settle_s: float = 1.0
+    max_contact_n: float | None = DEFAULT_MAX_CONTACT_N  # N, the largest peak contact force kept; None: no limit
 
     def __post_init__(self) -> None:
         if self.source not in SOURCES:
@@ -48,12 +53,22 @@ class ExportSettings:
         if self.selection not in SELECTIONS:
             raise EgomanError(f"sample selection must be one of {', '.join(SELECTIONS)}, not {self.selection!r}")
         SamplingConfig(self.samples, self.flow_steps)  # checks both
+        if self.max_contact_n is not None and not self.max_contact_n > 0:
+            raise EgomanError(f"the contact force limit must be a positive number of newtons, not {self.max_contact_n}")
+
+    def too_forceful(self, peak_contact_force_n: float) -> str:
+        """Why a rollout that pressed this hard is not kept; empty if it is within the limit."""
+        if self.max_contact_n is None or peak_contact_force_n <= self.max_contact_n:
+            return ""
+        return f"{TOO_FORCEFUL}: peak contact {peak_contact_force_n:.1f} N > {self.max_contact_n:g} N"
 
     def to_json(self) -> dict:
         return {**self.__dict__, "cameras": list(self.cameras), "image_size": list(self.image_size)}
 
     @classmethod
     def from_json(cls, data: dict) -> ExportSettings:
+        """The settings a journal holds; one written before a setting existed had its legacy value."""
+        data = {**LEGACY_SETTINGS, **data}
         return cls(**{**data, "cameras": tuple(data["cameras"]), "image_size": tuple(data["image_size"])})
 
 

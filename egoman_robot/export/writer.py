@@ -24,9 +24,10 @@ from pathlib import Path
 import numpy as np
 
 from egoman_robot.errors import EgomanError, ResumableError
+from egoman_robot.export.info import BOOKKEEPING, read_info
 from egoman_robot.export.journal import JOURNAL_FORMAT, read_journal, write_journal
-from egoman_robot.export.keys import ACTION, IMAGE_PREFIX, PROVENANCE, STATE
-from egoman_robot.export.settings import EpisodeResult, ExportSettings
+from egoman_robot.export.keys import ACTION, CONTACT_FORCE, IMAGE_PREFIX, PROVENANCE, STATE
+from egoman_robot.export.settings import LEGACY_SETTINGS, EpisodeResult, ExportSettings
 
 LINKED = ("data", "videos", str(Path("meta") / "episodes"))  # files lerobot only ever adds to
 ENCODER_QUEUE_FRAMES = 1_000_000  # more than any episode has: lerobot's encoder never drops one
@@ -86,9 +87,10 @@ class DatasetWriter:
             if not resume:
                 raise ResumableError(f"{self.root} exists: resuming continues that export; or choose another folder")
             self.journal = read_journal(self.root)
-            if self.journal["settings"] != settings.to_json():
-                changed = _diff(self.journal["settings"], settings.to_json())
-                raise EgomanError(f"{self.root} was exported with other settings: {changed}")
+            _check_features(self.root, features)
+            old = {**LEGACY_SETTINGS, **self.journal["settings"]}  # a setting added since: its legacy value
+            if old != settings.to_json():
+                raise EgomanError(f"{self.root} was exported with other settings: {_diff(old, settings.to_json())}")
         else:
             self.journal = {"format": JOURNAL_FORMAT, "repo_id": repo_id or f"egoman/{settings.task}",
                             "fps": settings.fps, "settings": settings.to_json(), "attempts": []}
@@ -187,7 +189,8 @@ class DatasetWriter:
             raise EgomanError(f"attempt {result.attempt} succeeded but carries no frames")
         provenance = dict(zip(PROVENANCE, (result.seed, result.sample, result.attempt)))
         for j in range(len(frames)):
-            frame = {STATE: frames.state[j], ACTION: frames.action[j], "task": result.intent}
+            frame = {STATE: frames.state[j], ACTION: frames.action[j], CONTACT_FORCE: frames.contact_force[j],
+                     "task": result.intent}
             for camera, images in frames.images.items():
                 frame[IMAGE_PREFIX + camera] = images[j]
             for key, value in provenance.items():
@@ -205,6 +208,16 @@ class DatasetWriter:
 
     def __exit__(self, *exc) -> None:
         self.commit()
+
+
+def _check_features(root: Path, features: dict) -> None:
+    """An export continues only a dataset with the features it writes (older versions wrote fewer)."""
+    held = {k for k in read_info(root)["features"] if k not in BOOKKEEPING}
+    missing, extra = [k for k in features if k not in held], sorted(held - set(features))
+    if missing or extra:
+        what = "; ".join(part for part in (f"it lacks {', '.join(missing)}" if missing else "",
+                                           f"it has {', '.join(extra)} besides" if extra else "") if part)
+        raise EgomanError(f"{root} cannot be continued: its features differ from this export's ({what})")
 
 
 def _diff(old: dict, new: dict) -> str:

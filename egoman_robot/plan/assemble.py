@@ -29,6 +29,12 @@ from egoman_robot.timing.toppra_timing import time_optimal_with_waypoint_times
 TimingMode = Literal["optimal", "human"]
 TIMING_MODES: tuple[TimingMode, ...] = ("optimal", "human")
 
+# The move from home keeps this far from the table (m); closer, it goes via a lifted start pose.
+APPROACH_CLEARANCE_M = 0.03
+APPROACH_LIFTS_M = (0.08, 0.15, 0.25)  # lifts tried, lowest first
+APPROACH_VERTICAL_S = 0.5  # the straight rise from home and descent onto the start (IK time base)
+APPROACH_CHECK_EVERY = 3  # control steps between clearance checks
+
 
 @dataclass(frozen=True)
 class TimingConfig:
@@ -118,15 +124,74 @@ def retreat_piece(robot: RobotModel, q_end: np.ndarray, gripper: np.ndarray, con
     return piece, retreat
 
 
+def _lowest_clearance(robot: RobotModel, q: np.ndarray) -> float:
+    return min(robot.table_clearance(qi) for qi in q[::APPROACH_CHECK_EVERY])
+
+
+def _vertical(robot: RobotModel, q: np.ndarray, lift: float, ik: IKConfig) -> JointPath:
+    """The tools moved straight up by `lift` (m) from configuration q, orientation kept."""
+    poses = robot.fk(q)
+    steps = max(2, int(round(APPROACH_VERTICAL_S * ik.rate_hz)))
+    s = np.linspace(0.0, 1.0, steps)[:, None]
+    pos = np.array([p + lift * s * np.array([0.0, 0.0, 1.0]) for p, _ in poses])
+    rot = np.array([np.repeat(R[None], steps, axis=0) for _, R in poses])
+    up = track_from(robot, q, s[:, 0] * APPROACH_VERTICAL_S, pos, rot, ik)
+    q_up = up.q.copy()
+    q_up[0] = q  # starts exactly at q
+    return JointPath(up.times_s, q_up, up.target_pos, up.target_rot, up.achieved_pos, up.achieved_rot,
+                     up.position_error_m, up.rotation_error_deg, up.gripper, up.failures, up.flipped)
+
+
+def _reversed(path: JointPath) -> JointPath:
+    def rev(a: np.ndarray) -> np.ndarray:
+        return a[:, ::-1].copy()
+
+    return JointPath(path.times_s, path.q[::-1].copy(), rev(path.target_pos), rev(path.target_rot), rev(path.achieved_pos),
+                     rev(path.achieved_rot), rev(path.position_error_m), rev(path.rotation_error_deg), path.gripper,
+                     path.failures, path.flipped)
+
+
+def approach_pieces(robot: RobotModel, home: np.ndarray, path: JointPath, limits: JointLimits, ik: IKConfig,
+                    dt: float, watch=_no_watch) -> list[Piece]:
+    """From home to the motion's first configuration. A joint-space move, unless it passes closer
+    than APPROACH_CLEARANCE_M to the table (the arm would brush it, or lagging, strike it): then
+    up from home, a joint-space move between the two poses lifted by the first of
+    APPROACH_LIFTS_M that keeps the clearance, and straight down onto the start."""
+    gripper = path.gripper[:, 0]
+
+    def joint_move(a: np.ndarray, b: np.ndarray) -> Piece:
+        with watch("ruckig"):
+            move = ruckig_motion.move(a, b, limits, dt=dt)
+        return Piece(SEGMENT_APPROACH, move, gripper, np.full(len(move.t), np.nan))
+
+    def vertical(p: JointPath) -> Piece:
+        timed = _tracked_piece(SEGMENT_APPROACH, p, 0, len(p.q) - 1, gripper, limits, "optimal", dt, None, watch)
+        return Piece(SEGMENT_APPROACH, timed.path, gripper, np.full(len(timed.path.t), np.nan))
+
+    direct = joint_move(home, path.q[0])
+    if _lowest_clearance(robot, direct.path.q) >= APPROACH_CLEARANCE_M:
+        return [direct]
+    best: tuple[float, list[Piece]] | None = None
+    for lift in APPROACH_LIFTS_M:
+        with watch("ik"):
+            rise, descent = _vertical(robot, home, lift, ik), _reversed(_vertical(robot, path.q[0], lift, ik))
+        across = joint_move(rise.q[-1], descent.q[0])
+        clearance = min(_lowest_clearance(robot, p) for p in (rise.q, across.path.q, descent.q))
+        if best is None or clearance > best[0]:
+            best = (clearance, [vertical(rise), across, vertical(descent)])
+        if clearance >= APPROACH_CLEARANCE_M:
+            break
+    assert best is not None  # APPROACH_LIFTS_M is not empty
+    return best[1]
+
+
 def plan_pieces(path: JointPath, robot: RobotModel, limits: JointLimits, config: TimingConfig, ik: IKConfig,
                 inverse_dynamics=None, watch=_no_watch) -> list[Piece]:
     """Every piece of the plan, home to home (or home to the end of the motion).
     `watch(stage)` is an optional context manager that times the "toppra", "ruckig" and "ik" work."""
     dt = 1.0 / ik.rate_hz
     home = robot.spec.stacked("home_q")
-    with watch("ruckig"):
-        move = ruckig_motion.move(home, path.q[0], limits, dt=dt)
-    pieces = [Piece(SEGMENT_APPROACH, move, path.gripper[:, 0], np.full(len(move.t), np.nan))]
+    pieces = approach_pieces(robot, home, path, limits, ik, dt, watch)
     pieces += motion_pieces(path, limits, config, dt, inverse_dynamics, watch)
     last = pieces[-1]
     if config.retreat_m > 0 and not np.any(last.gripper):  # released (or never grasped): back off first

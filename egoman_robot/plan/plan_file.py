@@ -28,6 +28,7 @@ PLAN_FORMAT_VERSION = 1
 # Plan segments: from home to the start, the retargeted motion (with its gripper dwells), the
 # release dwell after the last step, the retreat along the tool axis, and back home.
 SEGMENT_APPROACH, SEGMENT_MOTION, SEGMENT_RELEASE, SEGMENT_RETREAT, SEGMENT_RETURN = 0, 1, 2, 3, 4
+SEGMENT_NAMES = ("approach", "motion", "release", "retreat", "return")  # by code
 
 
 @dataclass(frozen=True)

@@ -28,6 +28,7 @@ from egoman_robot.robots.spec import ArmSpec, RobotSpec
 
 GRIPPER_PREFIX = "gripper_"
 TABLE = "table"
+_BOX_CORNERS = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
 TABLE_X = (-0.4, 1.2)  # m, the table's extent in the base frame
 TABLE_HALF_WIDTH = 1.0  # m, along y
 TABLE_THICKNESS = 0.1  # m: thick enough that a link driven into it still overlaps it
@@ -149,6 +150,24 @@ class RobotModel:
             if dist < -tolerance:
                 hits.append((dist, f"{self.model.geom(g1).name} vs {self.model.geom(g2).name}: {-dist * 1e3:.1f} mm"))
         return [text for _, text in sorted(hits)]
+
+    def table_clearance(self, q: np.ndarray) -> float:
+        """Height (m) of the lowest corner of the bounding boxes of the links IK keeps off the
+        table (the arm above its base, and the gripper) over the table top; negative: below it.
+        Boxes, not meshes: conservative, and mj_geomDistance is unreliable on some gripper meshes."""
+        d = self.kinematics(q)
+        m = self.model
+        lowest = np.inf
+        for g in self._table_geoms:
+            center, half = m.geom_aabb[g, :3], m.geom_aabb[g, 3:]
+            corners = center + half * _BOX_CORNERS  # (8, 3) in the geom frame
+            z = (corners @ d.geom_xmat[g].reshape(3, 3).T + d.geom_xpos[g])[:, 2]
+            lowest = min(lowest, float(z.min()))
+        return lowest - self.spec.table_height
+
+    @property
+    def _table_geoms(self) -> list[int]:
+        return [self.model.geom(name).id for names, others in self.collision_pairs if TABLE in others for name in names]
 
     def kinematics(self, q: np.ndarray) -> mujoco.MjData:
         """This model's scratch MjData after mj_kinematics at q (overwritten by the next call)."""

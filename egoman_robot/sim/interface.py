@@ -11,12 +11,16 @@ All poses are in the robot base frame (metres, rotation matrices), the frame pla
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import Literal, Protocol, runtime_checkable
 
 import numpy as np
 
 from egoman_robot.retarget.calibration import Calibration
 
+# How a task's joints follow the targets: "stiff" servos, or "compliant" ones that track in free
+# space and yield on contact (see each task's set_controller).
+Controller = Literal["stiff", "compliant"]
+CONTROLLERS: tuple[Controller, ...] = ("stiff", "compliant")
 CAMERAS = ("ego", "front", "wrist")  # every task has these: the person's head view, a front view, the wrist
 
 
@@ -73,6 +77,9 @@ class SimTask(Protocol):
 
     def reset(self, seed: int | None = None) -> None:
         """Randomize object poses/sizes from the seed and put the robot at its home pose."""
+
+    def set_controller(self, controller: Controller) -> None:
+        """How the joints follow the targets from now on, across resets (default "stiff")."""
 
     def step(self, joint_targets: np.ndarray, gripper: np.ndarray) -> None:
         """Advance one control step towards absolute joint targets (n,) rad and gripper commands (A,) in [0,1] (1 = closed)."""

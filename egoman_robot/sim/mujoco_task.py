@@ -20,9 +20,21 @@ from egoman_robot.retarget.calibration import DEFAULT_CALIBRATION, Calibration, 
 from egoman_robot.robots.model import GRIPPER_PREFIX
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.robots.spec import RobotSpec
-from egoman_robot.sim.interface import CAMERAS, Interaction, TaskInfo
+from egoman_robot.sim.interface import CAMERAS, CONTROLLERS, Controller, Interaction, TaskInfo
 from egoman_robot.sim.render import RenderOptions, SceneRenderer
-from egoman_robot.sim.scene import CONTROL_DT, EGO_FOVY_DEG, FINGER_OPEN, build_scene, ego_rotation_mujoco
+from egoman_robot.sim.scene import (
+    ARM_KP,
+    ARM_KV,
+    COMPLIANT_KP,
+    COMPLIANT_KV,
+    COMPLIANT_TORQUE,
+    CONTROL_DT,
+    EGO_FOVY_DEG,
+    FINGER_OPEN,
+    SERVO_LAG_S,
+    build_scene,
+    ego_rotation_mujoco,
+)
 
 FINGER_JOINTS = (GRIPPER_PREFIX + "finger_joint1", GRIPPER_PREFIX + "finger_joint2")  # + and - when opening
 
@@ -43,6 +55,7 @@ class MujocoTask:
         self.robot = load_robot(self.info.robot)
         self.calibration = calibration if isinstance(calibration, Calibration) else load_calibration(calibration)
         self._renderer = SceneRenderer(render_options)
+        self._controller: Controller = "stiff"
         self.reset(seed)
 
     @classmethod
@@ -101,6 +114,7 @@ class MujocoTask:
         by_joint = {m.actuator_trnid[a, 0]: a for a in range(m.nu)}
         self._finger_servos = np.array([by_joint[m.joint(name).id] for name in FINGER_JOINTS])
         self._robot_geom = self.subtree_geoms("base")  # robosuite's root body of the arm
+        self._qd_max, self._qdd_max = self.robot.stacked("qd_max"), self.robot.stacked("qdd_max")
         home = self.robot.stacked("home_q")
         self.data.qpos[self._qpos] = home
         self.data.qpos[self._fingers] = FINGER_OPEN * np.array([1.0, -1.0])
@@ -109,6 +123,34 @@ class MujocoTask:
         self.set_initial_state()
         mujoco.mj_forward(m, self.data)
         self._peak_force = self._step_force = 0.0
+        self._apply_controller()
+
+    def set_controller(self, controller: Controller) -> None:
+        """"stiff": the scene's joint servos (ARM_KP, ARM_KV, force-limited to tau_max), which follow
+        a moving target about SERVO_LAG_S behind. "compliant": a tenth of the stiffness and torque-
+        capped servos (COMPLIANT_*) with the target's velocity and inertia torques fed forward, so
+        the arm tracks in free space and yields on contact. Kept across resets."""
+        if controller not in CONTROLLERS:
+            raise EgomanError(f"controller must be one of {', '.join(CONTROLLERS)}, not {controller!r}")
+        self._controller = controller
+        self._apply_controller()
+
+    def _apply_controller(self) -> None:
+        m = self.model
+        stiff = self._controller == "stiff"
+        kp = np.array(ARM_KP if stiff else COMPLIANT_KP)
+        kv = np.array(ARM_KV if stiff else COMPLIANT_KV)
+        cap = self.robot.stacked("tau_max") if stiff else np.array(COMPLIANT_TORQUE)
+        m.actuator_gainprm[self._servos, 0] = kp
+        m.actuator_biasprm[self._servos, 1] = -kp
+        m.actuator_biasprm[self._servos, 2] = -kv
+        m.actuator_forcerange[self._servos] = np.column_stack([-cap, cap])
+        # The compliant targets lead the reference: no joint-range clamp on them (the joints' own
+        # limits still hold the arm).
+        m.actuator_ctrllimited[self._servos] = 1 if stiff else 0
+        self._previous_target = self.data.qpos[self._qpos].copy()
+        self._previous_velocity = np.zeros(len(self._servos))
+        self.data.qfrc_applied[self._dof] = 0.0
 
     def step(self, joint_targets: np.ndarray, gripper: np.ndarray) -> None:
         targets = np.asarray(joint_targets, dtype=float)
@@ -117,6 +159,8 @@ class MujocoTask:
             raise EgomanError(f"step wants ({len(self._servos)},) joint targets and (1,) gripper, got "
                               f"{targets.shape} and {command.shape}")
         self.data.ctrl[self._servos] = targets
+        if self._controller == "compliant":
+            self.data.ctrl[self._servos] = self._feed_forward(targets)
         opening = FINGER_OPEN * (1.0 - np.clip(command[0], 0.0, 1.0))  # 1 = closed -> fingers at 0
         self.data.ctrl[self._finger_servos] = opening * np.array([1.0, -1.0])
         self._step_force = 0.0
@@ -124,6 +168,22 @@ class MujocoTask:
             mujoco.mj_step(self.model, self.data)
             self._record_contact_forces()
         mujoco.mj_kinematics(self.model, self.data)  # poses of the state after the last step
+
+    def _feed_forward(self, targets: np.ndarray) -> np.ndarray:
+        """The compliant servos only correct errors; the reference drives the motion: the servo
+        target leads by SERVO_LAG_S * qd_ref (so the servo's torque is kp (q_ref - q) +
+        kv (qd_ref - qd), capped), and the reference's inertia torque M(q) qdd_ref is applied
+        outside the cap. qd_ref and qdd_ref are the targets' finite differences (acceleration
+        both clipped to the limits: a policy's targets, or the guard's, may jump). Returns the
+        servo targets."""
+        velocity = np.clip((targets - self._previous_target) / self.control_dt, -self._qd_max, self._qd_max)
+        acceleration = np.clip((velocity - self._previous_velocity) / self.control_dt, -self._qdd_max, self._qdd_max)
+        self._previous_target, self._previous_velocity = targets.copy(), velocity
+        mass = np.empty((self.model.nv, self.model.nv))
+        mujoco.mj_fullM(self.model, mass, self.data.qM)
+        dof = self._dof
+        self.data.qfrc_applied[dof] = mass[np.ix_(dof, dof)] @ acceleration
+        return targets + SERVO_LAG_S * velocity
 
     def joint_positions(self) -> np.ndarray:
         return self.data.qpos[self._qpos].copy()

@@ -51,12 +51,17 @@ from xml.etree import ElementTree as ET
 import mujoco
 import numpy as np
 
+from egoman_robot.errors import EgomanError
 from egoman_robot.retarget.calibration import DEFAULT_CALIBRATION, Calibration, load_calibration
 from egoman_robot.robots.registry import load_robot
-from egoman_robot.sim.interface import CAMERAS, Interaction, TaskInfo
+from egoman_robot.sim.interface import CAMERAS, CONTROLLERS, Controller, Interaction, TaskInfo
 
 CONTROL_FREQ = 100  # Hz; the controller recomputes torques every 2 ms physics step, so 100 Hz is fine
 JOINT_KP = 300.0  # robosuite's default 50 leaves ~5 mrad after 1 s (joint friction); 300: 0.3 mrad
+# The compliant controller: a fifth of the stiffness (robosuite scales the PD by the mass matrix,
+# so kp is an acceleration gain, 1/s^2), critically damped, with the reference's velocity and
+# acceleration fed forward through the target (see _RobosuiteTask._lead).
+COMPLIANT_JOINT_KP = 60.0
 EGO_FOVY_DEG = 75.0  # vertical field of view of the added ego camera
 DOOR_GRASP_TILT = np.radians(30.0)  # the door handle's grasp: pointing into the door, this much down
 DOOR_OPEN_RAD = 0.35  # arc amount: past Door's 0.3 rad success threshold, below the 0.4 rad hinge limit
@@ -221,6 +226,7 @@ class _RobosuiteTask:
         self._calibration = calibration if isinstance(calibration, Calibration) else load_calibration(calibration)
         spec = load_robot(self._robot_spec)
         self.home_q = spec.stacked("home_q")  # spec order
+        self._qd_max, self._qdd_max = spec.stacked("qd_max"), spec.stacked("qdd_max")
         self.env = _env_class(self._env_name)(
             robots=["Panda"] * len(self._arm_robots),
             controller_configs=_controller_config(),
@@ -242,6 +248,7 @@ class _RobosuiteTask:
         m = self.env.sim.model._model  # full finger opening: twice finger 1's travel
         self._gripper_span = [2 * float(np.ptp(m.joint(r.gripper["right"].joints[0]).range)) for r in self._robots]
         self._configure_env()
+        self._controller: Controller = "stiff"
         self.reset(seed)
         ctx = self.env.sim._render_context_offscreen
         ctx.scn.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
@@ -295,6 +302,36 @@ class _RobosuiteTask:
             robot.gripper["right"].current_action = np.zeros(robot.gripper["right"].dof)
         self.env.peak_robot_force = 0.0
         self._T_base_world = np.linalg.inv(self._base_to_world())
+        self._apply_controller()
+
+    def set_controller(self, controller: Controller) -> None:
+        """"stiff": robosuite's JOINT_POSITION controller at JOINT_KP. "compliant": at
+        COMPLIANT_JOINT_KP with the reference's velocity and acceleration fed forward, so it
+        tracks in free space and yields on contact. Kept across resets."""
+        if controller not in CONTROLLERS:
+            raise EgomanError(f"controller must be one of {', '.join(CONTROLLERS)}, not {controller!r}")
+        self._controller = controller
+        self._apply_controller()
+
+    def _apply_controller(self) -> None:
+        kp = JOINT_KP if self._controller == "stiff" else COMPLIANT_JOINT_KP
+        for robot in self._robots:
+            part = robot.part_controllers["right"]
+            part.kp = np.full(part.control_dim, kp)
+            part.kd = 2.0 * np.sqrt(part.kp)  # critically damped, as robosuite's damping_ratio 1
+        self._previous_target = self.joint_positions()
+        self._previous_velocity = np.zeros_like(self._previous_target)
+        self._gain = kp
+
+    def _lead(self, q: np.ndarray) -> np.ndarray:
+        """The target that makes robosuite's PD, kp (goal - q) - kd qd, into kp (q_ref - q) +
+        kd (qd_ref - qd) + qdd_ref: goal = q_ref + (kd qd_ref + qdd_ref) / kp, with qd_ref and
+        qdd_ref the targets' finite differences (clipped to the limits)."""
+        velocity = np.clip((q - self._previous_target) / self.control_dt, -self._qd_max, self._qd_max)
+        acceleration = np.clip((velocity - self._previous_velocity) / self.control_dt, -self._qdd_max, self._qdd_max)
+        self._previous_target, self._previous_velocity = q.copy(), velocity
+        kd = 2.0 * np.sqrt(self._gain)
+        return q + (kd * velocity + acceleration) / self._gain
 
     def step(self, joint_targets: np.ndarray, gripper: np.ndarray) -> None:
         n_arms = len(self._arm_robots)
@@ -305,6 +342,8 @@ class _RobosuiteTask:
                              f"got {q.shape} and {g.shape}")
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(g))):
             raise ValueError("joint targets and gripper commands must be finite")
+        if self._controller == "compliant":
+            q = self._lead(q)
         actions: list[np.ndarray] = [np.zeros(0)] * len(self.env.robots)
         for arm, (i, robot) in enumerate(zip(self._arm_robots, self._robots)):
             actions[i] = robot.create_action_vector(

@@ -54,6 +54,13 @@ OFFSCREEN_SIZE = (1280, 1280)  # px, the largest image render() can make (width,
 ARM_KP = (3500.0, 3500.0, 3000.0, 3000.0, 1500.0, 1200.0, 800.0)  # N m / rad
 SERVO_LAG_S = 0.04
 ARM_KV = tuple(SERVO_LAG_S * kp for kp in ARM_KP)  # N m s / rad
+# The compliant controller (MujocoTask.set_controller("compliant")): a tenth of the stiffness,
+# the same proportional damping, each servo's torque capped (N m; gravity is compensated, and
+# the reference's own inertia torque M(q) qdd_ref and damping kv qd_ref are fed forward outside
+# the cap), so a tool pressed against something pushes with a bounded force.
+COMPLIANT_KP = tuple(0.1 * kp for kp in ARM_KP)  # N m / rad
+COMPLIANT_KV = tuple(SERVO_LAG_S * kp for kp in COMPLIANT_KP)  # N m s / rad
+COMPLIANT_TORQUE = (25.0, 25.0, 20.0, 20.0, 8.0, 6.0, 4.0)  # N m, the servo's share of the joint torque
 ARMATURE = 0.1  # kg m^2, rotor inertia reflected at each joint (MuJoCo Menagerie's Panda value)
 COLLISION_GROUP = 3  # geom group of the robot's collision geoms; renderers show groups 0-2
 FINGER_OPEN = 0.04  # m, finger joint travel when open (finger 2 moves the mirrored way)

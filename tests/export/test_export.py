@@ -2,6 +2,7 @@
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -13,12 +14,16 @@ import numpy as np
 import pytest
 
 from egoman_robot.cli.main import main
-from egoman_robot.export import runner
-from egoman_robot.export.keys import ACTION, IMAGE_PREFIX, STATE
+from egoman_robot.errors import EgomanError
+from egoman_robot.export import generate, runner
+from egoman_robot.export.keys import ACTION, CONTACT_FORCE, IMAGE_PREFIX, STATE
 from egoman_robot.export.generate import generate_episode
-from egoman_robot.export.settings import EpisodeSpec, ExportSettings
+from egoman_robot.export.settings import DEFAULT_MAX_CONTACT_N, EpisodeSpec, ExportSettings
 from egoman_robot.export.runner import RunConfig, export
-from egoman_robot.export.journal import JOURNAL, read_journal
+from egoman_robot.export.journal import JOURNAL, TOO_FORCEFUL, failure_category, read_journal
+from egoman_robot.export.writer import DatasetWriter
+from egoman_robot.export.frames import dataset_features
+from egoman_robot.robots.registry import load_robot
 
 SCRIPTED = ExportSettings(task="close-laptop", source="scripted", samples=3, image_size=(32, 32), cameras=("front",),
                           robot_meshes="collision", first_seed=20)
@@ -42,7 +47,7 @@ def episode_column(dataset, episode: int, key: str) -> np.ndarray:
     return np.stack([np.asarray(dataset.hf_dataset[int(i)][key]) for i in rows])
 
 
-def test_export_reloads_with_lerobot_and_matches_the_rollout(exported):
+def test_export_reloads_with_lerobot_and_matches_the_rollout(exported, monkeypatch):
     root, report = exported
     dataset = load(root)
     journal = read_journal(root)
@@ -58,14 +63,29 @@ def test_export_reloads_with_lerobot_and_matches_the_rollout(exported):
     assert tuple(sample[STATE].shape) == tuple(sample[ACTION].shape) == (8,)
     assert dataset.meta.features[STATE]["names"][-1] == "gripper"
 
+    spec = dataset.meta.features[CONTACT_FORCE]
+    assert (spec["dtype"], tuple(spec["shape"]), spec["names"]) == ("float32", (1,), ["contact_force_n"])
+    assert sample[CONTACT_FORCE].numel() == 1  # lerobot hands a (1,) feature back as a scalar
+
     # The first episode, made again from its seed, is what the dataset holds.
     first = successes[0]
+    rollouts = []  # the rollout the episode's frames are cut from
+    cut = generate.frames_from_rollout
+    monkeypatch.setattr(generate, "frames_from_rollout", lambda run, stride: rollouts.append((run, stride)) or cut(run, stride))
     again = generate_episode(settings, EpisodeSpec(first["attempt"], first["seed"]))
     assert again.success and again.sample == first["sample"]
     frames = again.frames
     assert len(frames) == first["frames"]
     np.testing.assert_allclose(episode_column(dataset, 0, STATE), frames.state, atol=1e-6)
     np.testing.assert_allclose(episode_column(dataset, 0, ACTION), frames.action, atol=1e-6)
+    # Each frame's contact force: the largest of the rollout's control steps it stands for.
+    run, stride = rollouts[0]
+    per_frame = [run.contact_force[j * stride:(j + 1) * stride].max() for j in range(len(frames))]
+    assert frames.contact_force.shape == (len(frames), 1) and frames.contact_force.dtype == np.float32
+    force = episode_column(dataset, 0, CONTACT_FORCE).ravel()
+    np.testing.assert_allclose(force, frames.contact_force.ravel(), atol=1e-4)
+    np.testing.assert_allclose(force, per_frame, atol=1e-4)
+    assert force.max() == pytest.approx(first["peak_contact_force_n"], abs=0.051)
     assert episode_column(dataset, 0, "provenance.seed").ravel().tolist() == [first["seed"]] * len(frames)
     np.testing.assert_allclose(episode_column(dataset, 0, "timestamp"), np.arange(len(frames)) / settings.fps, atol=1e-6)
     assert dataset[0]["task"] == again.intent == first["intent"]
@@ -215,7 +235,9 @@ def test_official_prediction_files_as_the_source(tmp_path, egoman_examples_dir):
     from egoman_robot.egoman.readers import read_predictions
 
     path = egoman_examples_dir / "close_the_laptop_with_right_hand_result.pkl"
-    settings = replace(SCRIPTED, source="file", predictions=str(path), first_seed=0)
+    # No contact force limit: the first prediction closes the lid with about 450 N, which the
+    # default limit rejects (the next attempts do not close it at all).
+    settings = replace(SCRIPTED, source="file", predictions=str(path), first_seed=0, max_contact_n=None)
     report = export(settings, RunConfig(episodes=1, workers=0, max_attempts=4), tmp_path / "ds", progress=False)
     journal = read_journal(tmp_path / "ds")
     intent = read_predictions(path)[0].intent
@@ -237,3 +259,66 @@ def test_the_kitchen_cycles_its_objects_one_intent_each(tmp_path):
     done = [a["target"].split("-")[1] for a in journal["attempts"] if a["success"]]  # cabinet, drawer, ...
     tasks = sorted(dataset.meta.tasks.index)
     assert len(tasks) == 2 and all(any(obj in t for t in tasks) for obj in done)
+
+
+def test_a_too_forceful_attempt_is_not_kept_and_the_journal_says_why(forceful):
+    root, report = forceful
+    journal = read_journal(root)
+    limit = journal["settings"]["max_contact_n"]
+    first, *rest = journal["attempts"]
+    assert limit == 20.5 and first["seed"] == journal["settings"]["first_seed"]
+    assert not first["success"] and first["frames"] == 0 and first["peak_contact_force_n"] > limit
+    assert first["reason"] == f"too forceful: peak contact {first['peak_contact_force_n']:.1f} N > 20.5 N"
+    assert failure_category(first["reason"]) == TOO_FORCEFUL
+    assert report.failure_counts().get(TOO_FORCEFUL, 0) >= 1 and report.failures[0]["attempt"] == 0
+    kept = [a for a in journal["attempts"] if a["success"]]
+    dataset = load(root)
+    assert report.episodes == dataset.num_episodes == len(kept) == 1
+    assert all(a["peak_contact_force_n"] <= limit for a in kept)
+    assert episode_column(dataset, 0, "provenance.attempt").ravel()[0] == kept[0]["attempt"] > 0
+    assert episode_column(dataset, 0, CONTACT_FORCE).max() <= limit
+
+
+def test_the_contact_force_limit_is_on_by_default_and_off_switches_it_off(tmp_path):
+    from egoman_robot.cli.export_cmd import settings_from
+    from egoman_robot.cli.main import build_parser
+
+    base = ["export", "--task", "close-laptop", "--episodes", "1", "--out", str(tmp_path / "ds")]
+    assert ExportSettings(task="close-laptop").max_contact_n == DEFAULT_MAX_CONTACT_N == 150.0
+    assert settings_from(build_parser(base).parse_args(base)).max_contact_n == DEFAULT_MAX_CONTACT_N
+    for text, limit in (("off", None), ("OFF", None), ("80", 80.0), ("12.5", 12.5)):
+        argv = base + ["--max-contact-n", text]
+        assert settings_from(build_parser(argv).parse_args(argv)).max_contact_n == limit
+    assert ExportSettings.from_json({**ExportSettings(task="close-laptop").to_json(), "max_contact_n": None}).max_contact_n is None
+    with pytest.raises(EgomanError, match="contact force limit") as error:
+        ExportSettings(task="close-laptop", max_contact_n=0.0)
+    assert "--" not in str(error.value)  # the library names no flags
+
+
+@pytest.mark.parametrize("value", ["0", "-5", "strong", "inf"])
+def test_a_bad_contact_force_limit_is_one_line(tmp_path, capsys, value):
+    code = main(["export", "--task", "close-laptop", "--episodes", "1", "--out", str(tmp_path / "ds"), "--workers", "0",
+                 "--max-contact-n", value])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "--max-contact-n" in err[0] and "off" in err[0]
+    assert not (tmp_path / "ds").exists()
+
+
+def test_resume_refuses_a_dataset_from_before_the_contact_force(exported, tmp_path):
+    """An export of an older version: its journal has no limit, its dataset no contact force feature."""
+    root = tmp_path / "old"
+    shutil.copytree(exported[0], root)
+    journal = read_journal(root)
+    old_settings = {k: v for k, v in journal["settings"].items() if k != "max_contact_n"}
+    (root / JOURNAL).write_text(json.dumps({**journal, "settings": old_settings}))
+    settings = ExportSettings.from_json(old_settings)
+    assert settings.max_contact_n is None  # what it had: no limit
+    features = dataset_features(load_robot("panda"), settings.cameras, settings.image_size)
+    with pytest.raises(EgomanError, match="other settings: max_contact_n None"):
+        DatasetWriter(root, replace(settings, max_contact_n=150.0), features, "panda", resume=True)
+    info_path = root / "meta" / "info.json"
+    info = json.loads(info_path.read_text())
+    del info["features"][CONTACT_FORCE]
+    info_path.write_text(json.dumps(info))
+    with pytest.raises(EgomanError, match=f"cannot be continued.*lacks {CONTACT_FORCE}"):
+        DatasetWriter(root, settings, features, "panda", resume=True)

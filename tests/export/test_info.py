@@ -13,7 +13,7 @@ from PIL import Image
 
 from egoman_robot.cli.main import main
 from egoman_robot.errors import EgomanError
-from egoman_robot.export.info import frame_indices, summarize, write_previews
+from egoman_robot.export.info import FORCE_HISTOGRAM, frame_indices, summarize, write_force_histogram, write_previews
 from egoman_robot.export.journal import JOURNAL, read_journal
 
 
@@ -149,3 +149,66 @@ def test_cli_text_and_json(exported, plain_copy, tmp_path, capsys):
     assert [Path(p).name for p in data["previews"]] == ["episode_000_frame_0000.png", f"episode_000_frame_{last:04d}.png",
                                                         "episode_000_signals.png"]
     assert all(Path(p).is_file() for p in data["previews"])
+
+
+def _is_png(path: Path) -> tuple[int, int]:
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with Image.open(path) as image:
+        image.verify()
+    with Image.open(path) as image:
+        return image.size
+
+
+def test_summary_reports_the_peak_contact_forces_and_the_too_forceful(forceful, exported):
+    root, report = forceful
+    journal = read_journal(root)
+    kept = [a["peak_contact_force_n"] for a in journal["attempts"] if a["success"]]
+    j = summarize(root).journal
+    assert j is not None and j.max_contact_n == journal["settings"]["max_contact_n"] == 20.5
+    assert j.too_forceful == j.failures["too forceful"] == report.failure_counts()["too forceful"] >= 1
+    assert j.peak_contact_force_n == {"min": min(kept), "median": pytest.approx(float(np.median(kept))),
+                                      "p95": pytest.approx(float(np.percentile(kept, 95))), "max": max(kept)}
+    assert j.peak_contact_force_n["max"] <= 20.5
+    f = j.peak_contact_force_n
+    text = "\n".join(summarize(root).lines())
+    assert (f"peak contact force of the kept episodes: min {f['min']:.1f}, median {f['median']:.1f}, 95th percentile "
+            f"{f['p95']:.1f}, max {f['max']:.1f} N (limit 20.5 N; {j.too_forceful} rejected as too forceful)") in text
+
+    peaks = [a["peak_contact_force_n"] for a in read_journal(exported[0])["attempts"] if a["success"]]
+    two = summarize(exported[0]).journal
+    assert two is not None and two.max_contact_n == 150.0 and two.too_forceful == 0
+    assert two.peak_contact_force_n == {"min": min(peaks), "median": pytest.approx(sum(peaks) / 2),
+                                        "p95": pytest.approx(min(peaks) + 0.95 * (max(peaks) - min(peaks))), "max": max(peaks)}
+
+
+def test_cli_previews_add_the_force_histogram(forceful, tmp_path, capsys):
+    root, _ = forceful
+    out_dir = tmp_path / "prev"
+    assert main(["dataset-info", str(root), "--json", "--previews", str(out_dir), "--frames", "1"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["journal"]["max_contact_n"] == 20.5 and data["journal"]["too_forceful"] >= 1
+    assert set(data["journal"]["peak_contact_force_n"]) == {"min", "median", "p95", "max"}
+    assert [Path(p).name for p in data["previews"]][-1] == FORCE_HISTOGRAM
+    assert _is_png(out_dir / FORCE_HISTOGRAM) == (640, 320)  # 8 x 4 in at 80 dpi
+    with Image.open(out_dir / FORCE_HISTOGRAM) as image:
+        pixels = np.asarray(image.convert("RGB")).reshape(-1, 3).astype(int)
+    green, red = (44, 160, 44), (214, 39, 40)  # matplotlib's tab:green (kept), tab:red (rejected)
+    assert all((np.abs(pixels - colour).sum(axis=1) < 30).sum() > 20 for colour in (green, red))
+
+    assert main(["dataset-info", str(root)]) == 0
+    assert "rejected as too forceful" in capsys.readouterr().out
+
+
+def test_a_journal_from_before_the_limit_still_reads(exported, tmp_path):
+    root = tmp_path / "old"
+    shutil.copytree(exported[0], root)
+    journal = read_journal(root)
+    del journal["settings"]["max_contact_n"]
+    (root / JOURNAL).write_text(json.dumps(journal))
+    summary = summarize(root)
+    assert summary.journal is not None and summary.journal.max_contact_n is None and summary.journal.too_forceful == 0
+    assert summary.journal.peak_contact_force_n is not None
+    assert any("(no limit; 0 rejected as too forceful)" in line for line in summary.lines())
+    path = write_force_histogram(root, tmp_path / "prev")
+    assert path is not None and _is_png(path) == (640, 320)
+    assert write_force_histogram(tmp_path / "nothing", tmp_path / "prev2") is None  # no journal, no histogram
