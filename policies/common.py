@@ -97,12 +97,13 @@ def open_dataset(info: DatasetInfo, cameras: tuple[str, ...], delta_timestamps: 
 
 
 def make_env(info: DatasetInfo, cameras: tuple[str, ...], max_episode_s: float):
-    """An EgomanTaskEnv for the dataset's task, rendering as the export's rollouts did."""
+    """An EgomanTaskEnv for the dataset's task, rendering and controlled as the export's rollouts were."""
     from egoman_robot.envs.task_env import EgomanTaskEnv
     from egoman_robot.sim.registry import make_task
     from egoman_robot.sim.render import RenderOptions
 
     task = make_task(info.settings.task, render_options=RenderOptions(robot_meshes=info.settings.robot_meshes))
+    task.set_controller(info.settings.controller)  # the policy acts through the controller its data was made with
     return EgomanTaskEnv(task, cameras=cameras, image_size=tuple(info.settings.image_size),
                          max_episode_s=max_episode_s, render_camera="front")
 

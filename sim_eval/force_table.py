@@ -110,22 +110,37 @@ def print_table(table: dict, controller: str) -> None:
               + ", ".join(f"{k} {v}" for k, v in sorted(t["peak_segments"].items())))
 
 
-def plot(rows: list[dict], tasks: list[str], path: Path, title: str) -> None:
+def plot(runs: dict[str, list[dict]], tasks: list[str], path: Path, title: str) -> None:
+    """Box plots of the per-episode peak forces, one box per task and run (label -> rows)."""
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(10, 4.5))
+    fig = Figure(figsize=(11, 4.5))
     ax = fig.add_subplot()
-    data = [[r["peak_contact_force_n"] for r in rows if r["task"] == name and r["planned"]] or [0.0] for name in tasks]
-    ax.boxplot(data, whis=(0, 100))
-    ax.set_xticks(range(1, len(tasks) + 1), tasks, rotation=25, ha="right", fontsize=8)
-    ax.set_yscale("symlog", linthresh=10)
+    width = 0.8 / len(runs)
+    colors = ("#999999", "#1f77b4", "#2ca02c")
+    for i, (label, rows) in enumerate(runs.items()):
+        data = [[max(r["peak_contact_force_n"], 1.0) for r in rows if r["task"] == name and r["planned"]] or [1.0]
+                for name in tasks]
+        positions = np.arange(len(tasks)) + (i - (len(runs) - 1) / 2) * width
+        box = ax.boxplot(data, positions=positions, widths=width * 0.9, whis=(0, 100), patch_artist=True)
+        for patch in box["boxes"]:
+            patch.set_facecolor(colors[i % len(colors)])
+        ax.plot([], [], color=colors[i % len(colors)], lw=6, label=label)
+    ax.set_xticks(range(len(tasks)), tasks, rotation=25, ha="right", fontsize=8)
+    ax.set_yscale("log")
+    ax.set_ylim(1.0, 2000.0)
     for y, label in ((50, "median goal 50 N"), (150, "max goal 150 N")):
         ax.axhline(y, ls="--", lw=0.8, color="gray")
-        ax.text(len(tasks) + 0.4, y, label, fontsize=7, va="bottom", ha="right", color="gray")
+        ax.text(len(tasks) - 0.5, y, label, fontsize=7, va="bottom", ha="right", color="gray")
     ax.set_ylabel("peak robot contact force per episode (N)")
     ax.set_title(title, fontsize=10)
+    ax.legend(fontsize=8, loc="upper left")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
+
+
+def _read(path: Path) -> list[dict]:
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()] if path.exists() else []
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -135,6 +150,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--first-seed", type=int, default=FIRST_SEED)
     p.add_argument("--controller", default=RolloutConfig.controller, choices=("stiff", "compliant"))
     p.add_argument("--out", type=Path, required=True, help="JSON lines, one per episode (appended; resumes)")
+    p.add_argument("--before", type=Path, help="another run's JSON lines (e.g. the stiff controller's): shown beside it")
     args = p.parse_args(argv)
     tasks = [t for t in args.tasks.split(",") if t]
     unknown = [t for t in tasks if t not in MUJOCO_TASKS and t not in ROBOSUITE_TASKS]
@@ -149,7 +165,7 @@ def main(argv: list[str] | None = None) -> int:
     predictor = Predictor.load()
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    done = {(r["task"], r["seed"]) for r in map(json.loads, args.out.read_text().splitlines())} if args.out.exists() else set()
+    done = {(r["task"], r["seed"]) for r in _read(args.out)}
     jobs = [j for j in _jobs(tasks, seeds) if (j[0], j[2]) not in done]
     start = time.perf_counter()
     for n, (name, target, seed) in enumerate(jobs, 1):
@@ -160,13 +176,23 @@ def main(argv: list[str] | None = None) -> int:
         print(f"[{n}/{len(jobs)}] {name}{':' + target if target else ''} seed {seed}: "
               f"{'success' if row['success'] else 'failure'}, peak {row.get('peak_contact_force_n', '-')} N "
               f"({row.get('peak_segment', row.get('reason', ''))}), {time.perf_counter() - start:.0f} s", flush=True)
-    rows = [r for r in map(json.loads, args.out.read_text().splitlines()) if r["task"] in tasks and r["seed"] in seeds]
+    def ours(path: Path) -> list[dict]:
+        return [r for r in _read(path) if r["task"] in tasks and r["seed"] in seeds]
+
+    rows = ours(args.out)
     table = summarize(rows, tasks)
+    runs = {f"{args.controller} (this run)": rows}
+    result = {"controller": args.controller, "seeds": seeds, "table": table}
+    if args.before:
+        before = ours(args.before)
+        print_table(summarize(before, tasks), f"{before[0]['controller'] if before else '?'} ({args.before.name})")
+        runs = {f"before: {args.before.stem}": before, **runs}
+        result["before"] = {"file": str(args.before), "table": summarize(before, tasks)}
     print_table(table, args.controller)
     summary = args.out.with_suffix(".json")
-    summary.write_text(json.dumps({"controller": args.controller, "seeds": seeds, "table": table}, indent=1))
+    summary.write_text(json.dumps(result, indent=1))
     png = args.out.with_suffix(".png")
-    plot(rows, tasks, png, f"peak contact force per episode, {args.controller} controller, seeds {seeds[0]}-{seeds[-1]}")
+    plot(runs, tasks, png, f"peak robot contact force per episode, seeds {seeds[0]}-{seeds[-1]}")
     print(f"wrote {summary} and {png}; {time.perf_counter() - start:.0f} s")
     return 0
 

@@ -10,7 +10,7 @@ from egoman_robot.cli.args import image_size
 from egoman_robot.errors import EgomanError
 from egoman_robot.export.runner import RunConfig, export
 from egoman_robot.export.settings import MODES, ROBOT_MESHES, SELECTIONS, SOURCES, ExportSettings
-from egoman_robot.sim.interface import CAMERAS
+from egoman_robot.sim.interface import CAMERAS, CONTROLLERS
 
 SETTINGS = ExportSettings(task="")  # the defaults
 
@@ -43,6 +43,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                      help="HxW of the videos (default %(default)s)")
     rec.add_argument("--robot-meshes", default=SETTINGS.robot_meshes, choices=ROBOT_MESHES,
                      help="how cameras draw the robot: detailed meshes, or its collision meshes (about 5x faster)")
+    src.add_argument("--controller", default=SETTINGS.controller, choices=CONTROLLERS,
+                     help="how the robot follows the plan: compliant (default: tracks in free space, yields on "
+                          "contact, force-guarded) or the stiff servos")
     keep = p.add_argument_group("what is kept")
     keep.add_argument("--max-contact-n", default=_limit_text(SETTINGS.max_contact_n), metavar="N",
                       help="reject an episode that met the task's rule but whose peak robot contact force exceeded N newtons "
@@ -98,6 +101,7 @@ def settings_from(args: argparse.Namespace) -> ExportSettings:
         checkpoint=str(args.checkpoint.resolve()) if args.checkpoint else None, samples=args.samples,
         flow_steps=args.flow_steps, mode=args.mode, selection=args.selection, fps=args.fps, cameras=cameras,
         image_size=image_size(args.image_size, "--image-size", (1024, 1024)), robot_meshes=args.robot_meshes,
+        controller=args.controller,
         max_contact_n=contact_limit(args.max_contact_n))
 
 

@@ -13,6 +13,7 @@ from PIL import Image
 
 from egoman_robot.cli.simulation import simulate
 from egoman_robot.compose.episodes import EpisodeConfig, plan_for_task
+from egoman_robot.compose.execution import RolloutConfig
 from egoman_robot.compose.planning import PlanningConfig, plan_prediction
 from egoman_robot.egoman.camera import Pinhole
 from egoman_robot.egoman.readers import read_predictions
@@ -28,7 +29,7 @@ from egoman_robot.retarget.retarget import Anchor, RetargetConfig, resolve_actin
 from egoman_robot.robots.model import build_robot_model
 from egoman_robot.robots.registry import DEFAULT_ROBOT, load_robot
 from egoman_robot.scripted.human_demo import scripted_prediction
-from egoman_robot.sim.interface import SimTask
+from egoman_robot.sim.interface import CONTROLLERS, SimTask
 from egoman_robot.viz.rerun_log import write_recording
 
 EGO_IMAGE_SIZE = 448  # px, the square ego image saved beside a task plan
@@ -82,6 +83,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     out.add_argument("--out", type=Path, default=Path("out/plan"), help="plan file (.npz); with --sample all, a prefix")
     out.add_argument("--rerun", type=Path, help="write a rerun recording (.rrd) of the best plan")
     out.add_argument("--no-rollout", action="store_true", help="in a task scene: plan only, do not execute the plan")
+    out.add_argument("--controller", default=RolloutConfig.controller, choices=CONTROLLERS,
+                     help="how the rollout follows the plan: stiff joint servos (default) or compliant ones")
     out.add_argument("--video", type=Path, help="rollout video (default: the plan path with .mp4)")
 
 
@@ -226,7 +229,7 @@ def _roll_out(args: argparse.Namespace, task: SimTask, plan: Plan, plan_path: Pa
     cameras = tuple(dict.fromkeys(("front",) + (tuple(task.camera_names) if args.rerun else ())))
     rrd = args.rerun.with_name(f"{args.rerun.stem}_rollout.rrd") if args.rerun else None
     result, stages = simulate(task, plan, args.seed, cameras, ROLLOUT_VIDEO_SIZE,
-                              args.video or plan_path.with_suffix(".mp4"), "front", rrd)
+                              args.video or plan_path.with_suffix(".mp4"), "front", rrd, args.controller)
     return result.success, stages
 
 

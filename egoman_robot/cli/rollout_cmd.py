@@ -8,9 +8,11 @@ from pathlib import Path
 
 from egoman_robot.cli.args import image_size
 from egoman_robot.cli.simulation import simulate
+from egoman_robot.compose.execution import RolloutConfig
 from egoman_robot.errors import EgomanError
 from egoman_robot.plan.plan_file import read_plan
 from egoman_robot.robots.registry import load_robot
+from egoman_robot.sim.interface import CONTROLLERS
 from egoman_robot.sim.registry import make_task
 
 
@@ -22,6 +24,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--video-camera", default="front", help="ego | front | wrist (default front)")
     p.add_argument("--video-size", default="360x480", help="HxW of the video (default 360x480)")
     p.add_argument("--rerun", type=Path, help="write a rerun recording (.rrd) with all three cameras")
+    p.add_argument("--controller", default=RolloutConfig.controller, choices=CONTROLLERS,
+                   help="stiff joint servos (default) or compliant ones (track in free space, yield on contact, "
+                        "force-guarded)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -43,7 +48,8 @@ def run(args: argparse.Namespace) -> int:
         cameras = tuple(dict.fromkeys(cameras + (args.video_camera,)))
 
     load_s = time.perf_counter() - t0
-    result, stages = simulate(task, plan, seed, cameras, size, args.video, args.video_camera, args.rerun)
+    result, stages = simulate(task, plan, seed, cameras, size, args.video, args.video_camera, args.rerun,
+                              args.controller)
     task.close()
     print("stage times: " + ", ".join(f"{k} {v:.2f} s" for k, v in {"load": load_s, **stages}.items()))
     return 0 if result.success else 1

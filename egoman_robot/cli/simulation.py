@@ -9,7 +9,7 @@ from pathlib import Path
 
 from egoman_robot.compose.execution import RolloutConfig, execute_plan, video_stride
 from egoman_robot.plan.plan_file import Plan
-from egoman_robot.sim.interface import SimTask
+from egoman_robot.sim.interface import Controller, SimTask
 from egoman_robot.viz.rerun_log import write_rollout_recording
 from egoman_robot.viz.video import write_video
 
@@ -17,7 +17,7 @@ VIDEO_FPS = 25.0
 
 
 def simulate(task: SimTask, plan: Plan, seed: int | None, cameras: tuple[str, ...], size: tuple[int, int], video: Path | None,
-             video_camera: str, rerun: Path | None):
+             video_camera: str, rerun: Path | None, controller: Controller = RolloutConfig.controller):
     """Roll the plan out with progress, print what happened, write the video and the recording;
     returns (the rollout, seconds per stage)."""
     every = video_stride(task.control_dt, VIDEO_FPS)
@@ -27,12 +27,12 @@ def simulate(task: SimTask, plan: Plan, seed: int | None, cameras: tuple[str, ..
             print(f"\r  simulating {step}/{total} steps", end="" if step < total else "\n", file=sys.stderr, flush=True)
 
     result = execute_plan(task, plan, seed, RolloutConfig(cameras=cameras, image_size=size, image_every=every,
-                                                          progress=progress))
+                                                          progress=progress, controller=controller))
     error = result.tracking_error()
     print(f"task {task.info.name} seed {seed}: {'SUCCESS' if result.success else 'FAILURE'} ({task.info.success_rule}; "
           f"final value {result.progress:.3f})")
     print(f"  tool tracking error planned vs simulated: mean {1000 * error['mean_m']:.1f} mm, "
-          f"max {1000 * error['max_m']:.1f} mm; "
+          f"max {1000 * error['max_m']:.1f} mm ({controller} controller); "
           f"peak contact force {result.peak_contact_force:.1f} N")
     speed = result.sim_s / max(result.wall_s, 1e-9)
     print(f"  simulated {result.sim_s:.2f} s in {result.wall_s:.2f} s wall ({speed:.1f}x real time)")

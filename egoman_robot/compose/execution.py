@@ -35,7 +35,8 @@ class RolloutConfig:
     controller: Controller = "stiff"  # how the task's joints follow the targets (sim.interface.Controller)
     # compliant only: above this robot contact force (N) the arm yields and the reference waits,
     # for at most guard_wait_s in all; a reference not finished by then ends the rollout there.
-    force_guard_n: float = 60.0
+    force_guard_n: float = 100.0
+    guard_retry_s: float = 0.1  # held this long before the refused reference step is tried again
     guard_wait_s: float = 3.0
     progress: Callable[[int, int], None] | None = None  # called with (step, total) for long rollouts
 
@@ -137,20 +138,27 @@ def rollout(task: SimTask, plan: Plan, limits: JointLimits, seed: int | None = N
     frames: dict[str, list[np.ndarray]] = {c: [] for c in config.cameras}
     frame_steps = []
     render_s = 0.0
-    cursor, yielding, k = 0, False, 0
+    cursor, k = 0, 0
+    hold: np.ndarray | None = None  # while the guard holds: the last reference step taken
+    retry = 0  # control steps until the guard lets the reference try again
+    retry_steps = max(1, int(round(config.guard_retry_s / task.control_dt)))
     while cursor < len(targets) and k < limit:
-        # The guard: above force_guard_n the arm yields (its target becomes where it is) and the
-        # reference waits; it goes on once the force is below half the guard.
-        sent[k] = q[k - 1] if yielding else targets[cursor]
+        # The guard: a reference step that pushes harder than force_guard_n is not taken; the arm
+        # goes back to the last step it took and, every guard_retry_s, tries that step again.
+        on_reference = hold is None or retry == 0
+        sent[k] = targets[cursor] if on_reference else hold
         sent_gripper[k], at[k] = gripper[cursor], cursor
         task.step(sent[k], sent_gripper[k])
         q[k], qd[k], g_state[k] = task.joint_positions(), task.joint_velocities(), task.gripper_state()
         tool[k] = np.array([p for p, _ in task.tool_poses()])
         force[k] = task.step_contact_force()
-        if guard is not None:
-            yielding = force[k] > guard or (yielding and force[k] > 0.5 * guard)
-        if not yielding:
+        if guard is not None and force[k] > guard:
+            hold, retry = (targets[max(cursor - 1, 0)] if on_reference else hold), retry_steps
+        elif on_reference:
+            hold = None
             cursor += 1
+        else:
+            retry -= 1
         if config.cameras and k % config.image_every == 0:
             t_render = time.perf_counter()
             for camera in config.cameras:

@@ -4,7 +4,8 @@ Observation (a Dict): "qpos" and "qvel" of the arm joints, "gripper" state (0 op
 per arm), and "images": one uint8 (H, W, 3) image per requested camera (ego, front, wrist).
 Action: absolute joint targets (within the joint limits) followed by one gripper command per
 arm in [0, 1]. The intent text is in `info["intent"]`. `terminated` when the task succeeds,
-`truncated` at the time limit. `render()` returns the `render_camera` image.
+`truncated` at the time limit. `render()` returns the `render_camera` image. `controller`
+("stiff" | "compliant", see SimTask.set_controller) chooses how the joints follow the actions.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import numpy as np
 from gymnasium import spaces
 
 from egoman_robot.robots.registry import load_robot
-from egoman_robot.sim.interface import CAMERAS, SimTask
+from egoman_robot.sim.interface import CAMERAS, Controller, SimTask
 from egoman_robot.sim.registry import make_task
 
 
@@ -25,8 +26,10 @@ class EgomanTaskEnv(gym.Env):
 
     def __init__(self, task: str | SimTask, cameras: tuple[str, ...] = CAMERAS, image_size: tuple[int, int] = (128, 128),
                  max_episode_s: float = 12.0, render_mode: str | None = "rgb_array", render_camera: str = "front",
-                 render_size: tuple[int, int] | None = None):
+                 render_size: tuple[int, int] | None = None, controller: Controller | None = None):
         self.task = make_task(task) if isinstance(task, str) else task
+        if controller is not None:  # else the task's own (a new task's: "stiff")
+            self.task.set_controller(controller)
         self.cameras, self.image_size = tuple(cameras), tuple(image_size)
         self.render_mode, self.render_camera = render_mode, render_camera
         self.render_size = tuple(render_size or image_size)

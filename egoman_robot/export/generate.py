@@ -108,7 +108,8 @@ def generate_episode(settings: ExportSettings, spec: EpisodeSpec) -> EpisodeResu
     stride = stride_for(settings.fps, task.control_dt)
     config = EpisodeConfig(mode=settings.mode, samples=settings.samples, selection=settings.selection,
                            rollout=RolloutConfig(cameras=settings.cameras, image_size=settings.image_size,
-                                                 image_every=stride, settle_s=settings.settle_s))
+                                                 image_every=stride, settle_s=settings.settle_s,
+                                                 controller=settings.controller))
     t0 = time.perf_counter()
     try:
         episode = run_episode(task, spec.seed, config, prediction)

@@ -11,7 +11,7 @@ from egoman_robot.export.faults import Fault
 from egoman_robot.export.frames import EpisodeFrames
 from egoman_robot.export.journal import TOO_FORCEFUL
 from egoman_robot.predictor.sampling import SamplingConfig
-from egoman_robot.sim.interface import CAMERAS
+from egoman_robot.sim.interface import CAMERAS, CONTROLLERS, Controller
 
 Source = Literal["model", "scripted", "file"]
 SOURCES: tuple[Source, ...] = ("model", "scripted", "file")
@@ -20,7 +20,7 @@ SELECTIONS = ("first", "best")
 ROBOT_MESHES = ("visual", "collision")
 DEFAULT_MAX_CONTACT_N = 150.0  # N: a successful rollout pressing harder than this on anything is not kept
 # Settings added after the first exports, and what a journal without them had: no such check.
-LEGACY_SETTINGS = {"max_contact_n": None}
+LEGACY_SETTINGS = {"max_contact_n": None, "controller": "stiff"}
 
 
 @dataclass(frozen=True)
@@ -42,6 +42,7 @@ class ExportSettings:
     robot_meshes: str = "visual"  # render the robot's "visual" or (faster) "collision" meshes
     settle_s: float = 1.0
     max_contact_n: float | None = DEFAULT_MAX_CONTACT_N  # N, the largest peak contact force kept; None: no limit
+    controller: Controller = "compliant"  # how the robot follows the plan (sim.interface.Controller)
 
     def __post_init__(self) -> None:
         if self.source not in SOURCES:
@@ -53,6 +54,8 @@ class ExportSettings:
         if self.selection not in SELECTIONS:
             raise EgomanError(f"sample selection must be one of {', '.join(SELECTIONS)}, not {self.selection!r}")
         SamplingConfig(self.samples, self.flow_steps)  # checks both
+        if self.controller not in CONTROLLERS:
+            raise EgomanError(f"controller must be one of {', '.join(CONTROLLERS)}, not {self.controller!r}")
         if self.max_contact_n is not None and not self.max_contact_n > 0:
             raise EgomanError(f"the contact force limit must be a positive number of newtons, not {self.max_contact_n}")
 

@@ -34,6 +34,10 @@ APPROACH_CLEARANCE_M = 0.03
 APPROACH_LIFTS_M = (0.08, 0.15, 0.25)  # lifts tried, lowest first
 APPROACH_VERTICAL_S = 0.5  # the straight rise from home and descent onto the start (IK time base)
 APPROACH_CHECK_EVERY = 3  # control steps between clearance checks
+# Before a grasp the tool covers its last FINAL_APPROACH_M (m) at FINAL_APPROACH_SPEED times the
+# joint limits: it arrives at the handle slowly, so touching it is a push, not an impact.
+FINAL_APPROACH_M = 0.04
+FINAL_APPROACH_SPEED = 0.15
 
 
 @dataclass(frozen=True)
@@ -91,16 +95,31 @@ def _hold(segment: int, q: np.ndarray, gripper: np.ndarray, seconds: float, dt: 
     return Piece(segment, hold, gripper, np.full(len(hold.t), index), source)
 
 
+def _final_approach_start(path: JointPath, lo: int, hi: int) -> int:
+    """The IK step from which every tool is within FINAL_APPROACH_M of where it grasps at step hi
+    (hi itself when that stretch is too short to time on its own)."""
+    gap = np.linalg.norm(path.target_pos[:, lo:hi + 1] - path.target_pos[:, hi:hi + 1], axis=-1).max(axis=0)
+    outside = np.flatnonzero(gap > FINAL_APPROACH_M)
+    start = lo + int(outside[-1]) + 1 if outside.size else lo
+    return start if hi - start >= 2 and start - lo >= 2 else hi
+
+
 def motion_pieces(path: JointPath, limits: JointLimits, config: TimingConfig, dt: float, inverse_dynamics=None,
                   watch=_no_watch) -> list[Piece]:
-    """The IK path cut at every gripper change, each piece timed and tracked, dwells between."""
+    """The IK path cut at every gripper change, each piece timed and tracked, dwells between; the
+    last FINAL_APPROACH_M before a grasp is a piece of its own, timed at FINAL_APPROACH_SPEED."""
     changes = [k for k in range(1, path.gripper.shape[1]) if np.any(path.gripper[:, k] != path.gripper[:, k - 1])]
     bounds = [0, *changes, path.gripper.shape[1] - 1]
     pieces = []
     for lo, hi in zip(bounds[:-1], bounds[1:]):
-        if hi > lo:
-            pieces.append(_tracked_piece(SEGMENT_MOTION, path, lo, hi, path.gripper[:, lo], limits, config.mode, dt,
+        closing = hi in changes and bool(np.any(path.gripper[:, hi] > path.gripper[:, hi - 1]))
+        final = _final_approach_start(path, lo, hi) if closing else hi
+        if final > lo:
+            pieces.append(_tracked_piece(SEGMENT_MOTION, path, lo, final, path.gripper[:, lo], limits, config.mode, dt,
                                          inverse_dynamics, watch))
+        if hi > final:  # the last centimetres before a grasp, slowly: a touch, not a blow
+            pieces.append(_tracked_piece(SEGMENT_MOTION, path, final, hi, path.gripper[:, lo],
+                                         limits.scaled(FINAL_APPROACH_SPEED), config.mode, dt, inverse_dynamics, watch))
         if hi in changes:  # the command changes here: let the fingers act before moving on
             last = hi == path.gripper.shape[1] - 1  # a change on the final step: the release
             q_here = pieces[-1].path.q[-1] if pieces else path.q[hi]

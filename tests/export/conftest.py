@@ -16,7 +16,7 @@ EPISODES = 2
 # Scripted close-laptop peaks, measured with no limit: seed 22 about 21.1 N, seed 23 about 19.8 N.
 # With a limit of 20.5 N attempt 0 (seed 22) presses too hard and attempt 1 is kept.
 FORCEFUL = ExportSettings(task="close-laptop", source="scripted", samples=3, image_size=(32, 32), cameras=("front",),
-                          robot_meshes="collision", first_seed=22, max_contact_n=20.5)
+                          robot_meshes="collision", first_seed=22, max_contact_n=20.5, controller="stiff")
 
 
 @pytest.fixture(scope="session")
