@@ -114,7 +114,7 @@ def _stage_times(pieces: list[Piece], dt: float, steps: dict[str, int]) -> dict[
     for piece in pieces:
         if piece.segment == SEGMENT_MOTION and piece.source is not None:
             for name, step in steps.items():
-                hit = np.flatnonzero(piece.ik_index >= step - 0.5)
+                hit = np.flatnonzero(piece.ik_index >= step - 1e-6)
                 if out[name] is None and hit.size:
                     out[name] = round(t0 + hit[0] * dt, 6)
         t0 += piece.path.duration

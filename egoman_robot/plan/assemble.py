@@ -79,11 +79,13 @@ def _no_watch(stage: str):
 
 
 def _tracked_piece(segment: int, path: JointPath, lo: int, hi: int, gripper: np.ndarray, limits: JointLimits,
-                   mode: str, dt: float, inverse_dynamics, watch=_no_watch) -> Piece:
+                   mode: str, dt: float, inverse_dynamics, watch=_no_watch, speed: float = 1.0) -> Piece:
+    """IK steps lo..hi timed and tracked by Ruckig within `speed` times the limits."""
+    slowed = limits.scaled(speed)
     with watch("toppra"):
-        reference, waypoint_times = _timed(path.q[lo:hi + 1], path.times_s[lo:hi + 1], limits, mode, dt, inverse_dynamics)
+        reference, waypoint_times = _timed(path.q[lo:hi + 1], path.times_s[lo:hi + 1], slowed, mode, dt, inverse_dynamics)
     with watch("ruckig"):
-        tracked = ruckig_motion.track_reference(reference, limits, dt=dt)
+        tracked = ruckig_motion.track_reference(reference, slowed, dt=dt)
     index = np.interp(tracked.t, waypoint_times, np.arange(lo, hi + 1, dtype=float))
     return Piece(segment, tracked, gripper, index, path)
 
@@ -118,8 +120,8 @@ def motion_pieces(path: JointPath, limits: JointLimits, config: TimingConfig, dt
             pieces.append(_tracked_piece(SEGMENT_MOTION, path, lo, final, path.gripper[:, lo], limits, config.mode, dt,
                                          inverse_dynamics, watch))
         if hi > final:  # the last centimetres before a grasp, slowly: a touch, not a blow
-            pieces.append(_tracked_piece(SEGMENT_MOTION, path, final, hi, path.gripper[:, lo],
-                                         limits.scaled(FINAL_APPROACH_SPEED), config.mode, dt, inverse_dynamics, watch))
+            pieces.append(_tracked_piece(SEGMENT_MOTION, path, final, hi, path.gripper[:, lo], limits, config.mode, dt,
+                                         inverse_dynamics, watch, speed=FINAL_APPROACH_SPEED))
         if hi in changes:  # the command changes here: let the fingers act before moving on
             last = hi == path.gripper.shape[1] - 1  # a change on the final step: the release
             q_here = pieces[-1].path.q[-1] if pieces else path.q[hi]

@@ -237,7 +237,9 @@ def test_official_prediction_files_as_the_source(tmp_path, egoman_examples_dir):
     path = egoman_examples_dir / "close_the_laptop_with_right_hand_result.pkl"
     # No contact force limit: the first prediction closes the lid with about 450 N, which the
     # default limit rejects (the next attempts do not close it at all).
-    settings = replace(SCRIPTED, source="file", predictions=str(path), first_seed=0, max_contact_n=None)
+    # The stiff controller: the compliant one (the default) yields to the lid, and none of four
+    # attempts closes it; this test is about reading the official file as the source.
+    settings = replace(SCRIPTED, source="file", predictions=str(path), first_seed=0, max_contact_n=None, controller="stiff")
     report = export(settings, RunConfig(episodes=1, workers=0, max_attempts=4), tmp_path / "ds", progress=False)
     journal = read_journal(tmp_path / "ds")
     intent = read_predictions(path)[0].intent
