@@ -72,14 +72,14 @@ class Rollout:
     def free_space_tracking_error(self) -> dict[str, float]:
         """Distance between the planned and the simulated tool path (m) where the robot moves
         free: gripper open and touching nothing (contact force below FREE_SPACE_FORCE_N)."""
-        free = (self.action_gripper.max(axis=1) < 0.5) & (self.contact_force < FREE_SPACE_FORCE_N)
-        gap = np.linalg.norm(self.tool_pos[free] - self.tool_pos_plan[free], axis=-1)
-        return {"mean_m": float(gap.mean()) if gap.size else 0.0, "max_m": float(gap.max()) if gap.size else 0.0}
+        return self._gap((self.action_gripper.max(axis=1) < 0.5) & (self.contact_force < FREE_SPACE_FORCE_N))
 
     def tracking_error(self) -> dict[str, float]:
         """Distance between the planned and the simulated tool path during the motion (m)."""
-        motion = self.segment == SEGMENT_MOTION
-        gap = np.linalg.norm(self.tool_pos[motion] - self.tool_pos_plan[motion], axis=-1)
+        return self._gap(self.segment == SEGMENT_MOTION)
+
+    def _gap(self, steps: np.ndarray) -> dict[str, float]:
+        gap = np.linalg.norm(self.tool_pos[steps] - self.tool_pos_plan[steps], axis=-1)
         return {"mean_m": float(gap.mean()) if gap.size else 0.0, "max_m": float(gap.max()) if gap.size else 0.0}
 
     def summary(self) -> dict:
@@ -139,23 +139,23 @@ def rollout(task: SimTask, plan: Plan, limits: JointLimits, seed: int | None = N
     frame_steps = []
     render_s = 0.0
     cursor, k = 0, 0
-    hold: np.ndarray | None = None  # while the guard holds: the last reference step taken
+    holding = False  # the guard refused targets[cursor]: the arm stays at the last step taken
     retry = 0  # control steps until the guard lets the reference try again
     retry_steps = max(1, int(round(config.guard_retry_s / task.control_dt)))
     while cursor < len(targets) and k < limit:
         # The guard: a reference step that pushes harder than force_guard_n is not taken; the arm
         # goes back to the last step it took and, every guard_retry_s, tries that step again.
-        on_reference = hold is None or retry == 0
-        sent[k] = targets[cursor] if on_reference else hold
+        on_reference = not holding or retry == 0
+        sent[k] = targets[cursor] if on_reference else targets[max(cursor - 1, 0)]
         sent_gripper[k], at[k] = gripper[cursor], cursor
         task.step(sent[k], sent_gripper[k])
         q[k], qd[k], g_state[k] = task.joint_positions(), task.joint_velocities(), task.gripper_state()
         tool[k] = np.array([p for p, _ in task.tool_poses()])
         force[k] = task.step_contact_force()
         if guard is not None and force[k] > guard:
-            hold, retry = (targets[max(cursor - 1, 0)] if on_reference else hold), retry_steps
+            holding, retry = True, retry_steps
         elif on_reference:
-            hold = None
+            holding = False
             cursor += 1
         else:
             retry -= 1

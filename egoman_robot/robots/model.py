@@ -11,6 +11,7 @@ A box geom "table" has its top at the spec's table_height, under and in front of
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import itertools
 import pickle
@@ -165,8 +166,8 @@ class RobotModel:
             lowest = min(lowest, float(z.min()))
         return lowest - self.spec.table_height
 
-    @property
-    def _table_geoms(self) -> list[int]:
+    @functools.cached_property
+    def _table_geoms(self) -> list[int]:  # looked up once: table_clearance runs along every approach
         return [self.model.geom(name).id for names, others in self.collision_pairs if TABLE in others for name in names]
 
     def kinematics(self, q: np.ndarray) -> mujoco.MjData:

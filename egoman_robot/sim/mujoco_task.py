@@ -21,6 +21,7 @@ from egoman_robot.robots.model import GRIPPER_PREFIX
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.robots.spec import RobotSpec
 from egoman_robot.sim.interface import CAMERAS, CONTROLLERS, Controller, Interaction, TaskInfo
+from egoman_robot.sim.reference_rate import ReferenceRate
 from egoman_robot.sim.render import RenderOptions, SceneRenderer
 from egoman_robot.sim.scene import (
     ARM_KP,
@@ -114,7 +115,7 @@ class MujocoTask:
         by_joint = {m.actuator_trnid[a, 0]: a for a in range(m.nu)}
         self._finger_servos = np.array([by_joint[m.joint(name).id] for name in FINGER_JOINTS])
         self._robot_geom = self.subtree_geoms("base")  # robosuite's root body of the arm
-        self._qd_max, self._qdd_max = self.robot.stacked("qd_max"), self.robot.stacked("qdd_max")
+        self._rate = ReferenceRate(self.control_dt, self.robot.stacked("qd_max"), self.robot.stacked("qdd_max"))
         home = self.robot.stacked("home_q")
         self.data.qpos[self._qpos] = home
         self.data.qpos[self._fingers] = FINGER_OPEN * np.array([1.0, -1.0])
@@ -148,8 +149,7 @@ class MujocoTask:
         # The compliant targets lead the reference: no joint-range clamp on them (the joints' own
         # limits still hold the arm).
         m.actuator_ctrllimited[self._servos] = 1 if stiff else 0
-        self._previous_target = self.data.qpos[self._qpos].copy()
-        self._previous_velocity = np.zeros(len(self._servos))
+        self._rate.restart(self.data.qpos[self._qpos])
         self.data.qfrc_applied[self._dof] = 0.0
 
     def step(self, joint_targets: np.ndarray, gripper: np.ndarray) -> None:
@@ -158,9 +158,7 @@ class MujocoTask:
         if targets.shape != (len(self._servos),) or command.shape != (1,):
             raise EgomanError(f"step wants ({len(self._servos)},) joint targets and (1,) gripper, got "
                               f"{targets.shape} and {command.shape}")
-        self.data.ctrl[self._servos] = targets
-        if self._controller == "compliant":
-            self.data.ctrl[self._servos] = self._feed_forward(targets)
+        self.data.ctrl[self._servos] = self._feed_forward(targets) if self._controller == "compliant" else targets
         opening = FINGER_OPEN * (1.0 - np.clip(command[0], 0.0, 1.0))  # 1 = closed -> fingers at 0
         self.data.ctrl[self._finger_servos] = opening * np.array([1.0, -1.0])
         self._step_force = 0.0
@@ -173,12 +171,9 @@ class MujocoTask:
         """The compliant servos only correct errors; the reference drives the motion: the servo
         target leads by SERVO_LAG_S * qd_ref (so the servo's torque is kp (q_ref - q) +
         kv (qd_ref - qd), capped), and the reference's inertia torque M(q) qdd_ref is applied
-        outside the cap. qd_ref and qdd_ref are the targets' finite differences (acceleration
-        both clipped to the limits: a policy's targets, or the guard's, may jump). Returns the
-        servo targets."""
-        velocity = np.clip((targets - self._previous_target) / self.control_dt, -self._qd_max, self._qd_max)
-        acceleration = np.clip((velocity - self._previous_velocity) / self.control_dt, -self._qdd_max, self._qdd_max)
-        self._previous_target, self._previous_velocity = targets.copy(), velocity
+        outside the cap. qd_ref and qdd_ref are the targets' finite differences (ReferenceRate).
+        Returns the servo targets."""
+        velocity, acceleration = self._rate.update(targets)
         mass = np.empty((self.model.nv, self.model.nv))
         mujoco.mj_fullM(self.model, mass, self.data.qM)
         dof = self._dof

@@ -55,6 +55,7 @@ from egoman_robot.errors import EgomanError
 from egoman_robot.retarget.calibration import DEFAULT_CALIBRATION, Calibration, load_calibration
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.sim.interface import CAMERAS, CONTROLLERS, Controller, Interaction, TaskInfo
+from egoman_robot.sim.reference_rate import ReferenceRate
 
 CONTROL_FREQ = 100  # Hz; the controller recomputes torques every 2 ms physics step, so 100 Hz is fine
 JOINT_KP = 300.0  # robosuite's default 50 leaves ~5 mrad after 1 s (joint friction); 300: 0.3 mrad
@@ -226,7 +227,7 @@ class _RobosuiteTask:
         self._calibration = calibration if isinstance(calibration, Calibration) else load_calibration(calibration)
         spec = load_robot(self._robot_spec)
         self.home_q = spec.stacked("home_q")  # spec order
-        self._qd_max, self._qdd_max = spec.stacked("qd_max"), spec.stacked("qdd_max")
+        self._rate = ReferenceRate(self.control_dt, spec.stacked("qd_max"), spec.stacked("qdd_max"))
         self.env = _env_class(self._env_name)(
             robots=["Panda"] * len(self._arm_robots),
             controller_configs=_controller_config(),
@@ -319,17 +320,14 @@ class _RobosuiteTask:
             part = robot.part_controllers["right"]
             part.kp = np.full(part.control_dim, kp)
             part.kd = 2.0 * np.sqrt(part.kp)  # critically damped, as robosuite's damping_ratio 1
-        self._previous_target = self.joint_positions()
-        self._previous_velocity = np.zeros_like(self._previous_target)
+        self._rate.restart(self.joint_positions())
         self._gain = kp
 
     def _lead(self, q: np.ndarray) -> np.ndarray:
         """The target that makes robosuite's PD, kp (goal - q) - kd qd, into kp (q_ref - q) +
         kd (qd_ref - qd) + qdd_ref: goal = q_ref + (kd qd_ref + qdd_ref) / kp, with qd_ref and
-        qdd_ref the targets' finite differences (clipped to the limits)."""
-        velocity = np.clip((q - self._previous_target) / self.control_dt, -self._qd_max, self._qd_max)
-        acceleration = np.clip((velocity - self._previous_velocity) / self.control_dt, -self._qdd_max, self._qdd_max)
-        self._previous_target, self._previous_velocity = q.copy(), velocity
+        qdd_ref the targets' finite differences (ReferenceRate)."""
+        velocity, acceleration = self._rate.update(q)
         kd = 2.0 * np.sqrt(self._gain)
         return q + (kd * velocity + acceleration) / self._gain
 
