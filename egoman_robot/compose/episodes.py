@@ -23,7 +23,7 @@ from egoman_robot.retarget.snap import SnapChoice, predicted_contact_point, snap
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.robots.spec import ArmSpec, RobotSpec, axis_vector
 from egoman_robot.scripted.human_demo import cut_at_end, demonstrate, demonstrate_bimanual
-from egoman_robot.sim.interface import Interaction, KnownGraspSites, MultiObject, SimTask, TwoHanded
+from egoman_robot.sim.interface import Interaction, KnownGraspSites, KnownObstacles, MultiObject, SimTask, TwoHanded
 
 
 @dataclass(frozen=True)
@@ -61,6 +61,12 @@ def grasp_rotation(interaction: Interaction, robot: RobotSpec) -> np.ndarray:
     a_t, c_t = axis_vector(arm.tool_approach_axis), axis_vector(arm.tool_closing_axis)
     a_b, c_b = interaction.approach_dir, interaction.closing_dir
     return np.column_stack([a_b, c_b, np.cross(a_b, c_b)]) @ np.column_stack([a_t, c_t, np.cross(a_t, c_t)]).T
+
+
+def grasp_anchor(interaction: Interaction, robot: RobotSpec) -> Anchor:
+    """Where and how the tool arrives at an interaction's grasp: its site, the grasp rotation, and
+    a straight final approach along approach_dir."""
+    return Anchor(interaction.grasp_pos, grasp_rotation(interaction, robot), approach_dir=interaction.approach_dir)
 
 
 def task_interactions(task: SimTask) -> dict[str, Interaction]:
@@ -111,11 +117,11 @@ def task_planning_config(task: SimTask, robot: RobotSpec, config: EpisodeConfig,
     interactions = task_interactions(task)
     anchors = {}
     if config.mode == "anchored":
-        anchors = {hand: Anchor(ix.grasp_pos, grasp_rotation(ix, robot)) for hand, ix in interactions.items()}
+        anchors = {hand: grasp_anchor(ix, robot) for hand, ix in interactions.items()}
     elif config.mode == "snap":
         if snapped is None:
             raise ValueError("snap mode needs the snapped interactions (see snap_interactions)")
-        anchors = {hand: Anchor(ix.grasp_pos, grasp_rotation(ix, robot)) for hand, ix in snapped.items()}
+        anchors = {hand: grasp_anchor(ix, robot) for hand, ix in snapped.items()}
     # Acting arms close at CONTACT (the retargeter keeps non-acting grippers open): with two
     # hands both act, so both grippers take their handle.
     hand = "both" if len(interactions) > 1 else next(iter(interactions.values())).hand
@@ -130,7 +136,8 @@ def task_planning_config(task: SimTask, robot: RobotSpec, config: EpisodeConfig,
                               articulations=articulations)
     return PlanningConfig(retarget=retarget, ik=config.planning.ik,
                           timing=replace(config.planning.timing, return_home=task.info.return_home),
-                          torque_limits=config.planning.torque_limits)
+                          torque_limits=config.planning.torque_limits,
+                          obstacles=task.obstacles() if isinstance(task, KnownObstacles) else None)
 
 
 def demonstrate_task(task: SimTask, calibration: Calibration, samples: int, seed: int) -> Prediction:

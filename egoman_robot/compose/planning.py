@@ -18,6 +18,7 @@ from egoman_robot.plan.plan_file import SEGMENT_MOTION, SEGMENT_RETREAT, Plan
 from egoman_robot.retarget.calibration import Calibration
 from egoman_robot.retarget.retarget import RetargetConfig, resolve_acting_hands, retarget
 from egoman_robot.robots.model import RobotModel, build_robot_model
+from egoman_robot.robots.obstacles import Obstacles
 from egoman_robot.robots.spec import RobotSpec
 from egoman_robot.timing.dynamics import ArmDynamics
 from egoman_robot.timing.errors import TimingError
@@ -30,6 +31,7 @@ class PlanningConfig:
     ik: IKConfig = IKConfig()
     timing: TimingConfig = TimingConfig()  # mode, gripper dwell, retreat, return home
     torque_limits: bool = False  # add Pinocchio RNEA torque limits to TOPPRA (optimal timing only)
+    obstacles: Obstacles | None = None  # the scene's objects (base frame) that the approach keeps clear of
 
 
 @dataclass
@@ -127,7 +129,8 @@ def build_plan(path: JointPath, tool_header: dict, robot_model: RobotModel, conf
     limits = JointLimits.from_spec(robot)
     timing = config.timing
     inverse_dynamics = _inverse_dynamics(robot) if config.torque_limits and timing.mode == "optimal" else None
-    pieces = plan_pieces(path, robot_model, limits, timing, config.ik, inverse_dynamics, watch)
+    pieces, approach = plan_pieces(path, robot_model, limits, timing, config.ik, inverse_dynamics, config.obstacles,
+                                   watch)
     with watch("summary"):
         grid = stitch(pieces, dt)
         t, q = grid["t"], grid["q"]
@@ -157,6 +160,7 @@ def build_plan(path: JointPath, tool_header: dict, robot_model: RobotModel, conf
         "retreat_m": timing.retreat_m,
         "return_home": timing.return_home,
         "stage_times_s": stage_times,
+        "approach": {**approach.to_dict(), "obstacles": len(config.obstacles) if config.obstacles is not None else 0},
         "feasibility": summary,
         "failures": [{"step": f.step, "arm": f.arm, "reason": f.reason, "position_error_m": round(f.position_error_m, 5),
                       "rotation_error_deg": round(f.rotation_error_deg, 3)} for f in path.failures],

@@ -19,6 +19,7 @@ from egoman_robot.errors import EgomanError
 from egoman_robot.ik.tracker import IKConfig, JointPath, track_from
 from egoman_robot.plan.plan_file import SEGMENT_APPROACH, SEGMENT_MOTION, SEGMENT_RELEASE, SEGMENT_RETREAT, SEGMENT_RETURN
 from egoman_robot.robots.model import RobotModel
+from egoman_robot.robots.obstacles import Obstacles
 from egoman_robot.robots.spec import axis_vector
 from egoman_robot.timing import ruckig_motion
 from egoman_robot.timing.human_pacing import human_paced
@@ -29,8 +30,9 @@ from egoman_robot.timing.toppra_timing import time_optimal_with_waypoint_times
 TimingMode = Literal["optimal", "human"]
 TIMING_MODES: tuple[TimingMode, ...] = ("optimal", "human")
 
-# The move from home keeps this far from the table (m); closer, it goes via a lifted start pose.
+# The move from home keeps this far from the table and the obstacles (m); closer, it goes via lifted poses.
 APPROACH_CLEARANCE_M = 0.03
+APPROACH_SLACK_M = 0.005  # below the clearance home or the start has, where that is less
 APPROACH_LIFTS_M = (0.08, 0.15, 0.25)  # lifts tried, lowest first
 APPROACH_VERTICAL_S = 0.5  # the straight rise from home and descent onto the start (IK time base)
 APPROACH_CHECK_EVERY = 3  # control steps between clearance checks
@@ -145,8 +147,14 @@ def retreat_piece(robot: RobotModel, q_end: np.ndarray, gripper: np.ndarray, con
     return piece, retreat
 
 
-def _lowest_clearance(robot: RobotModel, q: np.ndarray) -> float:
-    return min(robot.table_clearance(qi) for qi in q[::APPROACH_CHECK_EVERY])
+def _lowest_clearance(robot: RobotModel, q: np.ndarray, obstacles: Obstacles) -> float:
+    """The least clearance (m) to the table and the obstacles along a joint path (every few steps, and its end)."""
+    checked = np.vstack([q[::APPROACH_CHECK_EVERY], q[-1:]])
+    return min(_clearance(robot, qi, obstacles) for qi in checked)
+
+
+def _clearance(robot: RobotModel, q: np.ndarray, obstacles: Obstacles) -> float:
+    return min(robot.table_clearance(q), robot.obstacle_clearance(q, obstacles))
 
 
 def _vertical(robot: RobotModel, q: np.ndarray, lift: float, ik: IKConfig) -> JointPath:
@@ -172,13 +180,31 @@ def _reversed(path: JointPath) -> JointPath:
                      path.failures, path.flipped)
 
 
+@dataclass(frozen=True)
+class Approach:
+    """The move from home to the motion's start and how it keeps clear of the scene."""
+
+    pieces: list[Piece]
+    lift_m: float  # 0: the direct joint-space move; else the lift of its via poses
+    clearance_m: float  # the least clearance to the table and the obstacles along it
+    required_m: float  # what it had to keep (APPROACH_CLEARANCE_M, or less where home or the start is closer)
+
+    def to_dict(self) -> dict:
+        return {"lift_m": self.lift_m, "clearance_m": round(self.clearance_m, 4), "required_m": round(self.required_m, 4)}
+
+
 def approach_pieces(robot: RobotModel, home: np.ndarray, path: JointPath, limits: JointLimits, ik: IKConfig,
-                    dt: float, watch=_no_watch) -> list[Piece]:
+                    dt: float, obstacles: Obstacles | None = None, watch=_no_watch) -> Approach:
     """From home to the motion's first configuration. A joint-space move, unless it passes closer
-    than APPROACH_CLEARANCE_M to the table (the arm would brush it, or lagging, strike it): then
-    up from home, a joint-space move between the two poses lifted by the first of
-    APPROACH_LIFTS_M that keeps the clearance, and straight down onto the start."""
+    than APPROACH_CLEARANCE_M to the table or an obstacle (the arm would brush it, or lagging,
+    strike it): then up from home, a joint-space move between the two poses lifted by the first
+    of APPROACH_LIFTS_M that keeps the clearance, and straight down onto the start. Where home or
+    the start itself is closer than that (a start beside a handle), the approach must keep
+    their clearance less APPROACH_SLACK_M."""
     gripper = path.gripper[:, 0]
+    obstacles = obstacles if obstacles is not None else Obstacles.none()
+    ends = min(_clearance(robot, home, obstacles), _clearance(robot, path.q[0], obstacles))
+    required = min(APPROACH_CLEARANCE_M, ends - APPROACH_SLACK_M)
 
     def joint_move(a: np.ndarray, b: np.ndarray) -> Piece:
         with watch("ruckig"):
@@ -190,30 +216,32 @@ def approach_pieces(robot: RobotModel, home: np.ndarray, path: JointPath, limits
         return Piece(SEGMENT_APPROACH, timed.path, gripper, np.full(len(timed.path.t), np.nan))
 
     direct = joint_move(home, path.q[0])
-    if _lowest_clearance(robot, direct.path.q) >= APPROACH_CLEARANCE_M:
-        return [direct]
-    best: tuple[float, list[Piece]] | None = None
+    clearance = _lowest_clearance(robot, direct.path.q, obstacles)
+    if clearance >= required:
+        return Approach([direct], 0.0, clearance, required)
+    best = Approach([direct], 0.0, clearance, required)
     for lift in APPROACH_LIFTS_M:
         with watch("ik"):
             rise, descent = _vertical(robot, home, lift, ik), _reversed(_vertical(robot, path.q[0], lift, ik))
         across = joint_move(rise.q[-1], descent.q[0])
-        clearance = min(_lowest_clearance(robot, p) for p in (rise.q, across.path.q, descent.q))
-        if best is None or clearance > best[0]:
-            best = (clearance, [vertical(rise), across, vertical(descent)])
-        if clearance >= APPROACH_CLEARANCE_M:
+        clearance = min(_lowest_clearance(robot, p, obstacles) for p in (rise.q, across.path.q, descent.q))
+        if clearance > best.clearance_m:
+            best = Approach([vertical(rise), across, vertical(descent)], lift, clearance, required)
+        if clearance >= required:
             break
-    assert best is not None  # APPROACH_LIFTS_M is not empty
-    return best[1]
+    return best
 
 
 def plan_pieces(path: JointPath, robot: RobotModel, limits: JointLimits, config: TimingConfig, ik: IKConfig,
-                inverse_dynamics=None, watch=_no_watch) -> list[Piece]:
-    """Every piece of the plan, home to home (or home to the end of the motion).
+                inverse_dynamics=None, obstacles: Obstacles | None = None, watch=_no_watch
+                ) -> tuple[list[Piece], Approach]:
+    """Every piece of the plan, home to home (or home to the end of the motion), and how its
+    approach keeps clear of the table and the obstacles (base frame).
     `watch(stage)` is an optional context manager that times the "toppra", "ruckig" and "ik" work."""
     dt = 1.0 / ik.rate_hz
     home = robot.spec.stacked("home_q")
-    pieces = approach_pieces(robot, home, path, limits, ik, dt, watch)
-    pieces += motion_pieces(path, limits, config, dt, inverse_dynamics, watch)
+    approach = approach_pieces(robot, home, path, limits, ik, dt, obstacles, watch)
+    pieces = approach.pieces + motion_pieces(path, limits, config, dt, inverse_dynamics, watch)
     last = pieces[-1]
     if config.retreat_m > 0 and not np.any(last.gripper):  # released (or never grasped): back off first
         retreat, _ = retreat_piece(robot, last.path.q[-1], last.gripper, config, ik, limits, dt, watch)
@@ -222,7 +250,7 @@ def plan_pieces(path: JointPath, robot: RobotModel, limits: JointLimits, config:
         with watch("ruckig"):
             back = ruckig_motion.move(pieces[-1].path.q[-1], home, limits, dt=dt)
         pieces.append(Piece(SEGMENT_RETURN, back, last.gripper, np.full(len(back.t), np.nan)))
-    return pieces
+    return pieces, approach
 
 
 def stitch(pieces: list[Piece], dt: float) -> dict[str, np.ndarray]:

@@ -3,7 +3,9 @@
 Wrist poses go raw camera -> upright camera -> robot base (calibration), then wrist -> tool
 (the arm's HandToTool offset and rotation). Anchoring moves the tool path so that the
 acting tool reaches the anchor at CONTACT, blending in over the approach with a minimum-jerk
-weight and carrying the manipulation segment rigidly with it.
+weight and carrying the manipulation segment rigidly with it. An anchor that knows its approach
+direction also straightens the last PREGRASP_M before CONTACT onto the line along it: the human
+hand may arrive from any side of a handle, the gripper's fingers must arrive around it.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from egoman_robot.retarget.workspace import check_workspace, fit_workspace
 from egoman_robot.robots.spec import RobotSpec
 
 MODES = ("rigid", "anchored")
+PREGRASP_M = 0.05  # m: the straight final approach along an anchor's approach direction
 
 
 @dataclass(frozen=True)
@@ -31,6 +34,9 @@ class Anchor:
 
     pos_base: np.ndarray  # (3,)
     rot_base: np.ndarray | None = None  # (3, 3) R_base_tool at contact; None keeps the predicted one
+    # (3,) unit, base frame: the direction the tool moves in when it arrives; None: the predicted path's
+    approach_dir: np.ndarray | None = None
+    pregrasp_m: float = PREGRASP_M  # length of the straight final approach along approach_dir
 
 
 @dataclass(frozen=True)
@@ -115,7 +121,35 @@ def anchor_tool_path(pos: np.ndarray, rot: np.ndarray, contact_step: int, anchor
     partial = Rotation.from_rotvec(weights[:, None] * delta.as_rotvec()[None, :])  # R_d^w
     new_pos = contact_pos + weights[:, None] * offset + partial.apply(pos - contact_pos)
     new_rot = partial.as_matrix() @ rot
+    if anchor.approach_dir is not None and anchor.pregrasp_m > 0 and contact_step > 0:
+        new_pos = straight_final_approach(new_pos, contact_step, anchor.approach_dir, anchor.pregrasp_m)
     return new_pos, new_rot
+
+
+def straight_final_approach(pos: np.ndarray, contact_step: int, approach_dir: np.ndarray, length: float) -> np.ndarray:
+    """The (T, 3) path with its arrival at pos[contact_step] made straight along approach_dir.
+
+    Over the steps before CONTACT that lie within 2 * length of it, the path blends (minimum
+    jerk) into the line that ends at the contact point along approach_dir, spaced evenly from
+    2 * length out; the last 40% of those steps lie on the line (its last 0.8 * length)."""
+    goal = pos[contact_step]
+    direction = np.asarray(approach_dir, dtype=float)
+    norm = float(np.linalg.norm(direction))
+    if not np.isfinite(norm) or norm < 1e-9:
+        raise EgomanError(f"approach direction {direction.tolist()} has no length")
+    direction = direction / norm
+    far = np.flatnonzero(np.linalg.norm(pos[:contact_step] - goal, axis=1) > 2 * length)
+    first = int(far[-1]) if far.size else 0
+    if contact_step - first < 2:
+        return pos
+    u = (np.arange(first, contact_step + 1) - first) / (contact_step - first)  # 0 .. 1 over the window
+    line = goal - direction * (2 * length * (1 - u))[:, None]
+    line_from = 0.6  # the window's share that blends; the rest is the line
+    w = minimum_jerk_weight(len(u), int(round(line_from * (len(u) - 1))))
+    out = pos.copy()
+    window = pos[first: contact_step + 1]
+    out[first: contact_step + 1] = (1 - w[:, None]) * window + w[:, None] * line
+    return out
 
 
 def retarget(prediction: Prediction, sample: int, robot: RobotSpec, calibration: Calibration,

@@ -25,6 +25,7 @@ import mujoco
 import numpy as np
 
 from egoman_robot.errors import EgomanError
+from egoman_robot.robots.obstacles import Obstacles
 from egoman_robot.robots.spec import ArmSpec, RobotSpec
 
 GRIPPER_PREFIX = "gripper_"
@@ -33,6 +34,9 @@ _BOX_CORNERS = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-
 TABLE_X = (-0.4, 1.2)  # m, the table's extent in the base frame
 TABLE_HALF_WIDTH = 1.0  # m, along y
 TABLE_THICKNESS = 0.1  # m: thick enough that a link driven into it still overlaps it
+# m: spacing of the points that stand for a link's bounding box in obstacle_clearance; the
+# clearance it reports is within CLEARANCE_GRID_M * sqrt(3) / 2 of the box's own
+CLEARANCE_GRID_M = 0.03
 
 
 @dataclass(frozen=True)
@@ -166,9 +170,31 @@ class RobotModel:
             lowest = min(lowest, float(z.min()))
         return lowest - self.spec.table_height
 
+    def obstacle_clearance(self, q: np.ndarray, obstacles: Obstacles) -> float:
+        """Distance (m) from the bounding boxes of the links kept off the table (and the gripper)
+        to the nearest obstacle, negative when one reaches inside; inf without obstacles. The
+        boxes are sampled on a CLEARANCE_GRID_M grid, corners and faces included."""
+        if not len(obstacles):
+            return float("inf")
+        d = self.kinematics(q)
+        points = np.concatenate([local @ d.geom_xmat[g].reshape(3, 3).T + d.geom_xpos[g]
+                                 for g, local in self._clearance_points])
+        return float(obstacles.signed_distance(points).min())
+
     @functools.cached_property
     def _table_geoms(self) -> list[int]:  # looked up once: table_clearance runs along every approach
         return [self.model.geom(name).id for names, others in self.collision_pairs if TABLE in others for name in names]
+
+    @functools.cached_property
+    def _clearance_points(self) -> list[tuple[int, np.ndarray]]:
+        """Per geom of _table_geoms: a grid over its bounding box, in the geom's frame."""
+        out = []
+        for g in self._table_geoms:
+            center, half = self.model.geom_aabb[g, :3], self.model.geom_aabb[g, 3:]
+            axes = [np.linspace(-h, h, max(2, int(np.ceil(2 * h / CLEARANCE_GRID_M)) + 1)) for h in half]
+            grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+            out.append((g, center + grid))
+        return out
 
     def kinematics(self, q: np.ndarray) -> mujoco.MjData:
         """This model's scratch MjData after mj_kinematics at q (overwritten by the next call)."""

@@ -16,6 +16,7 @@ from typing import Literal, Protocol, runtime_checkable
 import numpy as np
 
 from egoman_robot.retarget.calibration import Calibration
+from egoman_robot.robots.obstacles import Obstacles
 
 # How a task's joints follow the targets: "stiff" servos, or "compliant" ones that track in free
 # space and yield on contact (see each task's set_controller).
@@ -126,6 +127,14 @@ class KnownGraspSites(Protocol):
     in a multi-object scene. `snap` retargeting lets the predicted CONTACT choose among them."""
 
     def grasp_sites(self) -> dict[str, np.ndarray]: ...  # site name (a task name) -> (3,) position, base frame
+
+
+@runtime_checkable
+class KnownObstacles(Protocol):
+    """A task that knows its scene's collision geometry: the planner's approach from home keeps
+    clear of it."""
+
+    def obstacles(self) -> Obstacles: ...  # the objects' boxes in the base frame, at the current state
 
 
 @runtime_checkable

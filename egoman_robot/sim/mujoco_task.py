@@ -18,9 +18,11 @@ import numpy as np
 from egoman_robot.errors import EgomanError
 from egoman_robot.retarget.calibration import DEFAULT_CALIBRATION, Calibration, load_calibration
 from egoman_robot.robots.model import GRIPPER_PREFIX
+from egoman_robot.robots.obstacles import Obstacles
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.robots.spec import RobotSpec
 from egoman_robot.sim.interface import CAMERAS, CONTROLLERS, Controller, Interaction, TaskInfo
+from egoman_robot.sim.obstacles import scene_obstacles
 from egoman_robot.sim.reference_rate import ReferenceRate
 from egoman_robot.sim.render import RenderOptions, SceneRenderer
 from egoman_robot.sim.scene import (
@@ -200,6 +202,10 @@ class MujocoTask:
         T[:3, :3] = ego_rotation_mujoco(self.data.cam_xmat[camera].reshape(3, 3))  # the map is its own inverse
         T[:3, 3] = self.data.cam_xpos[camera]
         return Calibration(self.calibration.name, f"{self.calibration.description} (simulated ego camera)", T)
+
+    def obstacles(self) -> Obstacles:
+        """The scene's objects (every collision geom off the robot above the table) as boxes."""
+        return scene_obstacles(self.model, self.data, self._robot_geom, np.eye(4), self.robot.table_height)
 
     def peak_contact_force(self) -> float:
         return self._peak_force

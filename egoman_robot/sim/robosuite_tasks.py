@@ -53,8 +53,10 @@ import numpy as np
 
 from egoman_robot.errors import EgomanError
 from egoman_robot.retarget.calibration import DEFAULT_CALIBRATION, Calibration, load_calibration
+from egoman_robot.robots.obstacles import Obstacles
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.sim.interface import CAMERAS, CONTROLLERS, Controller, Interaction, TaskInfo
+from egoman_robot.sim.obstacles import scene_obstacles
 from egoman_robot.sim.reference_rate import ReferenceRate
 
 CONTROL_FREQ = 100  # Hz; the controller recomputes torques every 2 ms physics step, so 100 Hz is fine
@@ -391,6 +393,13 @@ class _RobosuiteTask:
     def grasp_sites(self) -> dict[str, np.ndarray]:
         """Every named grasp point (base frame): "right_grasp_pos", and "left_grasp_pos" for two arms."""
         return {"right_grasp_pos": self.interaction().grasp_pos}
+
+    def obstacles(self) -> Obstacles:
+        """The scene's objects (every collision geom off the robots above the table) as boxes."""
+        m, d = self.env.sim.model._model, self.env.sim.data._data
+        roots = [m.body(r.robot_model.root_body).id for r in self.env.robots]
+        robot = np.isin(m.body_rootid[m.geom_bodyid], roots)
+        return scene_obstacles(m, d, robot, self._T_base_world, self.table_height)
 
     def peak_contact_force(self) -> float:
         return float(self.env.peak_robot_force)

@@ -99,3 +99,30 @@ def test_anchored_without_anchor_and_unknown_mode_are_refused():
         RetargetConfig(mode="anchored")
     with pytest.raises(EgomanError):
         RetargetConfig(mode="teleport")
+
+
+def test_an_anchor_with_an_approach_direction_arrives_straight_along_it():
+    # A path that comes at the contact point sideways: the last stretch is bent onto the line
+    # along the approach direction; far from the contact the path is as anchoring leaves it.
+    steps, contact = 30, 20
+    pos = np.column_stack([np.linspace(-0.3, 0.0, steps), np.zeros(steps), np.zeros(steps)])
+    rot = np.repeat(np.eye(3)[None], steps, axis=0)
+    down = np.array([0.0, 0.0, -1.0])
+    plain, _ = anchor_tool_path(pos, rot, contact, Anchor(np.array([0.5, 0.0, 0.2])))
+    straight, _ = anchor_tool_path(pos, rot, contact, Anchor(np.array([0.5, 0.0, 0.2]), approach_dir=down))
+    np.testing.assert_allclose(straight[contact], [0.5, 0.0, 0.2], atol=1e-12)
+    window = np.linalg.norm(plain[:contact] - plain[contact], axis=1) <= 2 * 0.05
+    first = int(np.flatnonzero(~window)[-1])
+    np.testing.assert_allclose(straight[:first + 1], plain[:first + 1], atol=1e-12)
+    # The final steps lie on the vertical line above the contact, descending.
+    tail = straight[contact - 2: contact + 1]
+    np.testing.assert_allclose(tail[:, :2], np.tile([0.5, 0.0], (3, 1)), atol=1e-9)
+    assert np.all(np.diff(tail[:, 2]) < 0)
+    assert np.linalg.norm(plain[contact - 2, :2] - [0.5, 0.0]) > 0.01  # without it, sideways
+
+
+def test_an_approach_direction_without_length_is_refused():
+    pos = np.zeros((10, 3))
+    pos[:, 0] = np.linspace(-0.3, 0.0, 10)
+    with pytest.raises(EgomanError, match="no length"):
+        anchor_tool_path(pos, np.repeat(np.eye(3)[None], 10, axis=0), 8, Anchor(np.zeros(3), approach_dir=np.zeros(3)))

@@ -352,3 +352,16 @@ def test_two_arm_lift_episode_with_both_hands(tasks):
     assert episode.planned.plan.feasibility["ik_within_tolerance_fraction"] == 1.0
     assert np.all(episode.rollout.gripper_state[-1] > 0.5)  # both grippers hold their handle (2 cm bars)
     assert episode.rollout.success and episode.rollout.progress > 0.12, episode.rollout.progress
+
+
+def test_obstacles_are_the_door_in_the_base_frame(tasks):
+    task = tasks["robosuite-door"]
+    task.reset(seed=5)
+    obstacles = task.obstacles()
+    assert "Door_handle" in obstacles.names and not any(n.startswith(("robot0_", "gripper0_")) for n in obstacles.names)
+    handle = obstacles.names.index("Door_handle")
+    # Its box holds the handle geom's centre, taken to the base frame independently.
+    d = task.env.sim.data._data
+    geom = d.geom("Door_handle")
+    assert obstacles.signed_distance(to_base(task, geom.xpos)[None])[0] <= 0
+    assert abs(obstacles.centers[handle, 2] - to_base(task, geom.xpos)[2]) < 0.1

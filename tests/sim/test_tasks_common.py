@@ -124,3 +124,18 @@ def test_every_camera_renders_at_the_requested_size(task):
         assert image.shape == (48, 64, 3) and image.std() > 5, camera
     with pytest.raises(EgomanError, match="ego, front, wrist"):
         task.render("top", 64, 48)
+
+
+def test_obstacles_are_the_objects_on_the_table(task):
+    task.reset(3)
+    obstacles = task.obstacles()
+    robot_names = {task.model.geom(g).name for g in np.flatnonzero(task.subtree_geoms("base"))}
+    assert len(obstacles) >= 2 and not robot_names & set(obstacles.names)
+    assert not {"floor", TABLE} & set(obstacles.names)
+    # The object's handle (or the bottle) is among them: its grasp site lies within 3 cm of their boxes
+    # (a push presses from just above the lid).
+    grasp = task.interaction().grasp_pos
+    assert obstacles.signed_distance(grasp[None])[0] < 0.03
+    # Nothing reaches below the table top (the table, its legs and the room are not obstacles).
+    lowest = obstacles.centers[:, 2] - np.einsum("nij,nj->ni", np.abs(obstacles.rotations), obstacles.half_sizes)[:, 2]
+    assert lowest.min() >= task.robot.table_height - 0.02
