@@ -13,12 +13,25 @@ import numpy as np
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from egoman_robot.errors import EgomanError, exit_code
-from egoman_robot.export.keys import ACTION, IMAGE_PREFIX, STATE
+from egoman_robot.export.keys import ACTION, ENVIRONMENT_STATE, IMAGE_PREFIX, STATE
 from egoman_robot.export.settings import ExportSettings
 from egoman_robot.export.journal import read_journal
 
 
 TRAIN_SUMMARY = "train_summary.json"  # what train_policy.py writes beside the policy; evaluation reads it
+NO_CAMERAS = "none"  # --cameras none: a low-dimensional policy (state and object state)
+
+
+def parse_cameras(text: str | None) -> tuple[str, ...] | None:
+    """--cameras: None (the default cameras), "none" -> (), else the comma-separated names."""
+    if text is None:
+        return None
+    if text.strip() == NO_CAMERAS:
+        return ()
+    cameras = tuple(c.strip() for c in text.split(",") if c.strip())
+    if not cameras:
+        raise EgomanError(f"--cameras must name cameras or be {NO_CAMERAS!r}, not {text!r}")
+    return cameras
 
 
 def run_script(main: Callable[[], None]) -> int:
@@ -53,8 +66,8 @@ def dataset_info(root: str | Path) -> DatasetInfo:
 
 
 def resolve_cameras(info: DatasetInfo, cameras: tuple[str, ...] | list[str] | None) -> tuple[str, ...]:
-    """The cameras a policy sees: the given ones (which the dataset must have), default front + wrist
-    (whichever of them the dataset has, else its first camera)."""
+    """The cameras a policy sees: the given ones (which the dataset must have; () for none), default
+    front + wrist (whichever of them the dataset has, else its first camera, else none)."""
     if cameras is None:
         cameras = tuple(c for c in ("front", "wrist") if c in info.cameras) or info.cameras[:1]
     cameras = tuple(cameras)
@@ -87,13 +100,30 @@ class CameraSubsetDataset(LeRobotDataset):
 
 
 def open_dataset(info: DatasetInfo, cameras: tuple[str, ...], delta_timestamps: dict | None = None,
-                 video_backend: str = "torchcodec") -> CameraSubsetDataset:
+                 video_backend: str = "torchcodec", episodes: int | None = None) -> CameraSubsetDataset:
+    """The dataset, decoding only `cameras`; `episodes`: only its first that many episodes, whose
+    own statistics (of the vector features) then replace the whole dataset's in meta.stats, so
+    that normalization knows nothing of the episodes left out."""
     keep = {IMAGE_PREFIX + c for c in cameras}
     if delta_timestamps is not None:
         delta_timestamps = {k: v for k, v in delta_timestamps.items()
                             if not k.startswith(IMAGE_PREFIX) or k in keep}
-    return CameraSubsetDataset(info.repo_id, root=info.root, delta_timestamps=delta_timestamps,
-                               video_backend=video_backend, cameras=tuple(cameras))
+    subset = None
+    if episodes is not None:
+        total = len(info.seeds)
+        if not 0 < episodes <= total:
+            raise EgomanError(f"dataset {info.root} has {total} episodes; cannot train on the first {episodes}")
+        subset = list(range(episodes))
+    dataset = CameraSubsetDataset(info.repo_id, root=info.root, delta_timestamps=delta_timestamps,
+                                  video_backend=video_backend, cameras=tuple(cameras), episodes=subset)
+    if subset is not None:
+        from lerobot.datasets.compute_stats import get_feature_stats
+
+        for key, spec in dataset.meta.features.items():
+            if spec["dtype"] in ("float32", "float64") and key in dataset.meta.stats:
+                values = np.asarray(dataset.hf_dataset.with_format("numpy")[key], dtype=np.float64)
+                dataset.meta.stats[key] = get_feature_stats(values.reshape(len(values), -1), axis=(0,), keepdims=False)
+    return dataset
 
 
 def make_env(info: DatasetInfo, cameras: tuple[str, ...], max_episode_s: float):
@@ -108,12 +138,15 @@ def make_env(info: DatasetInfo, cameras: tuple[str, ...], max_episode_s: float):
                          max_episode_s=max_episode_s, render_camera="front")
 
 
-def observation_batch(obs: dict, cameras: tuple[str, ...], task_text: str) -> dict:
-    """An env observation as the policy's (unbatched) input: state (8,), images (3, H, W) in [0, 1]."""
+def observation_batch(obs: dict, cameras: tuple[str, ...], task_text: str, environment_state: bool = False) -> dict:
+    """An env observation as the policy's (unbatched) input: state (8,), images (3, H, W) in
+    [0, 1], and the object state when the policy reads it (low-dimensional policies)."""
     import torch
 
     state = np.concatenate([obs["qpos"], obs["gripper"]]).astype(np.float32)
     batch = {STATE: torch.from_numpy(state), "task": task_text}
+    if environment_state:
+        batch[ENVIRONMENT_STATE] = torch.from_numpy(np.asarray(obs["environment_state"], dtype=np.float32))
     for camera in cameras:
         image = torch.from_numpy(np.ascontiguousarray(obs["images"][camera])).permute(2, 0, 1)
         batch[IMAGE_PREFIX + camera] = image.float() / 255.0
@@ -122,7 +155,9 @@ def observation_batch(obs: dict, cameras: tuple[str, ...], task_text: str) -> di
 
 __all__ = [
     "ACTION",
+    "ENVIRONMENT_STATE",
     "IMAGE_PREFIX",
+    "NO_CAMERAS",
     "STATE",
     "TRAIN_SUMMARY",
     "CameraSubsetDataset",
@@ -132,6 +167,7 @@ __all__ = [
     "make_env",
     "observation_batch",
     "open_dataset",
+    "parse_cameras",
     "resolve_cameras",
     "run_script",
 ]

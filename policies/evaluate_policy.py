@@ -28,7 +28,9 @@ if __package__ in (None, ""):  # run as a script: make `policies` importable
 import numpy as np
 import torch
 
+from egoman_robot.cli.export_cmd import contact_limit, limit_text
 from egoman_robot.errors import EgomanError
+from egoman_robot.export.settings import DEFAULT_MAX_CONTACT_N
 from policies.common import (
     TRAIN_SUMMARY as SUMMARY,
     IMAGE_PREFIX,
@@ -53,7 +55,8 @@ class EvalConfig:
     max_episode_s: float | None = None  # default 1.5 x the dataset's longest episode, at least 8 s
     max_steps: int | None = None  # cap on control steps per episode (tests)
     baseline: bool = True
-    max_contact_n: float | None = None  # also count as a failure an episode whose peak robot contact force exceeds it
+    # Also count as a failure an episode whose peak robot contact force exceeds it (N); None: the task rule alone.
+    max_contact_n: float | None = DEFAULT_MAX_CONTACT_N
     video: str | None = None  # an mp4 of the first policy episode
     out: str | None = None  # eval.json; default POLICY/eval.json
     threads: int = 1
@@ -99,6 +102,7 @@ def run_policy_episode(env, policy, preprocessor, postprocessor, cameras: tuple[
     steps, queries, policy_s = 0, 0, 0.0
     terminated = truncated = False
     limit = max_steps if max_steps is not None else env.unwrapped.max_steps
+    reads_object_state = policy.config.env_state_feature is not None  # a low-dimensional policy
     while not (terminated or truncated) and steps < limit:
         # The env renders no cameras itself (it would at every control step); the images come from
         # the same task.render call the env and the export's rollout use, only when the policy looks.
@@ -107,7 +111,7 @@ def run_policy_episode(env, policy, preprocessor, postprocessor, cameras: tuple[
             frames.append(env.render())
         t0 = time.perf_counter()
         with torch.inference_mode():
-            batch = preprocessor(observation_batch(obs, cameras, info["intent"]))
+            batch = preprocessor(observation_batch(obs, cameras, info["intent"], reads_object_state))
             action = postprocessor(policy.select_action(batch))
         policy_s += time.perf_counter() - t0
         queries += 1
@@ -202,6 +206,10 @@ def _mean_peak(rows: list[dict]) -> float | None:
     return round(float(np.mean([r["peak_contact_force_n"] for r in rows])), 1) if rows else None
 
 
+def _max_peak(rows: list[dict]) -> float | None:
+    return round(float(np.max([r["peak_contact_force_n"] for r in rows])), 1) if rows else None
+
+
 def _result(config: EvalConfig, info, policy, summary: dict, dataset, cameras, seeds, stride, results, baseline,
             video) -> dict:
     n = len(seeds)
@@ -218,6 +226,7 @@ def _result(config: EvalConfig, info, policy, summary: dict, dataset, cameras, s
         "policy_task_successes": sum(r["task_success"] for r in results),
         "baseline_task_successes": sum(b["task_success"] for b in baseline) if ran else None,
         "policy_mean_peak_contact_n": _mean_peak(results), "baseline_mean_peak_contact_n": _mean_peak(baseline),
+        "policy_max_peak_contact_n": _max_peak(results), "baseline_max_peak_contact_n": _max_peak(baseline),
         "baseline": "export pipeline (generate_episode) with the dataset's settings" if ran else None,
         "training": {k: summary.get(k) for k in ("episodes", "frames", "steps", "wall_s", "s_per_step", "final_loss")},
         "policy_episodes": results, "baseline_episodes": baseline, "video": video,
@@ -243,7 +252,8 @@ def evaluate(config: EvalConfig, log=print) -> dict:
     max_episode_s = _max_episode_s(config, info)
     env = make_env(info, (), max_episode_s)
     stride = stride_for(info.fps, env.unwrapped.task.control_dt)
-    log(f"evaluating {config.policy} ({policy.config.type}, cameras {', '.join(cameras)}) on {info.settings.task}, "
+    seen = f"cameras {', '.join(cameras)}" if cameras else "state + object state"
+    log(f"evaluating {config.policy} ({policy.config.type}, {seen}) on {info.settings.task}, "
         f"seeds {seeds[0]}..{seeds[-1]}, queried at {info.fps} Hz (every {stride} control steps), "
         f"at most {max_episode_s:.1f} s per episode")
     bar = _progress_bar(config, len(seeds) * (2 if config.baseline else 1))
@@ -272,13 +282,18 @@ def table(result: dict) -> str:
     n = result["episodes"]
     limit = result.get("max_contact_n")
     rule = f" (peak contact <= {limit:g} N)" if limit is not None else ""
+    ran = result["baseline_successes"] is not None
     rows = [("task", result["task"]),
             ("held-out seeds", f"{result['seeds'][0]}..{result['seeds'][-1]} ({n})" if n else "-"),
+            (f"policy ({result['policy_type']}) success by the task rule", f"{result['policy_task_successes']}/{n}"),
             (f"policy ({result['policy_type']}) success{rule}", f"{result['policy_successes']}/{n}"),
-            (f"baseline (plan following) success{rule}",
-             f"{result['baseline_successes']}/{n}" if result["baseline_successes"] is not None else "not run"),
-            ("mean peak contact policy / baseline",
-             f"{result['policy_mean_peak_contact_n']} N / {result['baseline_mean_peak_contact_n'] or '-'} N"),
+            ("baseline (plan following) success by the task rule",
+             f"{result['baseline_task_successes']}/{n}" if ran else "not run"),
+            (f"baseline (plan following) success{rule}", f"{result['baseline_successes']}/{n}" if ran else "not run"),
+            ("peak contact policy: mean / max",
+             f"{result['policy_mean_peak_contact_n']} / {result['policy_max_peak_contact_n']} N"),
+            ("peak contact baseline: mean / max",
+             f"{result['baseline_mean_peak_contact_n']} / {result['baseline_max_peak_contact_n']} N" if ran else "-"),
             ("training episodes / frames", f"{t.get('episodes')} / {t.get('frames')}"),
             ("training steps", str(t.get("steps"))),
             ("training time", f"{t['wall_s']:.0f} s ({t['s_per_step']:.3f} s/step)" if t.get("wall_s") is not None else "-"),
@@ -296,9 +311,10 @@ def main(argv=None) -> None:
     parser.add_argument("--seeds", default=None, help="comma-separated seeds (instead of --episodes/--first-seed)")
     parser.add_argument("--max-episode-s", type=float, default=None)
     parser.add_argument("--no-baseline", action="store_true")
-    parser.add_argument("--max-contact-n", type=float, default=None,
-                        help="count an episode whose peak robot contact force exceeds this (N) as a failure "
-                             "(a flailing arm can slam a laptop shut: the task's own rule alone passes it)")
+    parser.add_argument("--max-contact-n", default=limit_text(EvalConfig.max_contact_n),
+                        help="count an episode whose peak robot contact force exceeds this (N) as a failure, as the "
+                             "export does (a flailing arm can slam a laptop shut: the task's rule alone passes it); "
+                             "'off': the task rule alone (default %(default)s)")
     parser.add_argument("--video", default=None, help="write the first policy episode to this mp4")
     parser.add_argument("--out", default=None, help="eval.json path (default POLICY/eval.json)")
     parser.add_argument("--threads", type=int, default=1)
@@ -307,7 +323,7 @@ def main(argv=None) -> None:
     config = EvalConfig(policy=args.policy, dataset=args.dataset, episodes=args.episodes, first_seed=args.first_seed,
                         seeds=tuple(int(s) for s in args.seeds.split(",")) if args.seeds else None,
                         max_episode_s=args.max_episode_s, baseline=not args.no_baseline,
-                        max_contact_n=args.max_contact_n, video=args.video,
+                        max_contact_n=contact_limit(args.max_contact_n), video=args.video,
                         out=args.out, threads=args.threads, progress=not args.no_progress)
     result = evaluate(config)
     print(table(result))

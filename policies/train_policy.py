@@ -5,8 +5,10 @@ from scratch (no pretrained weights).
 
 The policy sees `observation.state` (7 joint positions + gripper) and the images of --cameras
 (default front + wrist), and predicts `action` chunks (absolute joint targets + gripper) at the
-dataset's rate. OUT gets the policy and its pre/post processors (lerobot's save_pretrained;
-load them with policies/evaluate_policy.py) and train_summary.json.
+dataset's rate. `--cameras none` trains a low-dimensional policy instead: `observation.state`
+and `observation.environment_state` (the object's pose, progress and grasp site), no images.
+OUT gets the policy and its pre/post processors (lerobot's save_pretrained; load them with
+policies/evaluate_policy.py) and train_summary.json.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ import json
 import math
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 if __package__ in (None, ""):  # run as a script: make `policies` importable
@@ -26,21 +28,39 @@ import numpy as np
 import torch
 
 from egoman_robot.errors import EgomanError
+from policies.vector_windows import VectorWindows
 from policies.common import (
     TRAIN_SUMMARY as SUMMARY,
+    ENVIRONMENT_STATE,
     IMAGE_PREFIX,
+    NO_CAMERAS,
+    STATE,
     dataset_info,
     open_dataset,
+    parse_cameras,
     resolve_cameras,
     run_script,
 )
 
 
 POLICIES = ("diffusion", "act")
+IMAGE_BATCH, LOW_DIM_BATCH = 8, 64  # default batch sizes: low-dimensional steps are cheap
 
 
-def cpu_policy_kwargs(policy: str, image_size: tuple[int, int]) -> dict:
-    """The CPU-sized default configuration of each policy type (no pretrained weights)."""
+def cpu_policy_kwargs(policy: str, image_size: tuple[int, int] | None) -> dict:
+    """The CPU-sized default configuration of each policy type (no pretrained weights); image_size
+    None: the low-dimensional one (state and object state, no vision backbone)."""
+    if image_size is None:
+        if policy == "diffusion":
+            return {"n_obs_steps": 2, "horizon": 16, "n_action_steps": 8, "drop_n_last_frames": 7,
+                    "down_dims": (32, 64, 128), "kernel_size": 5, "n_groups": 8, "diffusion_step_embed_dim": 64,
+                    "noise_scheduler_type": "DDIM", "num_train_timesteps": 100, "num_inference_steps": 10,
+                    "device": "cpu", "push_to_hub": False}
+        if policy == "act":
+            return {"n_obs_steps": 1, "chunk_size": 20, "n_action_steps": 10, "dim_model": 128, "n_heads": 4,
+                    "dim_feedforward": 512, "n_encoder_layers": 2, "n_decoder_layers": 1, "n_vae_encoder_layers": 2,
+                    "use_vae": True, "device": "cpu", "push_to_hub": False}
+        raise ValueError(f"policy must be one of {', '.join(POLICIES)}, not {policy!r}")
     h, w = image_size
     if policy == "diffusion":
         return {"n_obs_steps": 2, "horizon": 16, "n_action_steps": 8, "drop_n_last_frames": 7,
@@ -63,9 +83,10 @@ class TrainConfig:
     out: str | None = None  # None: don't save (tests of the loop alone)
     policy: str = "diffusion"
     steps: int = 2000
-    batch_size: int = 8
+    batch_size: int | None = None  # default 8 with images, LOW_DIM_BATCH without
     lr: float = 1e-4
-    cameras: tuple[str, ...] | None = None  # default front + wrist
+    cameras: tuple[str, ...] | None = None  # default front + wrist; (): low-dimensional (state + object state)
+    episodes: int | None = None  # train on the dataset's first that many episodes (default all)
     seed: int = 0
     log_every: int = 50
     warmup_steps: int | None = None  # default min(500, steps // 10)
@@ -92,7 +113,8 @@ def _policy_class(policy: str):
 
 
 def build(config: TrainConfig):
-    """(dataset info, policy config, policy, preprocessor, postprocessor, dataset, cameras)."""
+    """(dataset info, policy config, policy, preprocessor, postprocessor, dataset, cameras, the
+    training items: the dataset, or for a low-dimensional policy its VectorWindows)."""
     from lerobot.configs.types import FeatureType
     from lerobot.datasets.factory import resolve_delta_timestamps
     from lerobot.datasets.utils import dataset_to_policy_features
@@ -101,7 +123,8 @@ def build(config: TrainConfig):
     info = dataset_info(config.dataset)
     cameras = resolve_cameras(info, config.cameras)
     config_cls, policy_cls = _policy_class(config.policy)
-    kwargs = {**cpu_policy_kwargs(config.policy, tuple(info.settings.image_size)), **config.overrides}
+    image_size = tuple(info.settings.image_size) if cameras else None
+    kwargs = {**cpu_policy_kwargs(config.policy, image_size), **config.overrides}
     if config.policy == "act":
         kwargs.setdefault("optimizer_lr_backbone", config.lr)  # no pretrained backbone: it learns at lr too
     kwargs["optimizer_lr"] = config.lr
@@ -111,31 +134,41 @@ def build(config: TrainConfig):
     from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
 
     meta = LeRobotDatasetMetadata(info.repo_id, root=info.root)
+    if not cameras and ENVIRONMENT_STATE not in meta.features:
+        raise EgomanError(f"dataset {info.root} has no {ENVIRONMENT_STATE}: a low-dimensional policy needs it "
+                          "(export it again with this version)")
     features = dataset_to_policy_features(meta.features)
-    keep = {IMAGE_PREFIX + c for c in cameras}
-    features = {k: f for k, f in features.items() if f.type is not FeatureType.VISUAL or k in keep}
+    # Inputs: the state, and the chosen cameras or (low-dimensional) the object state. Not the
+    # contact force: a policy acts on what a robot measures before it touches.
+    keep = {STATE, "action", *(IMAGE_PREFIX + c for c in cameras)} | (set() if cameras else {ENVIRONMENT_STATE})
+    features = {k: f for k, f in features.items() if k in keep}
     cfg.output_features = {k: f for k, f in features.items() if f.type is FeatureType.ACTION}
     cfg.input_features = {k: f for k, f in features.items() if k not in cfg.output_features}
 
-    dataset = open_dataset(info, cameras, resolve_delta_timestamps(cfg, meta))
+    dataset = open_dataset(info, cameras, resolve_delta_timestamps(cfg, meta), episodes=config.episodes)
+    items = dataset
+    if not cameras:  # vectors only: served from memory, as lerobot would serve them
+        items = VectorWindows(dataset, [k for k in keep if k in dataset.meta.features], dataset.delta_indices)
     policy = policy_cls(cfg)
     policy.train()
     preprocessor, postprocessor = make_pre_post_processors(cfg, dataset_stats=dataset.meta.stats)
-    return info, cfg, policy, preprocessor, postprocessor, dataset, cameras
+    return info, cfg, policy, preprocessor, postprocessor, dataset, cameras, items
 
 
-def _loader(config: TrainConfig, cfg, dataset):
+def _loader(config: TrainConfig, cfg, dataset, items):
     from lerobot.datasets.sampler import EpisodeAwareSampler
 
     generator = torch.Generator().manual_seed(config.seed)
     drop = getattr(cfg, "drop_n_last_frames", 0)
     if drop:
+        # Absolute frame indices; a subset is the dataset's first episodes, where they equal the subset's own.
         sampler = EpisodeAwareSampler(dataset.meta.episodes["dataset_from_index"],
-                                      dataset.meta.episodes["dataset_to_index"], drop_n_last_frames=drop, shuffle=True)
-        return torch.utils.data.DataLoader(dataset, batch_size=config.batch_size, sampler=sampler,
+                                      dataset.meta.episodes["dataset_to_index"], episode_indices_to_use=dataset.episodes,
+                                      drop_n_last_frames=drop, shuffle=True)
+        return torch.utils.data.DataLoader(items, batch_size=config.batch_size, sampler=sampler,
                                            num_workers=config.num_workers, drop_last=False,
                                            persistent_workers=config.num_workers > 0)
-    return torch.utils.data.DataLoader(dataset, batch_size=config.batch_size, shuffle=True, generator=generator,
+    return torch.utils.data.DataLoader(items, batch_size=config.batch_size, shuffle=True, generator=generator,
                                        num_workers=config.num_workers, drop_last=False,
                                        persistent_workers=config.num_workers > 0)
 
@@ -159,10 +192,13 @@ def train(config: TrainConfig, log=print) -> dict:
     torch.set_num_threads(config.threads)
     torch.manual_seed(config.seed)
     np.random.seed(config.seed)
-    info, cfg, policy, preprocessor, postprocessor, dataset, cameras = build(config)
+    info, cfg, policy, preprocessor, postprocessor, dataset, cameras, items = build(config)
+    if config.batch_size is None:
+        config = replace(config, batch_size=IMAGE_BATCH if cameras else LOW_DIM_BATCH)
     params = sum(p.numel() for p in policy.parameters())
-    log(f"{config.policy} policy, {params / 1e6:.1f} M parameters; dataset {info.root}: {dataset.num_episodes} episodes, "
-        f"{dataset.num_frames} frames, cameras {', '.join(cameras)}, {tuple(info.settings.image_size)} images")
+    seen = f"cameras {', '.join(cameras)}, {tuple(info.settings.image_size)} images" if cameras else "state + object state"
+    log(f"{config.policy} policy, {params / 1e6:.2f} M parameters; dataset {info.root}: {dataset.num_episodes} episodes, "
+        f"{dataset.num_frames} frames, {seen}")
 
     optimizer = torch.optim.AdamW(policy.get_optim_params(), lr=config.lr,
                                   betas=getattr(cfg, "optimizer_betas", (0.9, 0.999)),
@@ -170,7 +206,7 @@ def train(config: TrainConfig, log=print) -> dict:
     warmup = config.warmup_steps if config.warmup_steps is not None else min(500, config.steps // 10)
     scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, _lr_lambda(warmup, config.steps))
 
-    batches = _batches(_loader(config, cfg, dataset))
+    batches = _batches(_loader(config, cfg, dataset, items))
     fixed = preprocessor(next(batches)) if config.fixed_batch else None
 
     bar = None
@@ -208,7 +244,7 @@ def train(config: TrainConfig, log=print) -> dict:
     summary = {
         "dataset": str(Path(config.dataset).resolve()), "task": info.settings.task, "policy": config.policy,
         "cameras": list(cameras), "image_size": list(info.settings.image_size), "fps": info.fps,
-        "episodes": dataset.num_episodes, "frames": dataset.num_frames, "dataset_seeds": list(info.seeds),
+        "episodes": dataset.num_episodes, "frames": dataset.num_frames, "dataset_seeds": list(info.seeds[:dataset.num_episodes]),
         "parameters": params, "steps": config.steps, "batch_size": config.batch_size, "lr": config.lr,
         "seed": config.seed, "wall_s": round(wall, 2), "s_per_step": round(wall / max(1, config.steps), 4),
         "data_s_per_step": round(data_s / max(1, config.steps), 4),
@@ -234,10 +270,13 @@ def main(argv=None) -> None:
     parser.add_argument("--dataset", required=True, help="an exported dataset folder")
     parser.add_argument("--policy", default="diffusion", choices=POLICIES)
     parser.add_argument("--steps", type=int, default=2000)
-    parser.add_argument("--batch-size", type=int, default=8)
+    parser.add_argument("--batch-size", type=int, default=None,
+                        help=f"default {IMAGE_BATCH} with cameras, {LOW_DIM_BATCH} without")
     parser.add_argument("--lr", type=float, default=1e-4)
     parser.add_argument("--cameras", default=None, help="comma-separated subset of the dataset's cameras "
-                                                         "(default front,wrist)")
+                                                         f"(default front,wrist), or {NO_CAMERAS!r}: a low-dimensional "
+                                                         "policy on the state and the object state")
+    parser.add_argument("--episodes", type=int, default=None, help="train on the first N episodes (default all)")
     parser.add_argument("--out", required=True)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--log-every", type=int, default=50)
@@ -258,7 +297,7 @@ def main(argv=None) -> None:
         overrides[name] = tuple(value) if isinstance(value, list) else value
     config = TrainConfig(dataset=args.dataset, out=args.out, policy=args.policy, steps=args.steps,
                          batch_size=args.batch_size, lr=args.lr,
-                         cameras=tuple(c for c in args.cameras.split(",") if c) if args.cameras else None,
+                         cameras=parse_cameras(args.cameras), episodes=args.episodes,
                          seed=args.seed, log_every=args.log_every, warmup_steps=args.warmup_steps,
                          num_workers=args.num_workers, threads=args.threads, overrides=overrides,
                          progress=not args.no_progress)

@@ -13,6 +13,7 @@ from egoman_robot.export.settings import MODES, ROBOT_MESHES, SELECTIONS, SOURCE
 from egoman_robot.sim.interface import CAMERAS, CONTROLLERS
 
 SETTINGS = ExportSettings(task="")  # the defaults
+NO_CAMERAS = "none"  # --cameras none: no videos
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -38,7 +39,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     rec = p.add_argument_group("recording")
     rec.add_argument("--fps", type=int, default=SETTINGS.fps,
                      help=f"dataset frame rate; must divide the control rate (default {SETTINGS.fps})")
-    rec.add_argument("--cameras", default=",".join(SETTINGS.cameras), help="comma-separated cameras recorded as videos")
+    rec.add_argument("--cameras", default=",".join(SETTINGS.cameras),
+                     help=f"comma-separated cameras recorded as videos, or {NO_CAMERAS!r} (low-dimensional data only: "
+                          "state, object state, force)")
     rec.add_argument("--image-size", default="x".join(map(str, SETTINGS.image_size)),
                      help="HxW of the videos (default %(default)s)")
     rec.add_argument("--robot-meshes", default=SETTINGS.robot_meshes, choices=ROBOT_MESHES,
@@ -47,7 +50,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                      help="how the robot follows the plan: compliant (default: tracks in free space, yields on "
                           "contact, force-guarded) or the stiff servos")
     keep = p.add_argument_group("what is kept")
-    keep.add_argument("--max-contact-n", default=_limit_text(SETTINGS.max_contact_n), metavar="N",
+    keep.add_argument("--max-contact-n", default=limit_text(SETTINGS.max_contact_n), metavar="N",
                       help="reject an episode that met the task's rule but whose peak robot contact force exceeded N newtons "
                            "(recorded as 'too forceful'; default %(default)s; off: no limit)")
     run = p.add_argument_group("workers")
@@ -62,7 +65,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                      help="seconds between commits to disk (default %(default)g; 0: after every successful episode)")
 
 
-def _limit_text(limit: float | None) -> str:
+def limit_text(limit: float | None) -> str:
+    """A contact force limit as --max-contact-n writes it."""
     return "off" if limit is None else f"{limit:g}"
 
 
@@ -85,9 +89,11 @@ def settings_from(args: argparse.Namespace) -> ExportSettings:
     if args.task not in TASKS:
         raise EgomanError(f"unknown task {args.task!r}; known tasks: {', '.join(TASKS)}")
     cameras = tuple(c.strip() for c in args.cameras.split(",") if c.strip())
+    if cameras == (NO_CAMERAS,):
+        cameras = ()
     unknown = [c for c in cameras if c not in CAMERAS]
-    if unknown or not cameras:
-        raise EgomanError(f"--cameras must list some of {', '.join(CAMERAS)}, not {args.cameras!r}")
+    if unknown or not (cameras or args.cameras.strip() == NO_CAMERAS):
+        raise EgomanError(f"--cameras must list some of {', '.join(CAMERAS)}, or be {NO_CAMERAS!r}, not {args.cameras!r}")
     if args.source == "file":
         if args.predictions is None:
             raise EgomanError("--source file needs --predictions FILE")

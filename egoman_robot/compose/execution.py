@@ -18,6 +18,7 @@ import numpy as np
 from egoman_robot.errors import EgomanError
 from egoman_robot.plan.plan_file import SEGMENT_MOTION, Plan
 from egoman_robot.robots.registry import load_robot
+from egoman_robot.sim.environment_state import ENVIRONMENT_STATE_NAMES
 from egoman_robot.sim.interface import Controller, SimTask
 from egoman_robot.timing.limits import JointLimits
 from egoman_robot.timing.ruckig_motion import track_reference
@@ -57,6 +58,7 @@ class Rollout:
     tool_pos_plan: np.ndarray  # (M, A, 3) the plan's forward-kinematics tool path at the same times
     segment: np.ndarray  # (M,) plan segment of each step (motion = 1); settle steps repeat the last
     contact_force: np.ndarray  # (M,) N, largest robot contact normal force during each step
+    environment_state: np.ndarray  # (M, E) the object's state after each step (sim.environment_state)
     images: dict[str, np.ndarray] = field(default_factory=dict)  # camera -> (F, H, W, 3) uint8
     image_steps: np.ndarray = field(default_factory=lambda: np.zeros(0, int))  # (F,) step index of each frame
     peak_contact_force: float = 0.0
@@ -134,6 +136,7 @@ def rollout(task: SimTask, plan: Plan, limits: JointLimits, seed: int | None = N
     arms = gripper.shape[1]
     q, qd, g_state, tool = (np.empty((limit,) + shape) for shape in ((joints,), (joints,), (arms,), (arms, 3)))
     force, sent, sent_gripper = np.empty(limit), np.empty((limit, joints)), np.empty((limit, arms))
+    objects = np.empty((limit, len(ENVIRONMENT_STATE_NAMES)))
     at = np.empty(limit, dtype=int)  # the reference step each control step followed
     frames: dict[str, list[np.ndarray]] = {c: [] for c in config.cameras}
     frame_steps = []
@@ -152,6 +155,7 @@ def rollout(task: SimTask, plan: Plan, limits: JointLimits, seed: int | None = N
         q[k], qd[k], g_state[k] = task.joint_positions(), task.joint_velocities(), task.gripper_state()
         tool[k] = np.array([p for p, _ in task.tool_poses()])
         force[k] = task.step_contact_force()
+        objects[k] = task.environment_state()
         if guard is not None and force[k] > guard:
             holding, retry = True, retry_steps
         elif on_reference:
@@ -174,6 +178,7 @@ def rollout(task: SimTask, plan: Plan, limits: JointLimits, seed: int | None = N
         t=(np.arange(steps) + 1) * task.control_dt, q=q[:steps], qd=qd[:steps], gripper_state=g_state[:steps],
         action_q=sent[:steps], action_gripper=sent_gripper[:steps], tool_pos=tool[:steps],
         tool_pos_plan=plan_tool[at[:steps]], segment=segment[at[:steps]], contact_force=force[:steps],
+        environment_state=objects[:steps],
         guard_steps=steps - cursor,
         completed=cursor >= len(targets),
         images={c: np.array(f) for c, f in frames.items()}, image_steps=np.array(frame_steps, dtype=int),

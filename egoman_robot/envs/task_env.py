@@ -17,6 +17,7 @@ import numpy as np
 from gymnasium import spaces
 
 from egoman_robot.robots.registry import load_robot
+from egoman_robot.sim.environment_state import ENVIRONMENT_STATE_NAMES
 from egoman_robot.sim.interface import CAMERAS, Controller, SimTask
 from egoman_robot.sim.registry import make_task
 
@@ -43,6 +44,8 @@ class EgomanTaskEnv(gym.Env):
             "qpos": spaces.Box(robot.stacked("q_min"), robot.stacked("q_max"), dtype=np.float64),
             "qvel": spaces.Box(-4.0 * robot.stacked("qd_max"), 4.0 * robot.stacked("qd_max"), dtype=np.float64),
             "gripper": spaces.Box(0.0, 1.0, (arms,), dtype=np.float64),
+            # the object's pose, progress and grasp site (sim.environment_state.ENVIRONMENT_STATE_NAMES)
+            "environment_state": spaces.Box(-np.inf, np.inf, (len(ENVIRONMENT_STATE_NAMES),), dtype=np.float64),
         }
         if self.cameras:  # gymnasium has no empty Dict space: without cameras there is no "images" key
             observation["images"] = spaces.Dict({c: spaces.Box(0, 255, (h, w, 3), dtype=np.uint8) for c in self.cameras})
@@ -65,6 +68,7 @@ class EgomanTaskEnv(gym.Env):
             "qpos": np.clip(self.task.joint_positions(), low, high),
             "qvel": np.clip(self.task.joint_velocities(), -vlim, vlim),
             "gripper": np.clip(self.task.gripper_state(), 0.0, 1.0).astype(np.float64),
+            "environment_state": self.task.environment_state(),
         }
         if self.cameras:
             observation["images"] = {c: self.task.render(c, w, h) for c in self.cameras}

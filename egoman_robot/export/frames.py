@@ -7,7 +7,8 @@ the target the next `stride` control steps lead to. A policy that replays the ac
 its target linearly from one to the next over `stride` steps (policies/evaluate_policy.py),
 reproduces the rollout's reference. `observation.contact_force` = the largest robot contact
 normal force (N) over the control steps frame j stands for, j * stride ... (j + 1) * stride - 1
-(the last frame: up to the rollout's end).
+(the last frame: up to the rollout's end). `observation.environment_state` = the object's state
+(sim.environment_state) of that moment, as the state.
 """
 
 from __future__ import annotations
@@ -18,8 +19,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from egoman_robot.errors import EgomanError
-from egoman_robot.export.keys import ACTION, CONTACT_FORCE, IMAGE_PREFIX, PROVENANCE, STATE
+from egoman_robot.export.keys import ACTION, CONTACT_FORCE, ENVIRONMENT_STATE, IMAGE_PREFIX, PROVENANCE, STATE
 from egoman_robot.robots.spec import RobotSpec
+from egoman_robot.sim.environment_state import ENVIRONMENT_STATE_NAMES
 
 if TYPE_CHECKING:  # frames only read a rollout's arrays; no simulator import here
     from egoman_robot.compose.execution import Rollout
@@ -40,11 +42,14 @@ def state_names(robot: RobotSpec) -> list[str]:
 
 
 def dataset_features(robot: RobotSpec, cameras: tuple[str, ...], image_size: tuple[int, int]) -> dict[str, dict]:
-    """lerobot feature specs: state and action vectors, the contact force, one video per camera, provenance."""
+    """lerobot feature specs: state and action vectors, the object's state, the contact force, one
+    video per camera, provenance."""
     names = state_names(robot)
     features: dict[str, dict] = {
         STATE: {"dtype": "float32", "shape": (len(names),), "names": names},
         ACTION: {"dtype": "float32", "shape": (len(names),), "names": names},
+        ENVIRONMENT_STATE: {"dtype": "float32", "shape": (len(ENVIRONMENT_STATE_NAMES),),
+                            "names": list(ENVIRONMENT_STATE_NAMES)},
         CONTACT_FORCE: {"dtype": "float32", "shape": (1,), "names": ["contact_force_n"]},
     }
     for camera in cameras:
@@ -63,6 +68,7 @@ class EpisodeFrames:
     action: np.ndarray  # (F, n + A) float32
     images: dict[str, np.ndarray]  # camera -> (F, H, W, 3) uint8
     contact_force: np.ndarray  # (F, 1) float32, N: the largest robot contact normal force over each frame's steps
+    environment_state: np.ndarray  # (F, E) float32, the object's state at each frame
 
     def __len__(self) -> int:
         return len(self.state)
@@ -78,4 +84,5 @@ def frames_from_rollout(rollout: Rollout, stride: int) -> EpisodeFrames:
     state = np.hstack([rollout.q[at], rollout.gripper_state[at]]).astype(np.float32)
     action = np.hstack([rollout.action_q[target], rollout.action_gripper[target]]).astype(np.float32)
     force = np.maximum.reduceat(rollout.contact_force, at) if steps else np.zeros(0)  # steps at[j] .. at[j + 1] - 1
-    return EpisodeFrames(state, action, dict(rollout.images), force.reshape(-1, 1).astype(np.float32))
+    return EpisodeFrames(state, action, dict(rollout.images), force.reshape(-1, 1).astype(np.float32),
+                         rollout.environment_state[at].astype(np.float32))

@@ -26,7 +26,7 @@ import numpy as np
 from egoman_robot.errors import EgomanError, ResumableError
 from egoman_robot.export.info import BOOKKEEPING, read_info
 from egoman_robot.export.journal import JOURNAL_FORMAT, read_journal, write_journal
-from egoman_robot.export.keys import ACTION, CONTACT_FORCE, IMAGE_PREFIX, PROVENANCE, STATE
+from egoman_robot.export.keys import ACTION, CONTACT_FORCE, ENVIRONMENT_STATE, IMAGE_PREFIX, PROVENANCE, STATE
 from egoman_robot.export.settings import LEGACY_SETTINGS, EpisodeResult, ExportSettings
 
 LINKED = ("data", "videos", str(Path("meta") / "episodes"))  # files lerobot only ever adds to
@@ -190,7 +190,7 @@ class DatasetWriter:
         provenance = dict(zip(PROVENANCE, (result.seed, result.sample, result.attempt)))
         for j in range(len(frames)):
             frame = {STATE: frames.state[j], ACTION: frames.action[j], CONTACT_FORCE: frames.contact_force[j],
-                     "task": result.intent}
+                     ENVIRONMENT_STATE: frames.environment_state[j], "task": result.intent}
             for camera, images in frames.images.items():
                 frame[IMAGE_PREFIX + camera] = images[j]
             for key, value in provenance.items():

@@ -101,6 +101,8 @@ class SimTask(Protocol):
 
     def progress(self) -> float: ...  # task variable: door/lid angle (rad), drawer travel or lift height (m)
 
+    def environment_state(self) -> np.ndarray: ...  # the object's state (sim.environment_state's layout), base frame
+
     def peak_contact_force(self) -> float: ...  # N, largest contact normal force on the robot since reset
 
     def step_contact_force(self) -> float: ...  # N, the same over the last control step only

@@ -21,6 +21,7 @@ from egoman_robot.robots.model import GRIPPER_PREFIX
 from egoman_robot.robots.obstacles import Obstacles
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.robots.spec import RobotSpec
+from egoman_robot.sim.environment_state import environment_state
 from egoman_robot.sim.interface import CAMERAS, CONTROLLERS, Controller, Interaction, TaskInfo
 from egoman_robot.sim.obstacles import scene_obstacles
 from egoman_robot.sim.reference_rate import ReferenceRate
@@ -202,6 +203,11 @@ class MujocoTask:
         T[:3, :3] = ego_rotation_mujoco(self.data.cam_xmat[camera].reshape(3, 3))  # the map is its own inverse
         T[:3, 3] = self.data.cam_xpos[camera]
         return Calibration(self.calibration.name, f"{self.calibration.description} (simulated ego camera)", T)
+
+    def environment_state(self) -> np.ndarray:
+        body = self.model.body(self.object_body).id
+        return environment_state(self.data.xpos[body], self.data.xmat[body].reshape(3, 3), self.progress(),
+                                 self.interaction().grasp_pos)
 
     def obstacles(self) -> Obstacles:
         """The scene's objects (every collision geom off the robot above the table) as boxes."""

@@ -55,6 +55,7 @@ from egoman_robot.errors import EgomanError
 from egoman_robot.retarget.calibration import DEFAULT_CALIBRATION, Calibration, load_calibration
 from egoman_robot.robots.obstacles import Obstacles
 from egoman_robot.robots.registry import load_robot
+from egoman_robot.sim.environment_state import environment_state
 from egoman_robot.sim.interface import CAMERAS, CONTROLLERS, Controller, Interaction, TaskInfo
 from egoman_robot.sim.obstacles import scene_obstacles
 from egoman_robot.sim.reference_rate import ReferenceRate
@@ -390,6 +391,15 @@ class _RobosuiteTask:
     def interaction(self) -> Interaction:
         raise NotImplementedError
 
+    def _object_body(self) -> str:
+        """The root body of the task's object (the door, the cube, the pot)."""
+        raise NotImplementedError
+
+    def environment_state(self) -> np.ndarray:
+        body = self.env.sim.data._data.body(self._object_body())
+        R = self._T_base_world[:3, :3] @ body.xmat.reshape(3, 3)
+        return environment_state(self._point(body.xpos), R, self.progress(), self.interaction().grasp_pos)
+
     def grasp_sites(self) -> dict[str, np.ndarray]:
         """Every named grasp point (base frame): "right_grasp_pos", and "left_grasp_pos" for two arms."""
         return {"right_grasp_pos": self.interaction().grasp_pos}
@@ -458,6 +468,9 @@ class RobosuiteDoor(_RobosuiteTask):
     def progress(self) -> float:
         return float(self.env.sim.data.qpos[self.env.hinge_qpos_addr])
 
+    def _object_body(self) -> str:
+        return self.env.door.root_body
+
     def interaction(self) -> Interaction:
         d = self.env.sim.data._data
         hinge = d.joint(self.env.door.hinge_joint)
@@ -504,6 +517,9 @@ class RobosuiteLift(_RobosuiteTask):
         """Lift height: the cube's bottom above the table top (0 at rest)."""
         centre = self._point(self.env.sim.data.body_xpos[self.env.cube_body_id])
         return float(centre[2] - self.env.cube.size[2] - self.table_height)
+
+    def _object_body(self) -> str:
+        return self.env.cube.root_body
 
     def interaction(self) -> Interaction:
         # From above, fingers closing across the pair of side faces whose normal lies nearest the
@@ -567,6 +583,9 @@ class RobosuiteTwoArmLift(_RobosuiteTask):
         """Lift height: the pot's bottom above the table top (0 at rest)."""
         centre = self._site(self.env.pot.important_sites["center"])
         return float(centre[2] - self.env.pot.top_offset[2] - self.table_height)
+
+    def _object_body(self) -> str:
+        return self.env.pot.root_body
 
     def _handle(self, i: int) -> tuple[np.ndarray, np.ndarray]:
         """Handle i's site and closing direction: handles are bars along the pot's x at -/+y."""

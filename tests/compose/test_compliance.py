@@ -12,6 +12,7 @@ from egoman_robot.compose.execution import RolloutConfig, execute_plan
 from egoman_robot.plan.plan_file import SEGMENT_MOTION, Plan
 from egoman_robot.robots.model import build_robot_model
 from egoman_robot.robots.registry import load_robot
+from egoman_robot.sim.environment_state import environment_state
 from egoman_robot.sim.registry import make_task
 from egoman_robot.timing.limits import JointLimits
 from egoman_robot.timing.ruckig_motion import move
@@ -118,6 +119,9 @@ class _WallTask:
 
     def progress(self) -> float:
         return self.q
+
+    def environment_state(self):
+        return environment_state(np.array([self.WALL, 0.0, 0.0]), np.eye(3), self.progress(), np.zeros(3))
 
 
 def _ramp_plan(to: float, seconds: float = 1.0) -> Plan:

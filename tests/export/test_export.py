@@ -16,7 +16,7 @@ import pytest
 from egoman_robot.cli.main import main
 from egoman_robot.errors import EgomanError
 from egoman_robot.export import generate, runner
-from egoman_robot.export.keys import ACTION, CONTACT_FORCE, IMAGE_PREFIX, STATE
+from egoman_robot.export.keys import ACTION, CONTACT_FORCE, ENVIRONMENT_STATE, IMAGE_PREFIX, STATE
 from egoman_robot.export.generate import generate_episode
 from egoman_robot.export.settings import DEFAULT_MAX_CONTACT_N, EpisodeSpec, ExportSettings
 from egoman_robot.export.runner import RunConfig, export
@@ -86,6 +86,7 @@ def test_export_reloads_with_lerobot_and_matches_the_rollout(exported, monkeypat
     np.testing.assert_allclose(force, frames.contact_force.ravel(), atol=1e-4)
     np.testing.assert_allclose(force, per_frame, atol=1e-4)
     assert force.max() == pytest.approx(first["peak_contact_force_n"], abs=0.051)
+    _environment_state_is_the_simulators(dataset, run, stride, settings, first["seed"])
     assert episode_column(dataset, 0, "provenance.seed").ravel().tolist() == [first["seed"]] * len(frames)
     np.testing.assert_allclose(episode_column(dataset, 0, "timestamp"), np.arange(len(frames)) / settings.fps, atol=1e-6)
     assert dataset[0]["task"] == again.intent == first["intent"]
@@ -97,6 +98,35 @@ def test_export_reloads_with_lerobot_and_matches_the_rollout(exported, monkeypat
     # The episode ends settled and successful: the lid is down, the last action holds still.
     assert np.allclose(frames.action[-1], frames.action[-2])
     assert report.stage_s["predict"] > 0 and report.stage_s["render"] > 0 and report.stage_s["encode"] > 0
+
+
+def _environment_state_is_the_simulators(dataset, run, stride, settings, seed) -> None:
+    """The object state of episode 0, with its names, as the simulator reports it at each frame:
+    the rollout's targets replayed in a fresh scene of the same seed, read there independently."""
+    from egoman_robot.sim.environment_state import ENVIRONMENT_STATE_NAMES
+    from egoman_robot.sim.registry import make_task
+
+    spec = dataset.meta.features[ENVIRONMENT_STATE]
+    assert spec["dtype"] == "float32" and spec["names"] == list(ENVIRONMENT_STATE_NAMES)
+    stored = episode_column(dataset, 0, ENVIRONMENT_STATE)
+    assert stored.shape == (len(range(0, len(run.t), stride)), len(ENVIRONMENT_STATE_NAMES))
+    task = make_task(settings.task)
+    try:
+        task.set_controller(settings.controller)
+        task.reset(seed)
+        lid = task.model.joint(task.HINGE).qposadr[0]
+        body = task.model.body(task.object_body).id
+        for k in range(len(run.t)):
+            task.step(run.action_q[k], run.action_gripper[k])
+            if k % stride == 0:
+                row = stored[k // stride]
+                np.testing.assert_allclose(row[:3], task.data.xpos[body], atol=1e-5)
+                np.testing.assert_allclose(np.abs(row[3:7] @ task.data.xquat[body]), 1.0, atol=1e-5)
+                assert row[7] == pytest.approx(task.data.qpos[lid], abs=1e-5)
+                np.testing.assert_allclose(row[8:], task.data.site_xpos[task.model.site(task.grasp_site).id], atol=1e-5)
+        assert stored[-1, 7] < stored[0, 7] - 0.5  # the lid came down over the episode
+    finally:
+        task.close()
 
 
 def test_an_exception_mid_export_leaves_a_readable_dataset(tmp_path, monkeypatch):
@@ -268,9 +298,9 @@ def test_a_too_forceful_attempt_is_not_kept_and_the_journal_says_why(forceful):
     journal = read_journal(root)
     limit = journal["settings"]["max_contact_n"]
     first, *rest = journal["attempts"]
-    assert limit == 20.5 and first["seed"] == journal["settings"]["first_seed"]
+    assert limit == 20.0 and first["seed"] == journal["settings"]["first_seed"]
     assert not first["success"] and first["frames"] == 0 and first["peak_contact_force_n"] > limit
-    assert first["reason"] == f"too forceful: peak contact {first['peak_contact_force_n']:.1f} N > 20.5 N"
+    assert first["reason"] == f"too forceful: peak contact {first['peak_contact_force_n']:.1f} N > 20 N"
     assert failure_category(first["reason"]) == TOO_FORCEFUL
     assert report.failure_counts().get(TOO_FORCEFUL, 0) >= 1 and report.failures[0]["attempt"] == 0
     kept = [a for a in journal["attempts"] if a["success"]]

@@ -164,15 +164,15 @@ def test_summary_reports_the_peak_contact_forces_and_the_too_forceful(forceful, 
     journal = read_journal(root)
     kept = [a["peak_contact_force_n"] for a in journal["attempts"] if a["success"]]
     j = summarize(root).journal
-    assert j is not None and j.max_contact_n == journal["settings"]["max_contact_n"] == 20.5
+    assert j is not None and j.max_contact_n == journal["settings"]["max_contact_n"] == 20.0
     assert j.too_forceful == j.failures["too forceful"] == report.failure_counts()["too forceful"] >= 1
     assert j.peak_contact_force_n == {"min": min(kept), "median": pytest.approx(float(np.median(kept))),
                                       "p95": pytest.approx(float(np.percentile(kept, 95))), "max": max(kept)}
-    assert j.peak_contact_force_n["max"] <= 20.5
+    assert j.peak_contact_force_n["max"] <= 20.0
     f = j.peak_contact_force_n
     text = "\n".join(summarize(root).lines())
     assert (f"peak contact force of the kept episodes: min {f['min']:.1f}, median {f['median']:.1f}, 95th percentile "
-            f"{f['p95']:.1f}, max {f['max']:.1f} N (limit 20.5 N; {j.too_forceful} rejected as too forceful)") in text
+            f"{f['p95']:.1f}, max {f['max']:.1f} N (limit 20 N; {j.too_forceful} rejected as too forceful)") in text
 
     peaks = [a["peak_contact_force_n"] for a in read_journal(exported[0])["attempts"] if a["success"]]
     two = summarize(exported[0]).journal
@@ -186,7 +186,7 @@ def test_cli_previews_add_the_force_histogram(forceful, tmp_path, capsys):
     out_dir = tmp_path / "prev"
     assert main(["dataset-info", str(root), "--json", "--previews", str(out_dir), "--frames", "1"]) == 0
     data = json.loads(capsys.readouterr().out)
-    assert data["journal"]["max_contact_n"] == 20.5 and data["journal"]["too_forceful"] >= 1
+    assert data["journal"]["max_contact_n"] == 20.0 and data["journal"]["too_forceful"] >= 1
     assert set(data["journal"]["peak_contact_force_n"]) == {"min", "median", "p95", "max"}
     assert [Path(p).name for p in data["previews"]][-1] == FORCE_HISTOGRAM
     assert _is_png(out_dir / FORCE_HISTOGRAM) == (640, 320)  # 8 x 4 in at 80 dpi

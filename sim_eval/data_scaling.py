@@ -1,0 +1,176 @@
+"""Data scaling: does more exported data make low-dimensional policies better, and where does it
+saturate? Per task: one camera-less export of successful episodes, policies trained on its first
+N episodes (nested subsets), each evaluated on held-out seeds next to the plan-following baseline.
+
+    python sim_eval/data_scaling.py [--tasks open-drawer,...] [--sizes 10,30,100,300] [--steps 3000]
+        [--source model|scripted] [--mode snap|anchored|rigid] [--out out/data_scaling]
+
+Stages, each written as it finishes and skipped on a rerun (resume): OUT/TAG/TASK/data (the export,
+itself resumable), OUT/TAG/TASK/baseline.json (the export's pipeline on the evaluation seeds),
+OUT/TAG/TASK/nN/{policy, eval.json}. TAG names the data source (`predicted-snap` by default).
+At the end: OUT/TAG/results.json (per task and N: success by the task rule and under the contact
+force limit, mean and maximum peak force, the baseline's) and OUT/TAG/data_scaling.png.
+
+Seeds: the export's scenes start at EXPORT_SEED (no predictor training, tuning or evaluation used
+them); the evaluation's are EVAL_SEED.. (held out from the export and from everything else).
+Policies: lerobot's diffusion policy on observation.state + observation.environment_state
+(policies/train_policy.py's low-dimensional configuration), one core, the same --steps for every N.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+if __package__ in (None, ""):  # run as a script: make `policies` importable
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import numpy as np
+
+from egoman_robot.export.settings import DEFAULT_MAX_CONTACT_N, ExportSettings
+
+TASKS = ("open-drawer", "open-cabinet", "pick-bottle", "close-laptop", "open-fridge")
+SIZES = (10, 30, 100, 300)
+EXPORT_SEED = 10000
+EVAL_SEED = 5000
+EVAL_EPISODES = 20
+
+
+def _say(message: str) -> None:
+    print(f"[{time.strftime('%H:%M:%S')}] {message}", flush=True)
+
+
+def export_stage(task: str, folder: Path, episodes: int, source: str, mode: str) -> Path:
+    from egoman_robot.export.runner import RunConfig, export
+
+    data = folder / "data"
+    settings = ExportSettings(task=task, first_seed=EXPORT_SEED, source=source, mode=mode, cameras=())
+    report = export(settings, RunConfig(episodes=episodes, workers=0, max_attempts=4 * episodes + 20), data,
+                    resume=data.exists(), progress=False, log=_say)
+    _say(f"{task}: export holds {report.episodes} episodes ({report.attempts} attempts this run)")
+    return data
+
+
+def baseline_stage(task: str, folder: Path, data: Path, seeds: list[int], limit: float) -> dict:
+    """The plan-following baseline on the evaluation seeds (the export's own pipeline)."""
+    from policies.common import dataset_info
+    from policies.evaluate_policy import run_baseline_episode
+
+    path = folder / "baseline.json"
+    rows = json.loads(path.read_text())["episodes"] if path.exists() else []
+    info = dataset_info(data)
+    for index, seed in enumerate(seeds[len(rows):], start=len(rows)):
+        rows.append(run_baseline_episode(info.settings, seed, index, None))
+        _say(f"{task}: baseline seed {seed}: {'success' if rows[-1]['success'] else 'failure'}, "
+             f"peak {rows[-1]['peak_contact_force_n']} N")
+        path.write_text(json.dumps({"seeds": seeds, "episodes": rows}, indent=1))
+    return _score(rows, limit)
+
+
+def _score(rows: list[dict], limit: float) -> dict:
+    forces = [r["peak_contact_force_n"] for r in rows]
+    return {"episodes": len(rows), "task_successes": sum(bool(r["success"]) for r in rows),
+            "successes": sum(bool(r["success"]) and r["peak_contact_force_n"] <= limit for r in rows),
+            "mean_peak_n": round(float(np.mean(forces)), 1) if forces else None,
+            "max_peak_n": round(float(np.max(forces)), 1) if forces else None}
+
+
+def policy_stage(task: str, folder: Path, data: Path, n: int, steps: int, seeds: list[int], limit: float) -> dict:
+    from policies.evaluate_policy import EvalConfig, evaluate
+    from policies.train_policy import TrainConfig, train
+
+    run = folder / f"n{n}"
+    policy = run / "policy"
+    if not (policy / "train_summary.json").exists():
+        start = time.perf_counter()
+        train(TrainConfig(dataset=str(data), out=str(policy), cameras=(), episodes=n, steps=steps, log_every=500,
+                          progress=False), log=lambda m: _say(f"{task} N={n}: {m}"))
+        _say(f"{task} N={n}: trained in {time.perf_counter() - start:.0f} s")
+    result_path = run / "eval.json"
+    if not result_path.exists():
+        evaluate(EvalConfig(policy=str(policy), seeds=tuple(seeds), baseline=False, max_contact_n=limit,
+                            out=str(result_path), progress=False), log=lambda m: _say(f"{task} N={n}: {m}"))
+    result = json.loads(result_path.read_text())
+    training = json.loads((policy / "train_summary.json").read_text())
+    return {**_score([{**r, "success": r["task_success"]} for r in result["policy_episodes"]], limit),
+            "train_s": training["wall_s"], "steps": training["steps"], "frames": training["frames"]}
+
+
+def plot(results: dict, path: Path, title: str) -> None:
+    from matplotlib.figure import Figure
+
+    tasks = list(results["tasks"])
+    fig = Figure(figsize=(3.2 * len(tasks), 3.2))
+    for i, task in enumerate(tasks):
+        ax = fig.add_subplot(1, len(tasks), i + 1)
+        row = results["tasks"][task]
+        sizes = sorted(int(n) for n in row["policies"])
+        for key, style, label in (("successes", "-o", "force-limited"), ("task_successes", "--o", "task rule")):
+            ax.plot(sizes, [row["policies"][str(n)][key] / row["policies"][str(n)]["episodes"] for n in sizes], style,
+                    label=f"policy, {label}", color="#1f77b4", alpha=1.0 if key == "successes" else 0.5)
+        if row.get("baseline"):
+            b = row["baseline"]
+            ax.axhline(b["successes"] / b["episodes"], color="#2ca02c", label="plan following (force-limited)")
+        ax.set_xscale("log")
+        ax.set_xticks(sizes, [str(n) for n in sizes])
+        ax.set_ylim(-0.05, 1.05)
+        ax.set_title(task, fontsize=9)
+        ax.set_xlabel("training episodes N")
+        if i == 0:
+            ax.set_ylabel("success on held-out seeds")
+            ax.legend(fontsize=6, loc="lower right")
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--tasks", default=",".join(TASKS))
+    p.add_argument("--sizes", default=",".join(map(str, SIZES)))
+    p.add_argument("--steps", type=int, default=3000, help="training steps for every N (default %(default)s)")
+    p.add_argument("--eval-episodes", type=int, default=EVAL_EPISODES)
+    p.add_argument("--source", default="model", choices=("model", "scripted"))
+    p.add_argument("--mode", default="snap", choices=("snap", "anchored", "rigid"))
+    p.add_argument("--max-contact-n", type=float, default=DEFAULT_MAX_CONTACT_N)
+    p.add_argument("--out", type=Path, default=Path("out/data_scaling"))
+    args = p.parse_args(argv)
+    import torch
+
+    torch.set_num_threads(1)
+    tasks = [t for t in args.tasks.split(",") if t]
+    sizes = sorted(int(n) for n in args.sizes.split(",") if n)
+    tag = f"{'predicted' if args.source == 'model' else 'scripted'}-{args.mode}"
+    root = args.out / tag
+    seeds = list(range(EVAL_SEED, EVAL_SEED + args.eval_episodes))
+    start = time.perf_counter()
+    results_path = root / "results.json"
+    results = json.loads(results_path.read_text()) if results_path.exists() else {"tasks": {}}
+    results.update({"source": args.source, "mode": args.mode, "sizes": sizes, "steps": args.steps,
+                    "eval_seeds": seeds, "export_first_seed": EXPORT_SEED, "max_contact_n": args.max_contact_n})
+    for task in tasks:
+        folder = root / task
+        folder.mkdir(parents=True, exist_ok=True)
+        data = export_stage(task, folder, max(sizes), args.source, args.mode)
+        row = results["tasks"].setdefault(task, {"policies": {}})
+        row["baseline"] = baseline_stage(task, folder, data, seeds, args.max_contact_n)
+        for n in sizes:
+            row["policies"][str(n)] = policy_stage(task, folder, data, n, args.steps, seeds, args.max_contact_n)
+            r = row["policies"][str(n)]
+            _say(f"{task} N={n}: policy {r['successes']}/{r['episodes']} force-limited ({r['task_successes']} by the "
+                 f"task rule), peak mean {r['mean_peak_n']} / max {r['max_peak_n']} N; baseline "
+                 f"{row['baseline']['successes']}/{row['baseline']['episodes']}")
+            results_path.write_text(json.dumps(results, indent=1))
+        plot(results, root / "data_scaling.png", f"low-dimensional diffusion policies on {tag} data, "
+                                                 f"{args.steps} steps, seeds {seeds[0]}-{seeds[-1]}")
+    results["wall_s_this_run"] = round(time.perf_counter() - start, 1)
+    results_path.write_text(json.dumps(results, indent=1))
+    print(f"wrote {results_path} and {root / 'data_scaling.png'}; {time.perf_counter() - start:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
