@@ -42,10 +42,18 @@ def test_plan_following_policy_succeeds_and_terminates():
     policy = PlanFollowingPolicy(env)
     obs, info = env.reset(seed=5)
     plan_duration = info["plan_duration_s"]
+    start_state = obs["environment_state"]
+    task = env.unwrapped.task
+    door = task.model.body(task.object_body).id
+    np.testing.assert_allclose(start_state[:3], task.data.xpos[door])  # the cabinet's pose, base frame
     steps, terminated, truncated = 0, False, False
     while not (terminated or truncated):
         obs, reward, terminated, truncated, info = env.step(policy(obs))
         steps += 1
     assert terminated and info["success"] and reward == 1.0
+    # The object state follows the door: its angle is the progress, the handle has swung round.
+    assert obs["environment_state"][7] == pytest.approx(info["progress"]) and start_state[7] == pytest.approx(0.0, abs=1e-3)
+    assert np.linalg.norm(obs["environment_state"][8:] - start_state[8:]) > 0.05
+    np.testing.assert_allclose(obs["environment_state"][:7], start_state[:7], atol=1e-9)  # the cabinet stands still
     assert steps * env.unwrapped.task.control_dt <= plan_duration + 1.0  # terminates on success, not at the time limit
     env.close()

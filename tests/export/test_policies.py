@@ -108,3 +108,63 @@ def test_act_trains_saves_and_acts(exported, tmp_path):
         assert action.shape == (1, 8) and env.action_space.contains(action.squeeze(0).numpy().astype(np.float64))
     finally:
         env.close()
+
+
+def test_vector_windows_serve_what_lerobot_serves(exported):
+    """The in-memory items of a low-dimensional policy equal LeRobotDataset's own with the same
+    delta timestamps: windows clamped at the episode's ends, and the same padding masks."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from egoman_robot.export.keys import ACTION, ENVIRONMENT_STATE, STATE
+    from policies.vector_windows import VectorWindows
+
+    root, _ = exported
+    info = dataset_info(root)
+    fps = info.fps
+    deltas = {STATE: [-1, 0], ENVIRONMENT_STATE: [-1, 0], ACTION: list(range(-1, 15))}
+    reference = LeRobotDataset(info.repo_id, root=root, delta_timestamps={k: [d / fps for d in v] for k, v in deltas.items()})
+    windows = VectorWindows(reference, list(deltas), reference.delta_indices)
+    assert len(windows) == reference.num_frames
+    ends = [int(i) for i in reference.meta.episodes["dataset_to_index"]]
+    for i in sorted({0, 1, ends[0] - 3, ends[0] - 1, ends[0], ends[-1] - 1}):
+        ours, theirs = windows[i], reference[i]
+        assert ours["task"] == theirs["task"]
+        for key in deltas:
+            torch.testing.assert_close(ours[key], theirs[key])
+            assert torch.equal(ours[f"{key}_is_pad"], theirs[f"{key}_is_pad"]), (i, key)
+    assert windows[ends[0] - 1][f"{ACTION}_is_pad"].sum() == 14  # the episode's last frame: 14 steps past its end
+
+
+def test_a_camera_less_export_trains_a_low_dimensional_policy_that_acts(tmp_path):
+    """`export --cameras none` -> state, object state and force only; a few training steps on the
+    state and the object state; one short evaluation episode end to end, force-limited."""
+    from egoman_robot.cli.main import main
+    from egoman_robot.export.keys import ENVIRONMENT_STATE, IMAGE_PREFIX
+
+    out = tmp_path / "lowdim"
+    argv = ["export", "--task", "close-laptop", "--source", "scripted", "--samples", "3", "--episodes", "1",
+            "--cameras", "none", "--workers", "0", "--seed", "20", "--out", str(out)]
+    assert main(argv) == 0
+    info = dataset_info(out)
+    meta = json.loads((out / "meta" / "info.json").read_text())
+    assert info.cameras == () and not any(k.startswith(IMAGE_PREFIX) for k in meta["features"])
+    assert meta["features"][ENVIRONMENT_STATE]["shape"] == [11]
+
+    policy_dir = tmp_path / "policy"
+    summary = train(TrainConfig(dataset=str(out), out=str(policy_dir), steps=3, log_every=0, progress=False,
+                                overrides={"down_dims": (16, 32), "diffusion_step_embed_dim": 16, "num_inference_steps": 2}),
+                    log=lambda *a: None)
+    assert summary["cameras"] == [] and summary["batch_size"] == 64 and np.isfinite(summary["final_loss"])
+    policy, _, _, _ = load_policy(policy_dir)
+    assert policy.config.env_state_feature is not None and not policy.config.image_features
+    assert set(policy.config.input_features) == {"observation.state", ENVIRONMENT_STATE}  # no contact force input
+
+    result = evaluate(EvalConfig(policy=str(policy_dir), episodes=1, max_steps=23, out=str(tmp_path / "eval.json"),
+                                 progress=False), log=lambda *a: None)
+    (episode,) = result["policy_episodes"]
+    assert episode["control_steps"] == 23 and episode["policy_queries"] == 5  # a query every 5 control steps
+    assert result["max_contact_n"] == 150.0 and result["baseline_successes"] is not None
+    assert result["policy_max_peak_contact_n"] == episode["peak_contact_force_n"]
+    (base,) = result["baseline_episodes"]
+    assert base["success"] == (base["task_success"] and base["peak_contact_force_n"] <= 150.0)
+    assert "success by the task rule" in table(result)
