@@ -5,8 +5,8 @@ N episodes (nested subsets), each evaluated on held-out seeds next to the plan-f
     python sim_eval/data_scaling.py [--tasks open-drawer,...] [--sizes 10,30,100,300] [--steps 3000]
         [--source model|scripted] [--mode snap|anchored|rigid] [--out out/data_scaling]
 
-Stages, each written as it finishes and skipped on a rerun (resume): OUT/TAG/TASK/data (the export,
-itself resumable), OUT/TAG/TASK/baseline.json (the export's pipeline on the evaluation seeds),
+Stages, each written as it finishes and skipped on a rerun (resume), for each N (smallest first)
+and each task: OUT/TAG/TASK/data (the export, grown to N episodes; itself resumable), OUT/TAG/TASK/baseline.json (the export's pipeline on the evaluation seeds),
 OUT/TAG/TASK/nN/{policy, eval.json}. TAG names the data source (`predicted-snap` by default).
 At the end: OUT/TAG/results.json (per task and N: success by the task rule and under the contact
 force limit, mean and maximum peak force, the baseline's) and OUT/TAG/data_scaling.png.
@@ -49,7 +49,7 @@ def export_stage(task: str, folder: Path, episodes: int, source: str, mode: str)
     data = folder / "data"
     settings = ExportSettings(task=task, first_seed=EXPORT_SEED, source=source, mode=mode, cameras=())
     report = export(settings, RunConfig(episodes=episodes, workers=0, max_attempts=4 * episodes + 20), data,
-                    resume=data.exists(), progress=False, log=_say)
+                    resume=data.exists(), progress=True, log=_say)
     _say(f"{task}: export holds {report.episodes} episodes ({report.attempts} attempts this run)")
     return data
 
@@ -151,21 +151,21 @@ def main(argv: list[str] | None = None) -> int:
     results = json.loads(results_path.read_text()) if results_path.exists() else {"tasks": {}}
     results.update({"source": args.source, "mode": args.mode, "sizes": sizes, "steps": args.steps,
                     "eval_seeds": seeds, "export_first_seed": EXPORT_SEED, "max_contact_n": args.max_contact_n})
-    for task in tasks:
-        folder = root / task
-        folder.mkdir(parents=True, exist_ok=True)
-        data = export_stage(task, folder, max(sizes), args.source, args.mode)
-        row = results["tasks"].setdefault(task, {"policies": {}})
-        row["baseline"] = baseline_stage(task, folder, data, seeds, args.max_contact_n)
-        for n in sizes:
-            row["policies"][str(n)] = policy_stage(task, folder, data, n, args.steps, seeds, args.max_contact_n)
-            r = row["policies"][str(n)]
+    # Sizes outermost: every task's curve grows together (the export of the next size resumes the last).
+    for n in sizes:
+        for task in tasks:
+            folder = root / task
+            folder.mkdir(parents=True, exist_ok=True)
+            data = export_stage(task, folder, n, args.source, args.mode)
+            row = results["tasks"].setdefault(task, {"policies": {}})
+            row["baseline"] = baseline_stage(task, folder, data, seeds, args.max_contact_n)
+            row["policies"][str(n)] = r = policy_stage(task, folder, data, n, args.steps, seeds, args.max_contact_n)
             _say(f"{task} N={n}: policy {r['successes']}/{r['episodes']} force-limited ({r['task_successes']} by the "
                  f"task rule), peak mean {r['mean_peak_n']} / max {r['max_peak_n']} N; baseline "
-                 f"{row['baseline']['successes']}/{row['baseline']['episodes']}")
+                 f"{row['baseline']['successes']}/{row['baseline']['episodes']}; {time.perf_counter() - start:.0f} s")
             results_path.write_text(json.dumps(results, indent=1))
-        plot(results, root / "data_scaling.png", f"low-dimensional diffusion policies on {tag} data, "
-                                                 f"{args.steps} steps, seeds {seeds[0]}-{seeds[-1]}")
+            plot(results, root / "data_scaling.png", f"low-dimensional diffusion policies on {tag} data, "
+                                                     f"{args.steps} steps, seeds {seeds[0]}-{seeds[-1]}")
     results["wall_s_this_run"] = round(time.perf_counter() - start, 1)
     results_path.write_text(json.dumps(results, indent=1))
     print(f"wrote {results_path} and {root / 'data_scaling.png'}; {time.perf_counter() - start:.0f} s")

@@ -146,7 +146,8 @@ def _plan_for_task(args: argparse.Namespace, ik: IKConfig):
     from egoman_robot.compose.scene_prediction import scene_for_intent
 
     try:
-        task = scene_for_intent(args.intent, args.task)
+        # The built-in predictor sees the scene as the person would (no robot in the ego view).
+        task = scene_for_intent(args.intent, args.task, person_view=args.prediction is None and args.source == "model")
     except EgomanError as exc:
         if args.task:
             raise

@@ -45,11 +45,12 @@ def person_view_task(name: str, **kwargs) -> SimTask:
     return make_task(name, render_options=PERSON_VIEW, **kwargs)
 
 
-def scene_for_intent(intent: str | None, task: str | None = None) -> SimTask:
-    """The person-view scene `task` names, else the single-object task `intent` names; in a
-    multi-object scene (the kitchen) the intent, if given, picks the target."""
+def scene_for_intent(intent: str | None, task: str | None = None, person_view: bool = True) -> SimTask:
+    """The scene `task` names, else the single-object task `intent` names; in a multi-object
+    scene (the kitchen) the intent, if given, picks the target. person_view: its ego camera
+    renders without the robot (for the built-in predictor's input)."""
     name = task or task_for_intent(intent or "", {k: v for k, v in MUJOCO_TASKS.items() if not v.info.targets})
-    scene = person_view_task(name)
+    scene = person_view_task(name) if person_view else make_task(name)
     if isinstance(scene, MultiTarget) and intent:
         scene.set_target(task_for_intent(intent, {t: MUJOCO_TASKS[t] for t in scene.info.targets}))
     return scene

@@ -59,6 +59,7 @@ from egoman_robot.sim.environment_state import environment_state
 from egoman_robot.sim.interface import CAMERAS, CONTROLLERS, Controller, Interaction, TaskInfo
 from egoman_robot.sim.obstacles import scene_obstacles
 from egoman_robot.sim.reference_rate import ReferenceRate
+from egoman_robot.sim.render import RenderOptions
 
 CONTROL_FREQ = 100  # Hz; the controller recomputes torques every 2 ms physics step, so 100 Hz is fine
 JOINT_KP = 300.0  # robosuite's default 50 leaves ~5 mrad after 1 s (joint friction); 300: 0.3 mrad
@@ -225,8 +226,15 @@ class _RobosuiteTask:
     _arm_robots: tuple[int, ...] = (0,)  # robosuite robot index of each spec arm, in spec order
     _cameras = {"ego": "ego", "front": "frontview", "wrist": "robot0_eye_in_hand"}
 
-    def __init__(self, seed: int | None = 0, calibration: Calibration | str = DEFAULT_CALIBRATION):
-        """seed also fixes what robosuite draws once at build time (Lift's cube size)."""
+    def __init__(self, seed: int | None = 0, calibration: Calibration | str = DEFAULT_CALIBRATION,
+                 render_options: RenderOptions = RenderOptions()):
+        """seed also fixes what robosuite draws once at build time (Lift's cube size). Of the
+        render options, robot_meshes "collision" draws every body's collision geoms (robosuite's
+        group 0) instead of its visual ones; a camera without the robot is not available here."""
+        if render_options.hide_robot_in:
+            raise EgomanError(f"{self.info.name} renders the robot in every camera; it cannot hide it in "
+                              f"{', '.join(render_options.hide_robot_in)} (the built-in predictor's person view is "
+                              "for our MuJoCo scenes: use scripted demonstrations or prediction files here)")
         self._calibration = calibration if isinstance(calibration, Calibration) else load_calibration(calibration)
         spec = load_robot(self._robot_spec)
         self.home_q = spec.stacked("home_q")  # spec order
@@ -255,8 +263,11 @@ class _RobosuiteTask:
         self._controller: Controller = "stiff"
         self.reset(seed)
         ctx = self.env.sim._render_context_offscreen
-        ctx.scn.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
-        ctx.scn.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+        ctx.scn.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = int(render_options.shadows)
+        ctx.scn.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = int(render_options.reflections)
+        # robosuite's collision geoms are group 0, its visual ones group 1 (set at each render:
+        # robosuite may make its render context anew)
+        self._geom_groups = (1, 0) if render_options.robot_meshes == "collision" else (0, 1)
 
     def _env_kwargs(self) -> dict:
         return {}
@@ -424,7 +435,9 @@ class _RobosuiteTask:
 
     def render(self, camera: str, width: int, height: int) -> np.ndarray:
         name = self._camera(camera)
-        self.env.sim._render_context_offscreen.gl_ctx.make_current()  # another task may have made its own current
+        context = self.env.sim._render_context_offscreen
+        context.gl_ctx.make_current()  # another task may have made its own current
+        context.vopt.geomgroup[0], context.vopt.geomgroup[1] = self._geom_groups
         image = self.env.sim.render(width=width, height=height, camera_name=name)
         return np.ascontiguousarray(image[::-1])  # OpenGL rows run bottom-up
 
@@ -568,13 +581,13 @@ class RobosuiteTwoArmLift(_RobosuiteTask):
     _cameras = {**_RobosuiteTask._cameras, "wrist_left": "robot1_eye_in_hand"}
 
     def __init__(self, seed: int | None = 0, calibration: Calibration | str = DEFAULT_CALIBRATION,
-                 arm_spacing: float | None = None):
+                 render_options: RenderOptions = RenderOptions(), arm_spacing: float | None = None):
         """arm_spacing: metres between the arms; None: panda_bimanual.yaml's (0.70); 0.5: robosuite's."""
         if arm_spacing is None:
             arms = load_robot(self._robot_spec).arms
             arm_spacing = abs(float(arms[0].base_pos[1] - arms[1].base_pos[1]))
         self._arm_ys = (-arm_spacing / 2, arm_spacing / 2)  # robot0 (right), robot1 (left)
-        super().__init__(seed, calibration)
+        super().__init__(seed, calibration, render_options)
 
     def _env_kwargs(self) -> dict:
         return {"env_configuration": "parallel", "arm_ys": self._arm_ys}

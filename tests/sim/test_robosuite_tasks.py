@@ -365,3 +365,24 @@ def test_obstacles_are_the_door_in_the_base_frame(tasks):
     geom = d.geom("Door_handle")
     assert obstacles.signed_distance(to_base(task, geom.xpos)[None])[0] <= 0
     assert abs(obstacles.centers[handle, 2] - to_base(task, geom.xpos)[2]) < 0.1
+
+
+def test_render_options_reach_robosuite_tasks(tasks):
+    """make_task(..., render_options=...) as the export and the CLI call it: the collision meshes
+    draw another picture of the same scene; a robot-less camera is refused in one line."""
+    from egoman_robot.errors import EgomanError
+    from egoman_robot.sim.registry import make_task
+    from egoman_robot.sim.render import RenderOptions
+
+    with pytest.raises(EgomanError, match="renders the robot in every camera"):
+        make_task("robosuite-lift", render_options=RenderOptions(hide_robot_in=("ego",)))
+    plain = tasks["robosuite-lift"]
+    coarse = make_task("robosuite-lift", seed=0, render_options=RenderOptions(robot_meshes="collision"))
+    try:
+        plain.reset(seed=3)
+        coarse.reset(seed=3)
+        np.testing.assert_allclose(coarse.joint_positions(), plain.joint_positions())
+        a, b = plain.render("front", 64, 64), coarse.render("front", 64, 64)
+        assert a.shape == b.shape == (64, 64, 3) and np.abs(a.astype(int) - b).mean() > 1.0
+    finally:
+        coarse.close()
