@@ -8,8 +8,9 @@ N episodes (nested subsets), each evaluated on held-out seeds next to the plan-f
 Stages, each written as it finishes and skipped on a rerun (resume), for each N (smallest first)
 and each task: OUT/TAG/TASK/data (the export, grown to N episodes; itself resumable), OUT/TAG/TASK/baseline.json (the export's pipeline on the evaluation seeds),
 OUT/TAG/TASK/nN/{policy, eval.json}. TAG names the data source (`predicted-snap` by default).
-At the end: OUT/TAG/results.json (per task and N: success by the task rule and under the contact
-force limit, mean and maximum peak force, the baseline's) and OUT/TAG/data_scaling.png.
+After each: OUT/TAG/TASK/results.json, and from all of them OUT/TAG/results.json (per task and N:
+success by the task rule and under the contact force limit, mean and maximum peak force, the
+baseline's) and OUT/TAG/data_scaling.png. Runs on disjoint --tasks may share OUT (one per core).
 
 Seeds: the export's scenes start at EXPORT_SEED (no predictor training, tuning or evaluation used
 them); the evaluation's are EVAL_SEED.. (held out from the export and from everything else).
@@ -30,6 +31,7 @@ if __package__ in (None, ""):  # run as a script: make `policies` importable
 
 import numpy as np
 
+from egoman_robot.atomic_write import atomic_path
 from egoman_robot.export.settings import DEFAULT_MAX_CONTACT_N, ExportSettings
 
 TASKS = ("open-drawer", "open-cabinet", "pick-bottle", "close-laptop", "open-fridge")
@@ -147,29 +149,40 @@ def main(argv: list[str] | None = None) -> int:
     root = args.out / tag
     seeds = list(range(EVAL_SEED, EVAL_SEED + args.eval_episodes))
     start = time.perf_counter()
-    results_path = root / "results.json"
-    results = json.loads(results_path.read_text()) if results_path.exists() else {"tasks": {}}
-    results.update({"source": args.source, "mode": args.mode, "sizes": sizes, "steps": args.steps,
-                    "eval_seeds": seeds, "export_first_seed": EXPORT_SEED, "max_contact_n": args.max_contact_n})
+    setup = {"source": args.source, "mode": args.mode, "sizes": sizes, "steps": args.steps, "eval_seeds": seeds,
+             "export_first_seed": EXPORT_SEED, "max_contact_n": args.max_contact_n}
     # Sizes outermost: every task's curve grows together (the export of the next size resumes the last).
     for n in sizes:
         for task in tasks:
             folder = root / task
             folder.mkdir(parents=True, exist_ok=True)
             data = export_stage(task, folder, n, args.source, args.mode)
-            row = results["tasks"].setdefault(task, {"policies": {}})
+            row_path = folder / "results.json"  # one file per task: runs on other tasks may share ROOT
+            row = json.loads(row_path.read_text()) if row_path.exists() else {"policies": {}}
             row["baseline"] = baseline_stage(task, folder, data, seeds, args.max_contact_n)
             row["policies"][str(n)] = r = policy_stage(task, folder, data, n, args.steps, seeds, args.max_contact_n)
             _say(f"{task} N={n}: policy {r['successes']}/{r['episodes']} force-limited ({r['task_successes']} by the "
                  f"task rule), peak mean {r['mean_peak_n']} / max {r['max_peak_n']} N; baseline "
                  f"{row['baseline']['successes']}/{row['baseline']['episodes']}; {time.perf_counter() - start:.0f} s")
-            results_path.write_text(json.dumps(results, indent=1))
-            plot(results, root / "data_scaling.png", f"low-dimensional diffusion policies on {tag} data, "
-                                                     f"{args.steps} steps, seeds {seeds[0]}-{seeds[-1]}")
-    results["wall_s_this_run"] = round(time.perf_counter() - start, 1)
-    results_path.write_text(json.dumps(results, indent=1))
-    print(f"wrote {results_path} and {root / 'data_scaling.png'}; {time.perf_counter() - start:.0f} s")
+            with atomic_path(row_path) as tmp:
+                tmp.write_text(json.dumps(row, indent=1))
+            combine(root, setup, tag)
+    print(f"wrote {root / 'results.json'} and {root / 'data_scaling.png'}; {time.perf_counter() - start:.0f} s")
     return 0
+
+
+def combine(root: Path, setup: dict, tag: str) -> dict:
+    """ROOT/results.json and the plot from every task's results file there (in TASKS order)."""
+    rows = {task: json.loads((root / task / "results.json").read_text())
+            for task in TASKS if (root / task / "results.json").exists()}
+    results = {**setup, "tasks": rows}
+    with atomic_path(root / "results.json") as tmp:
+        tmp.write_text(json.dumps(results, indent=1))
+    seeds = setup["eval_seeds"]
+    with atomic_path(root / "data_scaling.png") as tmp:
+        plot(results, tmp, f"low-dimensional diffusion policies on {tag} data, {setup['steps']} steps, "
+                           f"seeds {seeds[0]}-{seeds[-1]}")
+    return results
 
 
 if __name__ == "__main__":
