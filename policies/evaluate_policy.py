@@ -30,7 +30,7 @@ import torch
 
 from egoman_robot.cli.export_cmd import contact_limit, limit_text
 from egoman_robot.errors import EgomanError
-from egoman_robot.export.settings import DEFAULT_MAX_CONTACT_N
+from egoman_robot.compose.recording import DEFAULT_MAX_CONTACT_N
 from policies.common import (
     TRAIN_SUMMARY as SUMMARY,
     IMAGE_PREFIX,
@@ -236,7 +236,7 @@ def _result(config: EvalConfig, info, policy, summary: dict, dataset, cameras, s
 def evaluate(config: EvalConfig, log=print) -> dict:
     """The policy on held-out seeds, and the plan-following baseline on the same seeds; writes
     the result JSON (default POLICY/eval.json) and returns it."""
-    from egoman_robot.export.frames import stride_for
+    from egoman_robot.compose.recording import stride_for
 
     torch.set_num_threads(config.threads)
     policy, preprocessor, postprocessor, summary = load_policy(config.policy)

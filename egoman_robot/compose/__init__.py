@@ -2,6 +2,7 @@
 
 - `planning`: prediction -> retarget -> IK -> timing -> ranked plans (`plan_prediction`).
 - `execution`: a plan executed in a simulated task -> a `Rollout`.
+- `recording`: the dataset frame stride and the gentle-contact force limit (light to import).
 - `episodes`: a task scene -> its prediction (given or scripted) -> plans -> a rollout.
 - `scene_prediction`: which task an intent names, what the person sees there, one prediction.
 - `training_records`: simulated scenes -> EgoMAN-format training records.

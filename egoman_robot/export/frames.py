@@ -28,14 +28,6 @@ if TYPE_CHECKING:  # frames only read a rollout's arrays; no simulator import he
 
 
 
-def stride_for(fps: int, control_dt: float) -> int:
-    """Control steps per dataset frame; the dataset rate must divide the control rate."""
-    stride = 1.0 / (fps * control_dt)
-    if fps <= 0 or abs(stride - round(stride)) > 1e-6 or round(stride) < 1:
-        raise EgomanError(f"a dataset rate of {fps} fps must divide the task's control rate {1.0 / control_dt:g} Hz")
-    return int(round(stride))
-
-
 def state_names(robot: RobotSpec) -> list[str]:
     grippers = ["gripper"] if len(robot.arms) == 1 else [f"{arm.name}_gripper" for arm in robot.arms]
     return list(robot.joint_names) + grippers

@@ -13,11 +13,12 @@ from typing import Protocol, runtime_checkable
 
 from egoman_robot.compose.episodes import EpisodeConfig, run_episode
 from egoman_robot.compose.execution import RolloutConfig
+from egoman_robot.compose.recording import stride_for
 from egoman_robot.compose.scene_prediction import person_view_task
 from egoman_robot.egoman.types import Prediction
 from egoman_robot.errors import EgomanError
 from egoman_robot.export.faults import inject
-from egoman_robot.export.frames import frames_from_rollout, stride_for
+from egoman_robot.export.frames import frames_from_rollout
 from egoman_robot.export.journal import ROLLOUT_FAILED
 from egoman_robot.export.settings import EpisodeResult, EpisodeSpec, ExportSettings
 from egoman_robot.predictor.sampling import SamplingConfig

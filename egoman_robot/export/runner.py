@@ -19,9 +19,10 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from egoman_robot.compose.recording import stride_for
 from egoman_robot.errors import EgomanError
 from egoman_robot.export.faults import Fault
-from egoman_robot.export.frames import dataset_features, stride_for
+from egoman_robot.export.frames import dataset_features
 from egoman_robot.export.generate import close_worker_cache, generate_episode, kitchen_target
 from egoman_robot.export.journal import failure_category
 from egoman_robot.export.settings import EpisodeResult, EpisodeSpec, ExportSettings

@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+from egoman_robot.compose.recording import DEFAULT_MAX_CONTACT_N
 from egoman_robot.errors import EgomanError
 from egoman_robot.export.faults import Fault
 from egoman_robot.export.frames import EpisodeFrames
@@ -18,7 +19,6 @@ SOURCES: tuple[Source, ...] = ("model", "scripted", "file")
 MODES = ("snap", "anchored", "rigid")
 SELECTIONS = ("first", "best")
 ROBOT_MESHES = ("visual", "collision")
-DEFAULT_MAX_CONTACT_N = 150.0  # N: a successful rollout pressing harder than this on anything is not kept
 # Settings added after the first exports, and what a journal without them had: no such check.
 LEGACY_SETTINGS = {"max_contact_n": None, "controller": "stiff"}
 

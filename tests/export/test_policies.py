@@ -168,3 +168,28 @@ def test_a_camera_less_export_trains_a_low_dimensional_policy_that_acts(tmp_path
     (base,) = result["baseline_episodes"]
     assert base["success"] == (base["task_success"] and base["peak_contact_force_n"] <= 150.0)
     assert "success by the task rule" in table(result)
+
+
+def test_lerobot_eval_runs_a_trained_policy_in_our_task(exported, tmp_path):
+    """`lerobot-eval` itself, offline: its plugin discovery finds the `egoman` env type, builds
+    the task and runs a low-dimensional policy trained by policies/train_policy.py."""
+    import subprocess
+    import sys
+
+    root, _ = exported
+    policy = tmp_path / "act"
+    tiny = {"chunk_size": 8, "n_action_steps": 4, "dim_model": 32, "n_heads": 2, "dim_feedforward": 64,
+            "n_encoder_layers": 1, "n_vae_encoder_layers": 1, "latent_dim": 8}
+    train(TrainConfig(dataset=str(root), out=str(policy), policy="act", cameras=(), steps=2, overrides=tiny,
+                      log_every=0, progress=False), log=lambda *a: None)
+    out = tmp_path / "eval"
+    command = [sys.executable, "-m", "lerobot.scripts.lerobot_eval", f"--policy.path={policy}", "--policy.device=cpu",
+               "--env.discover_packages_path=egoman_robot.envs.lerobot", "--env.type=egoman", "--env.task=close-laptop",
+               "--env.episode_length_s=0.5", "--seed=1000", "--eval.n_episodes=1", "--eval.batch_size=1",
+               f"--output_dir={out}"]
+    run = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    info = json.loads((out / "eval_info.json").read_text())
+    overall = info["overall"]
+    assert overall["n_episodes"] == 1 and overall["pc_success"] == 0.0  # half a second does not close a laptop
+    assert np.isfinite(overall["avg_sum_reward"])

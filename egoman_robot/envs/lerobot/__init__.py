@@ -1,0 +1,13 @@
+"""Our tasks for lerobot's own evaluator, found by its plugin discovery:
+
+    lerobot-eval --policy.path=POLICY --env.discover_packages_path=egoman_robot.envs.lerobot \\
+        --env.type=egoman --env.task=open-drawer --seed=5000 --eval.n_episodes=20 --eval.batch_size=1
+
+Importing this package registers the `egoman` EnvConfig (config.py) and one gymnasium id per task
+(env.py: the task at the dataset's rate, as policies/evaluate_policy.py runs it).
+"""
+
+from egoman_robot.envs.lerobot.config import EgomanEnvConfig
+from egoman_robot.envs.lerobot.env import LEROBOT_ENV_IDS, LeRobotTaskEnv
+
+__all__ = ["LEROBOT_ENV_IDS", "EgomanEnvConfig", "LeRobotTaskEnv"]
