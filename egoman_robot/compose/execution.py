@@ -17,6 +17,7 @@ import numpy as np
 
 from egoman_robot.errors import EgomanError
 from egoman_robot.plan.plan_file import SEGMENT_MOTION, Plan
+from egoman_robot.plan.validate import check_executable
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.sim.environment_state import ENVIRONMENT_STATE_NAMES
 from egoman_robot.sim.interface import Controller, SimTask
@@ -109,8 +110,11 @@ def reference_for_task(plan: Plan, control_dt: float, limits: JointLimits) -> tu
 
 
 def execute_plan(task: SimTask, plan: Plan, seed: int | None = None, config: RolloutConfig = RolloutConfig()) -> Rollout:
-    """Reset the task (seed) and execute the plan in it, within the limits of the task's robot."""
-    return rollout(task, plan, JointLimits.from_spec(load_robot(task.info.robot)), seed=seed, config=config)
+    """Reset the task (seed) and execute the plan in it, within the limits of the task's robot
+    (a plan it cannot execute is refused first: plan.validate.check_executable)."""
+    robot = load_robot(task.info.robot)
+    check_executable(plan, robot)
+    return rollout(task, plan, JointLimits.from_spec(robot), seed=seed, config=config)
 
 
 def rollout(task: SimTask, plan: Plan, limits: JointLimits, seed: int | None = None,
