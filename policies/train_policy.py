@@ -52,10 +52,13 @@ def cpu_policy_kwargs(policy: str, image_size: tuple[int, int] | None) -> dict:
     None: the low-dimensional one (state and object state, no vision backbone)."""
     if image_size is None:
         if policy == "diffusion":
+            # The denoiser predicts the clean action chunk ("sample"): on close-laptop, 10 episodes,
+            # 1500 steps, its actions on training frames are 0.06 rad from the data's (median of the
+            # largest joint error), noise prediction's ("epsilon", 3000 steps) 0.3 rad.
             return {"n_obs_steps": 2, "horizon": 16, "n_action_steps": 8, "drop_n_last_frames": 7,
                     "down_dims": (32, 64, 128), "kernel_size": 5, "n_groups": 8, "diffusion_step_embed_dim": 64,
                     "noise_scheduler_type": "DDIM", "num_train_timesteps": 100, "num_inference_steps": 10,
-                    "device": "cpu", "push_to_hub": False}
+                    "prediction_type": "sample", "device": "cpu", "push_to_hub": False}
         if policy == "act":
             return {"n_obs_steps": 1, "chunk_size": 20, "n_action_steps": 10, "dim_model": 128, "n_heads": 4,
                     "dim_feedforward": 512, "n_encoder_layers": 2, "n_decoder_layers": 1, "n_vae_encoder_layers": 2,

@@ -3,14 +3,18 @@ saturate? Per task: one camera-less export of successful episodes, policies trai
 N episodes (nested subsets), each evaluated on held-out seeds next to the plan-following baseline.
 
     python sim_eval/data_scaling.py [--tasks open-drawer,...] [--sizes 10,30,100,300] [--steps 3000]
-        [--source model|scripted] [--mode snap|anchored|rigid] [--out out/data_scaling]
+        [--policy diffusion|act] [--set FIELD=JSON ...] [--source model|scripted]
+        [--mode snap|anchored|rigid] [--out out/data_scaling]
 
 Stages, each written as it finishes and skipped on a rerun (resume), for each N (smallest first)
-and each task: OUT/TAG/TASK/data (the export, grown to N episodes; itself resumable), OUT/TAG/TASK/baseline.json (the export's pipeline on the evaluation seeds),
-OUT/TAG/TASK/nN/{policy, eval.json}. TAG names the data source (`predicted-snap` by default).
-After each: OUT/TAG/TASK/results.json, and from all of them OUT/TAG/results.json (per task and N:
-success by the task rule and under the contact force limit, mean and maximum peak force, the
-baseline's) and OUT/TAG/data_scaling.png. Runs on disjoint --tasks may share OUT (one per core).
+and each task: OUT/TAG/TASK/data (the export, grown to N episodes; itself resumable),
+OUT/TAG/TASK/baseline.json (the export's pipeline on the evaluation seeds), and
+OUT/TAG/TASK/RUN/nN/{policy, eval.json}. TAG names the data source (`predicted-snap` by default),
+RUN the policy configuration (`diffusion`, `act`, `diffusion-prediction_type=sample`, ...): runs
+of several configurations share the exports. After each stage: OUT/TAG/TASK/RUN/results.json,
+and from all tasks' OUT/TAG/RUN/results.json (per task and N: success by the task rule and under
+the contact force limit, mean and maximum peak force, the baseline's) and OUT/TAG/RUN/data_scaling.png.
+Runs on disjoint --tasks may share OUT (one per core).
 
 Seeds: the export's scenes start at EXPORT_SEED (no predictor training, tuning or evaluation used
 them); the evaluation's are EVAL_SEED.. (held out from the export and from everything else).
@@ -80,16 +84,18 @@ def _score(rows: list[dict], limit: float) -> dict:
             "max_peak_n": round(float(np.max(forces)), 1) if forces else None}
 
 
-def policy_stage(task: str, folder: Path, data: Path, n: int, steps: int, seeds: list[int], limit: float) -> dict:
+def policy_stage(task: str, folder: Path, data: Path, n: int, steps: int, seeds: list[int], limit: float,
+                 policy_type: str = "diffusion", overrides: dict | None = None) -> dict:
     from policies.evaluate_policy import EvalConfig, evaluate
     from policies.train_policy import TrainConfig, train
 
-    run = folder / f"n{n}"
+    run = folder / f"n{n}"  # folder: OUT/TAG/TASK/RUN
     policy = run / "policy"
     if not (policy / "train_summary.json").exists():
         start = time.perf_counter()
-        train(TrainConfig(dataset=str(data), out=str(policy), cameras=(), episodes=n, steps=steps, log_every=500,
-                          progress=False), log=lambda m: _say(f"{task} N={n}: {m}"))
+        train(TrainConfig(dataset=str(data), out=str(policy), policy=policy_type, cameras=(), episodes=n, steps=steps,
+                          log_every=500, progress=False, overrides=dict(overrides or {})),
+              log=lambda m: _say(f"{task} N={n}: {m}"))
         _say(f"{task} N={n}: trained in {time.perf_counter() - start:.0f} s")
     result_path = run / "eval.json"
     if not result_path.exists():
@@ -134,6 +140,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--tasks", default=",".join(TASKS))
     p.add_argument("--sizes", default=",".join(map(str, SIZES)))
     p.add_argument("--steps", type=int, default=3000, help="training steps for every N (default %(default)s)")
+    p.add_argument("--policy", default="diffusion", choices=("diffusion", "act"))
+    p.add_argument("--set", action="append", default=[], metavar="FIELD=JSON",
+                   help="a policy config field over train_policy.py's low-dimensional one, e.g. prediction_type=\"sample\"")
     p.add_argument("--eval-episodes", type=int, default=EVAL_EPISODES)
     p.add_argument("--source", default="model", choices=("model", "scripted"))
     p.add_argument("--mode", default="snap", choices=("snap", "anchored", "rigid"))
@@ -145,42 +154,53 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
     tasks = [t for t in args.tasks.split(",") if t]
     sizes = sorted(int(n) for n in args.sizes.split(",") if n)
+    overrides = {}
+    for item in args.set:
+        field, _, value = item.partition("=")
+        parsed = json.loads(value)
+        overrides[field] = tuple(parsed) if isinstance(parsed, list) else parsed
     tag = f"{'predicted' if args.source == 'model' else 'scripted'}-{args.mode}"
+    run_name = "-".join([args.policy, *(f"{k}={v if isinstance(v, str) else json.dumps(v).replace(' ', '')}"
+                                        for k, v in sorted(overrides.items()))])
     root = args.out / tag
     seeds = list(range(EVAL_SEED, EVAL_SEED + args.eval_episodes))
     start = time.perf_counter()
     setup = {"source": args.source, "mode": args.mode, "sizes": sizes, "steps": args.steps, "eval_seeds": seeds,
+             "policy": args.policy, "policy_overrides": overrides,
              "export_first_seed": EXPORT_SEED, "max_contact_n": args.max_contact_n}
     # Sizes outermost: every task's curve grows together (the export of the next size resumes the last).
     for n in sizes:
         for task in tasks:
             folder = root / task
-            folder.mkdir(parents=True, exist_ok=True)
+            (folder / run_name).mkdir(parents=True, exist_ok=True)
             data = export_stage(task, folder, n, args.source, args.mode)
-            row_path = folder / "results.json"  # one file per task: runs on other tasks may share ROOT
+            row_path = folder / run_name / "results.json"  # one file per task: runs on other tasks may share ROOT
             row = json.loads(row_path.read_text()) if row_path.exists() else {"policies": {}}
             row["baseline"] = baseline_stage(task, folder, data, seeds, args.max_contact_n)
-            row["policies"][str(n)] = r = policy_stage(task, folder, data, n, args.steps, seeds, args.max_contact_n)
+            row["policies"][str(n)] = r = policy_stage(task, folder / run_name, data, n, args.steps, seeds,
+                                                       args.max_contact_n, args.policy, overrides)
             _say(f"{task} N={n}: policy {r['successes']}/{r['episodes']} force-limited ({r['task_successes']} by the "
                  f"task rule), peak mean {r['mean_peak_n']} / max {r['max_peak_n']} N; baseline "
                  f"{row['baseline']['successes']}/{row['baseline']['episodes']}; {time.perf_counter() - start:.0f} s")
             with atomic_path(row_path) as tmp:
                 tmp.write_text(json.dumps(row, indent=1))
-            combine(root, setup, tag)
-    print(f"wrote {root / 'results.json'} and {root / 'data_scaling.png'}; {time.perf_counter() - start:.0f} s")
+            combine(root, run_name, setup, tag)
+    print(f"wrote {root / run_name / 'results.json'} and {root / run_name / 'data_scaling.png'}; "
+          f"{time.perf_counter() - start:.0f} s")
     return 0
 
 
-def combine(root: Path, setup: dict, tag: str) -> dict:
-    """ROOT/results.json and the plot from every task's results file there (in TASKS order)."""
-    rows = {task: json.loads((root / task / "results.json").read_text())
-            for task in TASKS if (root / task / "results.json").exists()}
+def combine(root: Path, run_name: str, setup: dict, tag: str) -> dict:
+    """ROOT/RUN/results.json and the plot from every task's results file of RUN (in TASKS order)."""
+    rows = {task: json.loads((root / task / run_name / "results.json").read_text())
+            for task in TASKS if (root / task / run_name / "results.json").exists()}
     results = {**setup, "tasks": rows}
-    with atomic_path(root / "results.json") as tmp:
+    (root / run_name).mkdir(parents=True, exist_ok=True)
+    with atomic_path(root / run_name / "results.json") as tmp:
         tmp.write_text(json.dumps(results, indent=1))
     seeds = setup["eval_seeds"]
-    with atomic_path(root / "data_scaling.png") as tmp:
-        plot(results, tmp, f"low-dimensional diffusion policies on {tag} data, {setup['steps']} steps, "
+    with atomic_path(root / run_name / "data_scaling.png") as tmp:
+        plot(results, tmp, f"low-dimensional {setup['policy']} policies on {tag} data, {setup['steps']} steps, "
                            f"seeds {seeds[0]}-{seeds[-1]}")
     return results
 
