@@ -246,9 +246,11 @@ def test_bad_arguments_give_one_line(tmp_path, capsys, argv, message):
 
 
 def test_ray_workers_survive_a_crash_and_a_hang(tmp_path):
+    # The timeout covers a worker's start (its imports): 25 s was too short on two busy cores,
+    # where the crashing attempt's worker had not started when its time ran out.
     out = tmp_path / "ds"
     settings = replace(SCRIPTED, first_seed=30)
-    report = export(settings, RunConfig(episodes=2, workers=2, episode_timeout_s=25.0, inject_faults={0: "crash", 1: "hang"}),
+    report = export(settings, RunConfig(episodes=2, workers=2, episode_timeout_s=60.0, inject_faults={0: "crash", 1: "hang"}),
                     out, progress=False)
     reasons = {f["attempt"]: f["reason"] for f in report.failures}
     assert reasons[0].startswith("worker crashed")
