@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+from egoman_robot.cli.args import NO_CAMERAS, camera_list
 from egoman_robot.errors import EgomanError, exit_code
 from egoman_robot.export.keys import ACTION, ENVIRONMENT_STATE, IMAGE_PREFIX, STATE
 from egoman_robot.export.settings import ExportSettings
@@ -19,19 +20,11 @@ from egoman_robot.export.journal import read_journal
 
 
 TRAIN_SUMMARY = "train_summary.json"  # what train_policy.py writes beside the policy; evaluation reads it
-NO_CAMERAS = "none"  # --cameras none: a low-dimensional policy (state and object state)
 
 
 def parse_cameras(text: str | None) -> tuple[str, ...] | None:
-    """--cameras: None (the default cameras), "none" -> (), else the comma-separated names."""
-    if text is None:
-        return None
-    if text.strip() == NO_CAMERAS:
-        return ()
-    cameras = tuple(c.strip() for c in text.split(",") if c.strip())
-    if not cameras:
-        raise EgomanError(f"--cameras must name cameras or be {NO_CAMERAS!r}, not {text!r}")
-    return cameras
+    """--cameras: None (the default cameras), NO_CAMERAS -> () (a low-dimensional policy), else the names."""
+    return None if text is None else camera_list(text)
 
 
 def run_script(main: Callable[[], None]) -> int:

@@ -4,6 +4,18 @@ from __future__ import annotations
 
 from egoman_robot.errors import EgomanError
 
+NO_CAMERAS = "none"  # --cameras none: no cameras (low-dimensional datasets and policies)
+
+
+def camera_list(text: str, flag: str = "--cameras") -> tuple[str, ...]:
+    """'front,wrist' -> ("front", "wrist"); NO_CAMERAS -> (); naming nothing is an error."""
+    if text.strip() == NO_CAMERAS:
+        return ()
+    cameras = tuple(c.strip() for c in text.split(",") if c.strip())
+    if not cameras:
+        raise EgomanError(f"{flag} must name cameras or be {NO_CAMERAS!r}, not {text!r}")
+    return cameras
+
 
 def image_size(text: str, flag: str, max_hw: tuple[int, int], example: str = "128x128") -> tuple[int, int]:
     """'HxW' -> (height, width), each from 16 up to max_hw."""

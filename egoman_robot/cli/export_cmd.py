@@ -6,14 +6,13 @@ import argparse
 import signal
 from pathlib import Path
 
-from egoman_robot.cli.args import image_size
+from egoman_robot.cli.args import NO_CAMERAS, camera_list, image_size
 from egoman_robot.errors import EgomanError
 from egoman_robot.export.runner import RunConfig, export
 from egoman_robot.export.settings import MODES, ROBOT_MESHES, SELECTIONS, SOURCES, ExportSettings
 from egoman_robot.sim.interface import CAMERAS, CONTROLLERS
 
 SETTINGS = ExportSettings(task="")  # the defaults
-NO_CAMERAS = "none"  # --cameras none: no videos
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -88,11 +87,8 @@ def settings_from(args: argparse.Namespace) -> ExportSettings:
 
     if args.task not in TASKS:
         raise EgomanError(f"unknown task {args.task!r}; known tasks: {', '.join(TASKS)}")
-    cameras = tuple(c.strip() for c in args.cameras.split(",") if c.strip())
-    if cameras == (NO_CAMERAS,):
-        cameras = ()
-    unknown = [c for c in cameras if c not in CAMERAS]
-    if unknown or not (cameras or args.cameras.strip() == NO_CAMERAS):
+    cameras = camera_list(args.cameras)
+    if any(c not in CAMERAS for c in cameras):
         raise EgomanError(f"--cameras must list some of {', '.join(CAMERAS)}, or be {NO_CAMERAS!r}, not {args.cameras!r}")
     if args.source == "file":
         if args.predictions is None:

@@ -32,7 +32,7 @@ FREE_SPACE_FORCE_N = 1.0  # below this the robot counts as touching nothing
 class RolloutConfig:
     cameras: tuple[str, ...] = ()  # cameras recorded every `image_every` steps (none: fastest)
     image_size: tuple[int, int] = (128, 128)  # (height, width)
-    image_every: int = 1
+    image_every: int = 1  # control steps between recorded frames: the cameras' images and the object state
     settle_s: float = 1.0
     controller: Controller = "stiff"  # how the task's joints follow the targets (sim.interface.Controller)
     # compliant only: above this robot contact force (N) the arm yields and the reference waits,
@@ -59,9 +59,11 @@ class Rollout:
     tool_pos_plan: np.ndarray  # (M, A, 3) the plan's forward-kinematics tool path at the same times
     segment: np.ndarray  # (M,) plan segment of each step (motion = 1); settle steps repeat the last
     contact_force: np.ndarray  # (M,) N, largest robot contact normal force during each step
-    environment_state: np.ndarray  # (M, E) the object's state after each step (sim.environment_state)
+    # (F, E) the object's state (sim.environment_state) after each frame's step, frame_steps
+    environment_state: np.ndarray
     images: dict[str, np.ndarray] = field(default_factory=dict)  # camera -> (F, H, W, 3) uint8
-    image_steps: np.ndarray = field(default_factory=lambda: np.zeros(0, int))  # (F,) step index of each frame
+    # (F,) the step index of each recorded frame: every image_every steps (with or without cameras)
+    frame_steps: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
     peak_contact_force: float = 0.0
     wall_s: float = 0.0
     render_s: float = 0.0  # of wall_s, the time spent rendering camera images
@@ -140,10 +142,9 @@ def rollout(task: SimTask, plan: Plan, limits: JointLimits, seed: int | None = N
     arms = gripper.shape[1]
     q, qd, g_state, tool = (np.empty((limit,) + shape) for shape in ((joints,), (joints,), (arms,), (arms, 3)))
     force, sent, sent_gripper = np.empty(limit), np.empty((limit, joints)), np.empty((limit, arms))
-    objects = np.empty((limit, len(ENVIRONMENT_STATE_NAMES)))
     at = np.empty(limit, dtype=int)  # the reference step each control step followed
     frames: dict[str, list[np.ndarray]] = {c: [] for c in config.cameras}
-    frame_steps = []
+    frame_steps, objects = [], []
     render_s = 0.0
     cursor, k = 0, 0
     holding = False  # the guard refused targets[cursor]: the arm stays at the last step taken
@@ -159,7 +160,6 @@ def rollout(task: SimTask, plan: Plan, limits: JointLimits, seed: int | None = N
         q[k], qd[k], g_state[k] = task.joint_positions(), task.joint_velocities(), task.gripper_state()
         tool[k] = np.array([p for p, _ in task.tool_poses()])
         force[k] = task.step_contact_force()
-        objects[k] = task.environment_state()
         if guard is not None and force[k] > guard:
             holding, retry = True, retry_steps
         elif on_reference:
@@ -167,11 +167,12 @@ def rollout(task: SimTask, plan: Plan, limits: JointLimits, seed: int | None = N
             cursor += 1
         else:
             retry -= 1
-        if config.cameras and k % config.image_every == 0:
+        if k % config.image_every == 0:  # a recorded frame; the object state costs up to a third of a step
+            frame_steps.append(k)
+            objects.append(task.environment_state())
             t_render = time.perf_counter()
             for camera in config.cameras:
                 frames[camera].append(task.render(camera, config.image_size[1], config.image_size[0]))
-            frame_steps.append(k)
             render_s += time.perf_counter() - t_render
         k += 1
         if config.progress:
@@ -182,9 +183,9 @@ def rollout(task: SimTask, plan: Plan, limits: JointLimits, seed: int | None = N
         t=(np.arange(steps) + 1) * task.control_dt, q=q[:steps], qd=qd[:steps], gripper_state=g_state[:steps],
         action_q=sent[:steps], action_gripper=sent_gripper[:steps], tool_pos=tool[:steps],
         tool_pos_plan=plan_tool[at[:steps]], segment=segment[at[:steps]], contact_force=force[:steps],
-        environment_state=objects[:steps],
+        environment_state=np.array(objects).reshape(-1, len(ENVIRONMENT_STATE_NAMES)),
         guard_steps=steps - cursor,
         completed=cursor >= len(targets),
-        images={c: np.array(f) for c, f in frames.items()}, image_steps=np.array(frame_steps, dtype=int),
+        images={c: np.array(f) for c, f in frames.items()}, frame_steps=np.array(frame_steps, dtype=int),
         peak_contact_force=float(task.peak_contact_force()), wall_s=time.perf_counter() - start, render_s=render_s,
     )

@@ -70,11 +70,11 @@ def frames_from_rollout(rollout: Rollout, stride: int) -> EpisodeFrames:
     """Subsample a rollout recorded with image_every=stride into dataset frames."""
     steps = len(rollout.t)
     at = np.arange(0, steps, stride)
-    if rollout.images and not np.array_equal(rollout.image_steps, at):
-        raise EgomanError("rollout images were not recorded every `stride` steps")
+    if not np.array_equal(rollout.frame_steps, at):
+        raise EgomanError("rollout frames (images, object state) were not recorded every `stride` steps")
     target = np.minimum(at + stride, steps - 1)
     state = np.hstack([rollout.q[at], rollout.gripper_state[at]]).astype(np.float32)
     action = np.hstack([rollout.action_q[target], rollout.action_gripper[target]]).astype(np.float32)
     force = np.maximum.reduceat(rollout.contact_force, at) if steps else np.zeros(0)  # steps at[j] .. at[j + 1] - 1
     return EpisodeFrames(state, action, dict(rollout.images), force.reshape(-1, 1).astype(np.float32),
-                         rollout.environment_state[at].astype(np.float32))
+                         rollout.environment_state.astype(np.float32))

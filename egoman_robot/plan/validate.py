@@ -24,12 +24,12 @@ def check_executable(plan: Plan, robot: RobotSpec, tolerance_rad: float = LIMIT_
     if bad.any():
         step, joint = map(int, np.argwhere(bad)[0])
         raise EgomanError(f"plan step {step}: joint {names[joint]} target is {plan.q[step, joint]}")
-    low, high = robot.stacked("q_min") - tolerance_rad, robot.stacked("q_max") + tolerance_rad
-    outside = (plan.q < low) | (plan.q > high)
+    q_min, q_max = robot.stacked("q_min"), robot.stacked("q_max")
+    outside = (plan.q < q_min - tolerance_rad) | (plan.q > q_max + tolerance_rad)
     if outside.any():
         step, joint = map(int, np.argwhere(outside)[0])
         raise EgomanError(f"plan step {step}: joint {names[joint]} target {plan.q[step, joint]:.3f} rad is outside "
-                          f"its limits [{low[joint] + tolerance_rad:.3f}, {high[joint] - tolerance_rad:.3f}] rad")
+                          f"its limits [{q_min[joint]:.3f}, {q_max[joint]:.3f}] rad")
     grip = plan.gripper
     if not np.all(np.isfinite(grip)) or grip.min() < 0 or grip.max() > 1:
         raise EgomanError(f"plan gripper commands must lie in [0, 1]; they span [{np.nanmin(grip)}, {np.nanmax(grip)}]")

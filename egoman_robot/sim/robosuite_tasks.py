@@ -198,14 +198,20 @@ def _env_class(name: str) -> type:
             self.peak_robot_force = max(self.peak_robot_force, peak)
             self.step_robot_force = max(self.step_robot_force, peak)
 
-        def _robot_contact_force(self) -> float:
-            m, d = self.sim.model._model, self.sim.data._data
+        def robot_geoms(self) -> np.ndarray:
+            """(ngeom,) bool: the geoms of the robots (arms and grippers), looked up once."""
             if self._robot_geom is None:
+                m = self.sim.model._model
                 roots = [m.body(r.robot_model.root_body).id for r in self.robots]
                 self._robot_geom = np.isin(m.body_rootid[m.geom_bodyid], roots)
+            return self._robot_geom
+
+        def _robot_contact_force(self) -> float:
+            m, d = self.sim.model._model, self.sim.data._data
+            robot = self.robot_geoms()
             g1, g2 = d.contact.geom1[: d.ncon], d.contact.geom2[: d.ncon]
             peak, force = 0.0, np.zeros(6)
-            for i in np.flatnonzero(self._robot_geom[g1] != self._robot_geom[g2]):  # robot vs. not robot
+            for i in np.flatnonzero(robot[g1] != robot[g2]):  # robot vs. not robot
                 mujoco.mj_contactForce(m, d, int(i), force)
                 peak = max(peak, float(force[0]))
             return peak
@@ -418,9 +424,7 @@ class _RobosuiteTask:
     def obstacles(self) -> Obstacles:
         """The scene's objects (every collision geom off the robots above the table) as boxes."""
         m, d = self.env.sim.model._model, self.env.sim.data._data
-        roots = [m.body(r.robot_model.root_body).id for r in self.env.robots]
-        robot = np.isin(m.body_rootid[m.geom_bodyid], roots)
-        return scene_obstacles(m, d, robot, self._T_base_world, self.table_height)
+        return scene_obstacles(m, d, self.env.robot_geoms(), self._T_base_world, self.table_height)
 
     def peak_contact_force(self) -> float:
         return float(self.env.peak_robot_force)

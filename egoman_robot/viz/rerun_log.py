@@ -130,7 +130,7 @@ def write_rollout_recording(path: str | Path, rollout: Rollout, joint_names: lis
     for a in range(arms):
         rec.log(f"world/arm{a}/planned", rr.LineStrips3D([rollout.tool_pos_plan[:, a]], colors=(255, 200, 0), radii=0.002),
                 static=True)
-    frame_at = {int(step): i for i, step in enumerate(rollout.image_steps)}
+    frame_at = {int(step): i for i, step in enumerate(rollout.frame_steps)}
     for k in range(len(rollout.t)):
         rec.set_time("sim_time", duration=float(rollout.t[k]))
         if k in frame_at:

@@ -52,5 +52,6 @@ def test_rollout_records_cameras_on_request(cabinet):
     result = rollout(task, short, limits, seed=SEED, config=config)
     assert set(result.images) == {"ego", "wrist"}
     assert result.images["ego"].shape[1:] == (48, 64, 3) and result.images["ego"].dtype == np.uint8
-    assert len(result.image_steps) == len(result.images["ego"]) == int(np.ceil(len(result.t) / 10))
+    assert len(result.frame_steps) == len(result.images["ego"]) == int(np.ceil(len(result.t) / 10))
+    assert result.environment_state.shape == (len(result.frame_steps), 11)  # the object state on the same grid
     assert (result.segment == SEGMENT_MOTION).sum() == 0  # the first 40 steps are the move from home

@@ -15,7 +15,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from egoman_robot.compose.recording import stride_for
+from egoman_robot.compose.recording import DEFAULT_MAX_CONTACT_N, stride_for
 from egoman_robot.envs.task_env import EgomanTaskEnv
 from egoman_robot.errors import EgomanError
 from egoman_robot.sim.environment_state import ENVIRONMENT_STATE_NAMES
@@ -31,7 +31,7 @@ class LeRobotTaskEnv(gym.Env):
 
     def __init__(self, task: str, fps: int = 20, cameras: tuple[str, ...] = (), image_size: tuple[int, int] = (128, 128),
                  controller: str = "compliant", robot_meshes: str = "visual", max_episode_s: float = 12.0,
-                 max_contact_n: float | None = 150.0, render_mode: str | None = "rgb_array"):
+                 max_contact_n: float | None = DEFAULT_MAX_CONTACT_N, render_mode: str | None = "rgb_array"):
         if task not in TASKS:
             raise EgomanError(f"unknown task {task!r}; known tasks: {', '.join(TASKS)}")
         sim = make_task(task, render_options=RenderOptions(robot_meshes=robot_meshes))
