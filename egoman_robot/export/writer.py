@@ -61,6 +61,17 @@ def recover(root: Path) -> None:
             shutil.rmtree(leftover)
 
 
+def _check_creatable(root: Path) -> None:
+    """The dataset folder `root` can be made: its parent exists (or is made) and is writable."""
+    parent = root.parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise EgomanError(f"cannot make the dataset folder {root}: {exc.strerror or exc} ({exc.filename or parent})") from None
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise EgomanError(f"cannot make the dataset folder {root}: {parent} is not writable")
+
+
 def _snapshot(root: Path, target: Path) -> None:
     """`target` = `root`, with hard links for the files lerobot only adds to, copies for the rest."""
     for path in sorted(root.rglob("*")):
@@ -92,6 +103,7 @@ class DatasetWriter:
             if old != settings.to_json():
                 raise EgomanError(f"{self.root} was exported with other settings: {_diff(old, settings.to_json())}")
         else:
+            _check_creatable(self.root)  # now, not at the first commit after the first episode's work
             self.journal = {"format": JOURNAL_FORMAT, "repo_id": repo_id or f"egoman/{settings.task}",
                             "fps": settings.fps, "settings": settings.to_json(), "attempts": []}
         self.repo_id = self.journal["repo_id"]

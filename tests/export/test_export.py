@@ -245,6 +245,17 @@ def test_bad_arguments_give_one_line(tmp_path, capsys, argv, message):
     assert not (tmp_path / "ds").exists()
 
 
+def test_an_output_folder_that_cannot_be_made_is_refused_before_any_attempt(tmp_path, capsys):
+    blocker = tmp_path / "afile"
+    blocker.write_text("kept")
+    for out in (blocker / "ds", Path("/proc/no-such-folder/ds")):
+        code = main(["export", "--task", "close-laptop", "--episodes", "1", "--source", "scripted", "--workers", "0",
+                     "--cameras", "none", "--out", str(out)])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert code == 2 and len(err) == 1 and "cannot make the dataset folder" in err[0], err
+    assert blocker.read_text() == "kept"
+
+
 def test_ray_workers_survive_a_crash_and_a_hang(tmp_path):
     # The timeout covers a worker's start (its imports): 25 s was too short on two busy cores,
     # where the crashing attempt's worker had not started when its time ran out.
