@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import argparse
+import math
+from typing import NoReturn
+
 from egoman_robot.errors import EgomanError
 
 NO_CAMERAS = "none"  # --cameras none: no cameras (low-dimensional datasets and policies)
@@ -26,3 +30,63 @@ def image_size(text: str, flag: str, max_hw: tuple[int, int], example: str = "12
     if not (16 <= h <= max_hw[0] and 16 <= w <= max_hw[1]):
         raise EgomanError(f"{flag} {text}: height must be 16..{max_hw[0]} and width 16..{max_hw[1]}")
     return h, w
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An argument error is one line on stderr and exit code 2 (the usage is in --help)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {' '.join(message.split())} (see --help)\n")
+
+
+class Ranged:
+    """An argparse type: an integer or a finite number within [low, high] (`above`: strictly
+    greater than low). `str()` is the range in words, for --help."""
+
+    def __init__(self, kind: type[int] | type[float], low: float | None = None, high: float | None = None,
+                 above: bool = False):
+        self.kind, self.low, self.high, self.above = kind, low, high, above
+        self.__name__ = "integer" if kind is int else "number"  # argparse's word for the type
+
+    def __str__(self) -> str:
+        word = "an integer" if self.kind is int else "a number"
+        if self.low is not None and self.high is not None and not self.above:
+            return f"{word} from {self.low:g} to {self.high:g}"
+        parts = []
+        if self.low is not None:
+            parts.append(f"{'>' if self.above else '>='} {self.low:g}")
+        if self.high is not None:
+            parts.append(f"<= {self.high:g}")
+        return f"{word} {' and '.join(parts)}" if parts else word
+
+    def __call__(self, text: str) -> int | float:
+        try:
+            value: int | float = int(text) if self.kind is int else float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be {self}, not {text!r}") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"must be {self}, not {text!r}")
+        low_ok = self.low is None or (value > self.low if self.above else value >= self.low)
+        if not low_ok or (self.high is not None and value > self.high):
+            raise argparse.ArgumentTypeError(f"must be {self}, not {text!r}")
+        return value
+
+
+# What the program can do on a normal machine; anything beyond is refused, not attempted.
+SEED = Ranged(int, 0, 2**31 - 1)
+SAMPLES = Ranged(int, 1, 256)  # K trajectories per prediction
+FLOW_STEPS = Ranged(int, 1, 1000)  # Euler steps of the flow (the paper: 10)
+RATE_HZ = Ranged(float, 10, 1000)  # a plan's control rate
+THREADS = Ranged(int, 1, 256)
+WORKERS = Ranged(int, 0, 4096)
+EPISODES = Ranged(int, 1, 10**6)
+ATTEMPTS = Ranged(int, 1, 10**7)
+FPS = Ranged(int, 1, 100)  # a dataset's frame rate (at most the 100 Hz control rate)
+TIMEOUT_S = Ranged(float, 0, 7 * 24 * 3600, above=True)
+INTERVAL_S = Ranged(float, 0, 24 * 3600)
+BATCH_SIZE = Ranged(int, 1, 65536)
+STEPS = Ranged(int, 1, 10**8)  # training steps of a stage
+LEARNING_RATE = Ranged(float, 0, 10, above=True)
+TRAIN_IMAGE_SIZE = Ranged(int, 16, 1024)  # px, the square image the predictor's CNN sees
+INDEX = Ranged(int, 0, 10**9)  # a record or an episode
+PREVIEW_FRAMES = Ranged(int, 1, 64)

@@ -6,10 +6,24 @@ import argparse
 import signal
 from pathlib import Path
 
-from egoman_robot.cli.args import NO_CAMERAS, camera_list, image_size
+from egoman_robot.cli.args import (
+    ATTEMPTS,
+    EPISODES,
+    FLOW_STEPS,
+    FPS,
+    INTERVAL_S,
+    NO_CAMERAS,
+    SAMPLES,
+    SEED,
+    TIMEOUT_S,
+    WORKERS,
+    camera_list,
+    image_size,
+)
 from egoman_robot.errors import EgomanError
 from egoman_robot.export.runner import RunConfig, export
 from egoman_robot.export.settings import MODES, ROBOT_MESHES, SELECTIONS, SOURCES, ExportSettings
+from egoman_robot.output_paths import check_paths
 from egoman_robot.sim.interface import CAMERAS, CONTROLLERS
 
 SETTINGS = ExportSettings(task="")  # the defaults
@@ -17,27 +31,27 @@ SETTINGS = ExportSettings(task="")  # the defaults
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--task", required=True, help="simulated task (see `egoman-robot tasks`); the kitchen cycles its objects")
-    p.add_argument("--episodes", type=int, required=True, help="successful episodes the dataset should hold")
+    p.add_argument("--episodes", type=EPISODES, required=True, help=f"successful episodes the dataset should hold, {EPISODES}")
     p.add_argument("--out", type=Path, required=True, help="dataset folder (must not exist, unless --resume)")
     p.add_argument("--resume", action="store_true", help="continue the export in --out (same settings) up to --episodes")
-    p.add_argument("--seed", type=int, default=SETTINGS.first_seed,
-                   help=f"first scene seed: attempt i uses seed + i (default {SETTINGS.first_seed})")
-    p.add_argument("--samples", type=int, default=SETTINGS.samples,
-                   help=f"K trajectories predicted per scene (default {SETTINGS.samples})")
+    p.add_argument("--seed", type=SEED, default=SETTINGS.first_seed,
+                   help=f"first scene seed: attempt i uses seed + i, {SEED} (default {SETTINGS.first_seed})")
+    p.add_argument("--samples", type=SAMPLES, default=SETTINGS.samples,
+                   help=f"K trajectories predicted per scene, {SAMPLES} (default {SETTINGS.samples})")
     src = p.add_argument_group("prediction")
     src.add_argument("--source", default=SETTINGS.source, choices=SOURCES,
                      help="model: the built-in predictor (default); scripted: scripted demonstrations; "
                           "file: official EgoMAN predictions (--predictions)")
     src.add_argument("--predictions", type=Path, help="official prediction pickle; attempt i uses record i mod count")
     src.add_argument("--checkpoint", type=Path, help="predictor checkpoint (default: the shipped one)")
-    src.add_argument("--flow-steps", type=int, default=SETTINGS.flow_steps,
-                     help=f"Euler steps of the predictor's flow (default {SETTINGS.flow_steps})")
+    src.add_argument("--flow-steps", type=FLOW_STEPS, default=SETTINGS.flow_steps,
+                     help=f"Euler steps of the predictor's flow, {FLOW_STEPS} (default {SETTINGS.flow_steps})")
     src.add_argument("--mode", default=SETTINGS.mode, choices=MODES, help=f"retargeting mode (default {SETTINGS.mode})")
     src.add_argument("--selection", default=SETTINGS.selection, choices=SELECTIONS,
                      help="sample executed: the first clean plan, medoid first (default; fast), or the best of all K")
     rec = p.add_argument_group("recording")
-    rec.add_argument("--fps", type=int, default=SETTINGS.fps,
-                     help=f"dataset frame rate; must divide the control rate (default {SETTINGS.fps})")
+    rec.add_argument("--fps", type=FPS, default=SETTINGS.fps,
+                     help=f"dataset frame rate, {FPS} dividing the control rate (default {SETTINGS.fps})")
     rec.add_argument("--cameras", default=",".join(SETTINGS.cameras),
                      help=f"comma-separated cameras recorded as videos, or {NO_CAMERAS!r} (low-dimensional data only: "
                           "state, object state, force)")
@@ -53,15 +67,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                       help="reject an episode that met the task's rule but whose peak robot contact force exceeded N newtons "
                            "(recorded as 'too forceful'; default %(default)s; off: no limit)")
     run = p.add_argument_group("workers")
-    run.add_argument("--workers", type=int, default=None,
-                     help="Ray worker processes (default 1, or with --ray-address all the cluster's CPUs; "
+    run.add_argument("--workers", type=WORKERS, default=None,
+                     help=f"Ray worker processes, {WORKERS} (default 1, or with --ray-address all the cluster's CPUs; "
                           "0: no Ray, in this process)")
     run.add_argument("--ray-address", help="join this Ray cluster (e.g. auto or HOST:6379) instead of a local instance")
-    run.add_argument("--episode-timeout", type=float, default=RunConfig.episode_timeout_s,
-                     help="seconds before a hung episode's worker is killed (default %(default)g)")
-    run.add_argument("--max-attempts", type=int, help="give up after this many attempts in all (default 3 x episodes + 10)")
-    run.add_argument("--commit-every", type=float, default=RunConfig.commit_every_s,
-                     help="seconds between commits to disk (default %(default)g; 0: after every successful episode)")
+    run.add_argument("--episode-timeout", type=TIMEOUT_S, default=RunConfig.episode_timeout_s,
+                     help=f"seconds before a hung episode's worker is killed, {TIMEOUT_S} (default %(default)g)")
+    run.add_argument("--max-attempts", type=ATTEMPTS,
+                     help=f"give up after this many attempts in all, {ATTEMPTS} (default 3 x episodes + 10)")
+    run.add_argument("--commit-every", type=INTERVAL_S, default=RunConfig.commit_every_s,
+                     help=f"seconds between commits to disk, {INTERVAL_S} (default %(default)g; 0: after every "
+                          "successful episode)")
 
 
 def limit_text(limit: float | None) -> str:
@@ -116,13 +132,7 @@ def run(args: argparse.Namespace) -> int:
     settings = settings_from(args)
     if args.out.exists() and not args.resume:
         raise EgomanError(f"{args.out} exists: --resume continues that export; or choose another --out")
-    for flag, value, low, what in (("--episodes", args.episodes, 1, "at least 1"),
-                                   ("--commit-every", args.commit_every, 0, "0 or more"),
-                                   ("--workers", args.workers, 0, "0 (in this process) or more")):
-        if value is not None and value < low:
-            raise EgomanError(f"{flag} must be {what}, not {value:g}")
-    if not args.episode_timeout > 0:
-        raise EgomanError(f"--episode-timeout must be positive, not {args.episode_timeout:g}")
+    check_paths({"--out": (args.out, "folder")}, {"--predictions": args.predictions, "--checkpoint": args.checkpoint})
     config = RunConfig(episodes=args.episodes, workers=args.workers, ray_address=args.ray_address,
                        episode_timeout_s=args.episode_timeout, max_attempts=args.max_attempts,
                        commit_every_s=args.commit_every)

@@ -10,6 +10,7 @@ import argparse
 import importlib
 import sys
 
+from egoman_robot.cli.args import OneLineParser
 from egoman_robot.errors import EgomanError, NothingReachableError, ResumableError, exit_code
 
 # sub-command -> (its module under egoman_robot.cli, one line of help)
@@ -50,7 +51,7 @@ def _chosen(argv: list[str]) -> str | None:
 def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     """The parser; only the sub-command that `argv` names gets its arguments (all of them if
     argv is None)."""
-    parser = argparse.ArgumentParser(prog="egoman-robot", description=__doc__.split("\n\n")[0])
+    parser = OneLineParser(prog="egoman-robot", description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
     chosen = _chosen(argv) if argv is not None else None
     for name, (_, help_text) in COMMANDS.items():

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
+from egoman_robot.cli.args import FLOW_STEPS, INDEX, RATE_HZ, SAMPLES, SEED
 from egoman_robot.cli.simulation import simulate
 from egoman_robot.compose.episodes import EpisodeConfig, plan_for_task
 from egoman_robot.compose.execution import RolloutConfig
@@ -20,6 +21,7 @@ from egoman_robot.egoman.readers import read_predictions
 from egoman_robot.egoman.types import Prediction
 from egoman_robot.errors import EgomanError
 from egoman_robot.ik.tracker import FLIPS, IKConfig
+from egoman_robot.output_paths import PathKind, StagedOutputs, check_paths
 from egoman_robot.plan.assemble import TIMING_MODES, TimingConfig
 from egoman_robot.plan.plan_file import Plan, write_plan
 from egoman_robot.predictor.sampling import SamplingConfig
@@ -40,7 +42,7 @@ SAMPLING, GRIPPER, IK, TIMING = SamplingConfig(), GripperSchedule(), IKConfig(),
 def add_arguments(p: argparse.ArgumentParser) -> None:
     src = p.add_argument_group("prediction")
     src.add_argument("--prediction", type=Path, help="official EgoMAN prediction pickle (*_result.pkl or a batch file)")
-    src.add_argument("--example", type=int, default=None,
+    src.add_argument("--example", type=INDEX, default=None,
                      help="record index in a batch file (default: 0, or the one matching --intent)")
     src.add_argument("--intent", help="intent text; without --prediction, the built-in predictor runs on the scene of the task "
                                       "this intent names (or --task), or --source scripted demonstrates it")
@@ -48,11 +50,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                      help="without --prediction: the EgoMAN predictor (default) or a scripted demonstration")
     src.add_argument("--checkpoint", type=Path,
                      help="predictor checkpoint (default: the shipped assets/checkpoints/egoman_small.pt)")
-    src.add_argument("--samples", type=int, default=SAMPLING.samples,
-                     help=f"K trajectories predicted / demonstrated (default {SAMPLING.samples})")
-    src.add_argument("--flow-steps", type=int, default=SAMPLING.flow_steps,
-                     help=f"Euler steps of the predictor's flow (default {SAMPLING.flow_steps})")
-    src.add_argument("--seed", type=int, default=0, help="scene seed; also seeds sampling and IK starts")
+    src.add_argument("--samples", type=SAMPLES, default=SAMPLING.samples,
+                     help=f"K trajectories predicted / demonstrated, {SAMPLES} (default {SAMPLING.samples})")
+    src.add_argument("--flow-steps", type=FLOW_STEPS, default=SAMPLING.flow_steps,
+                     help=f"Euler steps of the predictor's flow, {FLOW_STEPS} (default {SAMPLING.flow_steps})")
+    src.add_argument("--seed", type=SEED, default=0, help=f"scene seed; also seeds sampling and IK starts ({SEED})")
     rob = p.add_argument_group("robot and frames")
     rob.add_argument("--robot", default=None,
                      help=f"robot spec name or YAML path (see `egoman-robot robots`; default {DEFAULT_ROBOT})")
@@ -73,12 +75,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     ret.add_argument("--open-at", default=GRIPPER.open_at, choices=STAGE_EVENTS, help="stage at which the gripper opens")
     ret.add_argument("--flip", default=IK.flip, choices=FLIPS, help="gripper turned 180 deg about its axis")
     tim = p.add_argument_group("planning")
-    tim.add_argument("--sample", default="best", help="best | first | medoid | all | N (default best: plan all K, keep the most "
-                                                      "feasible; first: medoid first, stop at the first clean plan)")
+    tim.add_argument("--sample", default="best", type=_sample_choice,
+                     help="best | first | medoid | all | N (default best: plan all K, keep the most "
+                          "feasible; first: medoid first, stop at the first clean plan)")
     tim.add_argument("--timing", default=TIMING.mode, choices=TIMING_MODES,
                      help="TOPPRA time-optimal, or human pace slowed only where needed")
     tim.add_argument("--torque-limits", action="store_true", help="add Pinocchio RNEA torque limits to TOPPRA")
-    tim.add_argument("--rate", type=float, default=IK.rate_hz, help=f"control rate in Hz (default {IK.rate_hz:g})")
+    tim.add_argument("--rate", type=RATE_HZ, default=IK.rate_hz,
+                     help=f"control rate in Hz, {RATE_HZ} (default {IK.rate_hz:g})")
     out = p.add_argument_group("output")
     out.add_argument("--out", type=Path, default=Path("out/plan"), help="plan file (.npz); with --sample all, a prefix")
     out.add_argument("--rerun", type=Path, help="write a rerun recording (.rrd) of the best plan")
@@ -86,6 +90,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     out.add_argument("--controller", default=RolloutConfig.controller, choices=CONTROLLERS,
                      help="how the rollout follows the plan: stiff joint servos (default) or compliant ones")
     out.add_argument("--video", type=Path, help="rollout video (default: the plan path with .mp4)")
+
+
+def _sample_choice(text: str) -> str:
+    """--sample: best | first | medoid | all | a sample index."""
+    if text in ("best", "first", "medoid", "all") or text.isdigit():
+        return text
+    raise argparse.ArgumentTypeError(f"must be best, first, medoid, all or a sample index, not {text!r}")
 
 
 def _parse_anchor(text: str | None) -> np.ndarray | None:
@@ -126,7 +137,7 @@ def _uses_scene(args: argparse.Namespace) -> bool:
     return args.prediction is None and args.source == "model"
 
 
-def _predict_in_scene(args: argparse.Namespace, task: SimTask, intent: str) -> Prediction:
+def _predict_in_scene(args: argparse.Namespace, task: SimTask, intent: str, staged: StagedOutputs) -> Prediction:
     """The built-in predictor on the scene's ego image and the person's past motion."""
     import torch
 
@@ -138,10 +149,10 @@ def _predict_in_scene(args: argparse.Namespace, task: SimTask, intent: str) -> P
     made = predict_in_scene(predictor, task, args.seed, intent, SamplingConfig(args.samples, args.flow_steps))
     print(f"predicted '{made.query.intent}' with {predictor.source}: K={args.samples}, {args.flow_steps} flow steps, "
           f"{made.seconds:.2f} s", file=sys.stderr)
-    return _with_ego_image(made.prediction, made.query.image, task.ego_fovy_deg, _ego_image_path(args))
+    return _with_ego_image(made.prediction, made.query.image, task.ego_fovy_deg, staged.path(_ego_image_path(args)))
 
 
-def _plan_for_task(args: argparse.Namespace, ik: IKConfig):
+def _plan_for_task(args: argparse.Namespace, ik: IKConfig, staged: StagedOutputs):
     """A task scene supplies calibration, grasp sites, gripper schedule and the prediction's inputs."""
     from egoman_robot.compose.scene_prediction import scene_for_intent
 
@@ -163,7 +174,7 @@ def _plan_for_task(args: argparse.Namespace, ik: IKConfig):
     if args.prediction:
         prediction = _load_prediction(args, None)
     elif args.source == "model":
-        prediction = _predict_in_scene(args, task, intent)
+        prediction = _predict_in_scene(args, task, intent, staged)
     else:
         print(f"--source scripted: using the scripted demonstration of {name} (seed {args.seed})", file=sys.stderr)
         prediction = None
@@ -171,7 +182,7 @@ def _plan_for_task(args: argparse.Namespace, ik: IKConfig):
     calibration = task.ego_calibration()
     if prediction.image_path is None:  # the scene's ego view, for the recording's projected trajectories
         prediction = _with_ego_image(prediction, task.render("ego", EGO_IMAGE_SIZE, EGO_IMAGE_SIZE), task.ego_fovy_deg,
-                                     _ego_image_path(args))
+                                     staged.path(_ego_image_path(args)))
     for planned in ranked:
         planned.plan.header["task"] = {"name": name, "seed": args.seed}
     return task, prediction, ranked, calibration, load_robot(task.info.robot)
@@ -219,18 +230,25 @@ def _ego_image_path(args: argparse.Namespace) -> Path:
 
 def _with_ego_image(prediction, rgb, fovy_deg: float, path: Path):
     """Save the scene's ego image (the upright image EgoMAN sees) and attach it with its pinhole model."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    Image.fromarray(rgb).save(path)
+    Image.fromarray(rgb).save(path, format="PNG")
     height, width = rgb.shape[:2]
     return dataclasses.replace(prediction, image_path=path, intrinsics=Pinhole.from_fovy(fovy_deg, width, height))
 
 
-def _roll_out(args: argparse.Namespace, task: SimTask, plan: Plan, plan_path: Path) -> tuple[bool, dict]:
+def _video_path(args: argparse.Namespace) -> Path:
+    return args.video or args.out.with_suffix(".mp4")
+
+
+def _rollout_recording_path(rerun: Path) -> Path:
+    return rerun.with_name(f"{rerun.stem}_rollout.rrd")
+
+
+def _roll_out(args: argparse.Namespace, task: SimTask, plan: Plan, staged: StagedOutputs) -> tuple[bool, dict]:
     """Execute the plan in the scene it was made for; video of the front camera, rerun of all three."""
     cameras = tuple(dict.fromkeys(("front",) + (tuple(task.camera_names) if args.rerun else ())))
-    rrd = args.rerun.with_name(f"{args.rerun.stem}_rollout.rrd") if args.rerun else None
-    result, stages = simulate(task, plan, args.seed, cameras, ROLLOUT_VIDEO_SIZE,
-                              args.video or plan_path.with_suffix(".mp4"), "front", rrd, args.controller)
+    rrd = _rollout_recording_path(args.rerun) if args.rerun else None
+    result, stages = simulate(task, plan, args.seed, cameras, ROLLOUT_VIDEO_SIZE, _video_path(args), "front", rrd,
+                              staged, args.controller)
     return result.success, stages
 
 
@@ -267,16 +285,46 @@ def _check_scene_options(args: argparse.Namespace) -> None:
         raise EgomanError("--calib and a task scene exclude each other: the scene's ego camera is the calibration")
 
 
-def _write_plans(args: argparse.Namespace, ranked: list) -> list[Path]:
-    """The best plan (--sample best/first/N/medoid) or every ranked plan (--sample all), with summaries."""
+def _plan_path(args: argparse.Namespace, sample: int) -> Path:
+    return args.out.with_name(f"{args.out.stem}_s{sample}.npz") if args.sample == "all" else args.out.with_suffix(".npz")
+
+
+def _write_plans(args: argparse.Namespace, ranked: list, staged: StagedOutputs) -> list[Path]:
+    """The best plan (--sample best/first/N/medoid) or every ranked plan (--sample all), with
+    summaries; staged, they appear together when the run ends without an error."""
     kept = ranked[:1] if args.sample in ("best", "first") else ranked
     written = []
     for rank, planned in enumerate(kept, 1):
-        path = (args.out.with_name(f"{args.out.stem}_s{planned.sample}.npz") if args.sample == "all"
-                else args.out.with_suffix(".npz"))
-        written.append(write_plan(planned.plan, path))
-        print_summary(written[-1], planned, rank, len(ranked))
+        path = _plan_path(args, planned.sample)
+        write_plan(planned.plan, staged.path(path))
+        written.append(path)
+        print_summary(path, planned, rank, len(ranked))
     return written
+
+
+def _check_paths(args: argparse.Namespace) -> None:
+    """Every output writable and none an input, before any work."""
+    scene = _uses_scene(args)
+    outputs: dict[str, tuple[Path, PathKind]] = {"--out": (_plan_path(args, 0), "file")}
+    if scene:
+        outputs["--out's ego image"] = (_ego_image_path(args), "file")
+    if args.rerun:
+        if args.rerun.suffix != ".rrd":
+            raise EgomanError(f"--rerun must name a .rrd file, not {args.rerun}")
+        outputs["--rerun"] = (args.rerun, "file")
+        if scene and not args.no_rollout:
+            outputs["--rerun's rollout recording"] = (_rollout_recording_path(args.rerun), "file")
+    if args.video and not (scene and not args.no_rollout):
+        raise EgomanError("--video is the video of a task scene's rollout: give --task (without --no-rollout)")
+    if scene and not args.no_rollout:
+        if _video_path(args).suffix != ".mp4":
+            raise EgomanError(f"--video must name an .mp4 file, not {_video_path(args)}")
+        outputs["--video"] = (_video_path(args), "file")
+    inputs = {"--prediction": args.prediction, "--checkpoint": args.checkpoint}
+    for flag, value in (("--calib", args.calib), ("--robot", args.robot)):
+        if value and Path(value).suffix in (".yaml", ".yml"):
+            inputs[flag] = Path(value)
+    check_paths(outputs, inputs)
 
 
 def _print_prediction(prediction: Prediction, ranked: list) -> None:
@@ -302,26 +350,30 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     ik = IKConfig(rate_hz=args.rate, flip=args.flip, seed=args.seed)
     _check_scene_options(args)
+    _check_paths(args)
     task = None
-    if _uses_scene(args):
-        task, prediction, ranked, calibration, robot = _plan_for_task(args, ik)
-        read_s = 0.0
-    else:
-        prediction, ranked, calibration, robot, read_s = _plan_without_scene(args, ik)
-    _print_prediction(prediction, ranked)
-    written = _write_plans(args, ranked)
-    if args.rerun:
-        rrd = write_recording(args.rerun, prediction, ranked[0].plan, build_robot_model(robot), calibration)
-        print(f"rerun recording: {rrd}")
-    stages = _stage_times(read_s, prediction, ranked)
-    success = True
-    if task is not None:
+    with StagedOutputs() as staged:  # nothing appears unless the whole run gets through
         try:
-            if not args.no_rollout:
-                success, times = _roll_out(args, task, ranked[0].plan, written[0])
+            if _uses_scene(args):
+                task, prediction, ranked, calibration, robot = _plan_for_task(args, ik, staged)
+                read_s = 0.0
+            else:
+                prediction, ranked, calibration, robot, read_s = _plan_without_scene(args, ik)
+            _print_prediction(prediction, ranked)
+            written = _write_plans(args, ranked, staged)
+            if args.rerun:
+                write_recording(staged.path(args.rerun), prediction, ranked[0].plan, build_robot_model(robot),
+                                calibration)
+                print(f"rerun recording: {args.rerun}")
+            stages = _stage_times(read_s, prediction, ranked)
+            success = True  # a rollout that fails the task still keeps its plan and video: exit 1
+            if task is not None and not args.no_rollout:
+                success, times = _roll_out(args, task, ranked[0].plan, staged)
                 stages.update(times)
         finally:
-            task.close()
+            if task is not None:
+                task.close()
+        staged.commit()
     print("stage times: " + ", ".join(f"{name} {s:.2f} s" for name, s in stages.items())
           + f"; total {time.perf_counter() - t0:.2f} s")
     print(f"wrote {len(written)} plan file(s): {', '.join(str(p) for p in written)}")

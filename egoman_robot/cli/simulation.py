@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 from egoman_robot.compose.execution import RolloutConfig, execute_plan, video_stride
+from egoman_robot.output_paths import StagedOutputs
 from egoman_robot.plan.plan_file import Plan
 from egoman_robot.sim.interface import Controller, SimTask
 from egoman_robot.viz.rerun_log import write_rollout_recording
@@ -17,9 +18,10 @@ VIDEO_FPS = 25.0
 
 
 def simulate(task: SimTask, plan: Plan, seed: int | None, cameras: tuple[str, ...], size: tuple[int, int], video: Path | None,
-             video_camera: str, rerun: Path | None, controller: Controller = RolloutConfig.controller):
-    """Roll the plan out with progress, print what happened, write the video and the recording;
-    returns (the rollout, seconds per stage)."""
+             video_camera: str, rerun: Path | None, staged: StagedOutputs,
+             controller: Controller = RolloutConfig.controller):
+    """Roll the plan out with progress, print what happened, write the video and the recording
+    (staged: they appear when the caller commits); returns (the rollout, seconds per stage)."""
     every = video_stride(task.control_dt, VIDEO_FPS)
 
     def progress(step: int, total: int) -> None:
@@ -39,10 +41,12 @@ def simulate(task: SimTask, plan: Plan, seed: int | None, cameras: tuple[str, ..
     stages = {"rollout": result.wall_s}
     if video:
         t = time.perf_counter()
-        print(f"video: {write_video(video, result.images[video_camera], fps=1.0 / (every * task.control_dt))}")
+        write_video(staged.path(video), result.images[video_camera], fps=1.0 / (every * task.control_dt))
+        print(f"video: {video}")
         stages["video"] = time.perf_counter() - t
     if rerun:
         t = time.perf_counter()
-        print(f"rerun recording: {write_rollout_recording(rerun, result, plan.header['joint_names'])}")
+        write_rollout_recording(staged.path(rerun), result, plan.header["joint_names"])
+        print(f"rerun recording: {rerun}")
         stages["rerun"] = time.perf_counter() - t
     return result, stages

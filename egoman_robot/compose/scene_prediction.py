@@ -66,7 +66,12 @@ def scene_input(task: SimTask, seed: int, intent: str, image_size: int = IMAGE_S
     if demo.past_motion is None:
         raise EgomanError(f"{task.info.name} seed {seed}: no past motion")
     return PredictorInput(task.render(EGO, image_size, image_size), with_hand(intent, interaction.hand),
-                          demo.past_motion, image_name=f"{task.info.name}_{seed}.png")
+                          demo.past_motion, image_name=scene_image_name(task.info.name, seed))
+
+
+def scene_image_name(task: str, seed: int) -> str:
+    """The file name of a scene's ego image beside a prediction made from it."""
+    return f"{task}_{seed}.png"
 
 
 def predict_in_scene(predictor: Predictor, task: SimTask, seed: int, intent: str | None = None,

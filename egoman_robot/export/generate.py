@@ -71,6 +71,22 @@ def intent_for(task, prediction: Prediction | None) -> str:
     return task.info.intents[0]
 
 
+def check_source(settings: ExportSettings) -> None:
+    """Load the episodes' source once here (a prediction file, a given predictor checkpoint): a
+    bad one is refused before the first attempt, not by every attempt in turn."""
+    if settings.source == "file":
+        from egoman_robot.egoman.readers import read_predictions
+
+        path = settings.predictions
+        assert path is not None  # ExportSettings requires it for the file source
+        if not _cached(("predictions", path), lambda: read_predictions(path)):
+            raise EgomanError(f"{path} holds no predictions")
+    elif settings.source == "model" and settings.checkpoint is not None:
+        from egoman_robot.predictor.predict import Predictor
+
+        _cached(("predictor", settings.checkpoint), lambda: Predictor.load(settings.checkpoint))
+
+
 def _predict(settings: ExportSettings, spec: EpisodeSpec) -> Prediction | None:
     if settings.source == "scripted":
         return None  # the episode demonstrates the task itself

@@ -23,7 +23,7 @@ from egoman_robot.compose.recording import stride_for
 from egoman_robot.errors import EgomanError
 from egoman_robot.export.faults import Fault
 from egoman_robot.export.frames import dataset_features
-from egoman_robot.export.generate import close_worker_cache, generate_episode, kitchen_target
+from egoman_robot.export.generate import check_source, close_worker_cache, generate_episode, kitchen_target
 from egoman_robot.export.journal import failure_category
 from egoman_robot.export.settings import EpisodeResult, EpisodeSpec, ExportSettings
 from egoman_robot.export.writer import DatasetWriter
@@ -230,6 +230,7 @@ def export(settings: ExportSettings, run: RunConfig, out: Path, resume: bool = F
     stride_for(settings.fps, TASKS[settings.task].control_dt)  # a bad rate fails here, not in every attempt
     robot = load_robot(TASKS[settings.task].info.robot)
     features = dataset_features(robot, settings.cameras, settings.image_size)
+    check_source(settings)
     t_start = time.perf_counter()
     max_attempts = run.max_attempts if run.max_attempts is not None else 3 * run.episodes + 10
     tally, interrupted, executor = _Tally(), False, None

@@ -1,5 +1,7 @@
 """Predictions from a model: official records, the reader's view of them, intent handling."""
 
+import pickle
+
 import numpy as np
 import pytest
 import torch
@@ -10,7 +12,6 @@ from egoman_robot.predictor.backbones.small import SmallBackboneConfig
 from egoman_robot.predictor.model import EgomanModel, PredictorConfig
 from egoman_robot.predictor.predict import Predictor, PredictorInput, with_hand
 from egoman_robot.compose.scene_prediction import task_for_intent
-from egoman_robot.cli.predict_cmd import write_records_atomic
 from egoman_robot.sim.registry import MUJOCO_TASKS
 
 TINY = PredictorConfig(backbone=SmallBackboneConfig(image_size=32, channels=(16, 16), hidden_dim=32, layers=1),
@@ -37,7 +38,7 @@ def test_records_have_the_official_layout_and_read_back(predictor, train_records
     assert len(r["pred_start"]) == len(r["pred_contact"]) == len(r["pred_end"]) == 19
     assert len(r["pred_act_emb"]) == 384 and np.asarray(r["pre_wrist_pose"]).shape == (5, 18)
     path = tmp_path / "x_result.pkl"
-    write_records_atomic(recs, path)
+    path.write_bytes(pickle.dumps(recs, protocol=4))  # as `egoman-robot predict` writes them
     pred = read_predictions(path)[0]
     end = pred.end_step
     assert pred.trajectory.num_samples == 3 and pred.trajectory.num_steps == end + 1

@@ -1,0 +1,70 @@
+"""Run CLI cases each in a forked process of this one (which imports the commands once).
+
+    python tests/cli/run_cases.py < cases.json > results.json
+
+stdin: a JSON list of {"argv": [...], "cwd": folder, "err": file}; stdout: a JSON list of
+{"code": exit code or null (killed after the timeout), "seconds": wall time}. Each child runs the
+command as the entry point does, with stderr (Python's and native libraries') in its "err" file.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sys
+import time
+
+TIMEOUT_S = 60.0
+
+
+def _child(argv: list[str], cwd: str, err_path: str) -> None:
+    os.chdir(cwd)
+    sys.stdout = open(os.devnull, "w")
+    sys.stderr = open(err_path, "w", buffering=1)
+    os.dup2(sys.stderr.fileno(), 2)
+    from egoman_robot.cli.main import main
+
+    try:
+        code = main(argv)
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else 1
+    except BaseException:  # what an uncaught exception does to the entry point
+        import traceback
+
+        traceback.print_exc()
+        code = 1
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
+def _wait(pid: int) -> int | None:
+    deadline = time.monotonic() + TIMEOUT_S
+    while time.monotonic() < deadline:
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            return os.waitstatus_to_exitcode(status)
+        time.sleep(0.005)
+    os.kill(pid, signal.SIGKILL)
+    os.waitpid(pid, 0)
+    return None
+
+
+def main() -> None:
+    import egoman_robot.cli.main as cli
+
+    for name in cli.COMMANDS:  # every command's imports, once, before the forks
+        cli._module(name)
+    results = []
+    for case in json.load(sys.stdin):
+        start = time.perf_counter()
+        pid = os.fork()
+        if pid == 0:
+            _child(case["argv"], case["cwd"], case["err"])
+        results.append({"code": _wait(pid), "seconds": time.perf_counter() - start})
+    json.dump(results, sys.stdout)
+
+
+if __name__ == "__main__":
+    main()
