@@ -14,6 +14,10 @@ that crashes, or runs past `episode_timeout_s` (it is killed), costs that attemp
 from __future__ import annotations
 
 import logging
+import socket
+import subprocess
+import sys
+import tempfile
 import time
 from collections import Counter
 from dataclasses import dataclass, field
@@ -31,6 +35,9 @@ from egoman_robot.robots.registry import load_robot
 from egoman_robot.sim.registry import TASKS
 
 STAGES = ("predict", "plan", "simulate", "render")  # measured in the workers; "encode" in the writer
+
+
+RAY_CONNECT_TIMEOUT_S = 5.0  # s a Ray cluster's port may take to answer; a whole join twice that
 
 
 @dataclass(frozen=True)
@@ -123,6 +130,46 @@ class InlineExecutor:
         close_worker_cache()
 
 
+def _cluster_endpoint(address: str) -> tuple[str, int]:
+    """The HOST, PORT a Ray address names; "auto": the cluster `ray start` recorded on this machine."""
+    if address == "auto":
+        recorded = Path(tempfile.gettempdir()) / "ray" / "ray_current_cluster"
+        try:
+            address = recorded.read_text().strip()
+        except OSError:
+            raise EgomanError("no Ray cluster was started on this machine (ray start --head)") from None
+    host, _, port = address.removeprefix("ray://").rpartition(":")
+    if not host or not port.isdigit():
+        raise EgomanError(f"a Ray address is HOST:PORT or auto, not {address!r}")
+    return host, int(port)
+
+
+_JOIN_PROBE = ("import logging, sys, ray; ray.init(address=sys.argv[1], log_to_driver=False, "
+               "logging_level=logging.ERROR); ray.shutdown()")
+
+
+def check_reachable(address: str, timeout_s: float = RAY_CONNECT_TIMEOUT_S) -> None:
+    """Refuse a Ray address that no cluster answers at within about timeout_s: first the port
+    (an unreachable host), then a join from a child process that is killed at the deadline (Ray
+    itself retries for 20 s or more before it gives up)."""
+    host, port = _cluster_endpoint(address)
+    start = time.monotonic()
+    try:
+        socket.create_connection((host, port), timeout=timeout_s).close()
+    except OSError as exc:
+        raise EgomanError(f"could not join Ray at {address}: nothing answers at {host}:{port} "
+                          f"({exc.strerror or type(exc).__name__})") from None
+    try:
+        subprocess.run([sys.executable, "-c", _JOIN_PROBE, address], capture_output=True, text=True, check=True,
+                       timeout=max(1.0, 2 * timeout_s - (time.monotonic() - start)))
+    except subprocess.TimeoutExpired:
+        raise EgomanError(f"could not join Ray at {address}: no Ray cluster answered at {host}:{port} within "
+                          f"{2 * timeout_s:g} s") from None
+    except subprocess.CalledProcessError as exc:
+        reason = (exc.stderr.strip().splitlines() or ["the join failed"])[-1]
+        raise EgomanError(f"could not join Ray at {address}: {reason[:200]}") from None
+
+
 class RayExecutor:
     def __init__(self, settings: ExportSettings, workers: int | None, address: str | None, timeout_s: float) -> None:
         import ray
@@ -134,7 +181,8 @@ class RayExecutor:
                 self.capacity = workers or int(ray.cluster_resources().get("CPU", 1))
             else:
                 self.capacity = workers or 1
-                ray.init(num_cpus=self.capacity, include_dashboard=False, log_to_driver=False,
+                # "local": a new instance of our own, whatever RAY_ADDRESS or a stopped `ray start` left behind
+                ray.init(address="local", num_cpus=self.capacity, include_dashboard=False, log_to_driver=False,
                          logging_level=logging.WARNING)
         except Exception as exc:  # Ray's own errors vary (ConnectionError, RuntimeError, ...)
             raise EgomanError(f"could not {'join Ray at ' + address if address else 'start Ray'}: "
@@ -225,6 +273,8 @@ def _run_attempts(executor, writer: DatasetWriter, settings: ExportSettings, run
 def export(settings: ExportSettings, run: RunConfig, out: Path, resume: bool = False, progress: bool = True,
            log=print) -> ExportReport:
     """Generate and write episodes until the dataset at `out` holds run.episodes."""
+    if run.ray_address:
+        check_reachable(run.ray_address)  # before anything else: a wrong address costs seconds, not minutes
     if settings.task not in TASKS:
         raise EgomanError(f"unknown task {settings.task!r}; known tasks: {', '.join(TASKS)}")
     stride_for(settings.fps, TASKS[settings.task].control_dt)  # a bad rate fails here, not in every attempt

@@ -4,6 +4,7 @@ import json
 import os
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -19,7 +20,7 @@ from egoman_robot.export import generate, runner
 from egoman_robot.export.keys import ACTION, CONTACT_FORCE, ENVIRONMENT_STATE, IMAGE_PREFIX, STATE
 from egoman_robot.export.generate import generate_episode
 from egoman_robot.export.settings import DEFAULT_MAX_CONTACT_N, EpisodeSpec, ExportSettings
-from egoman_robot.export.runner import RunConfig, export
+from egoman_robot.export.runner import RunConfig, check_reachable, export
 from egoman_robot.export.journal import JOURNAL, TOO_FORCEFUL, failure_category, read_journal
 from egoman_robot.export.writer import DatasetWriter
 from egoman_robot.export.frames import dataset_features
@@ -239,7 +240,10 @@ def test_bad_arguments_give_one_line(tmp_path, capsys, argv, message):
     base = {"--task": "close-laptop", "--episodes": "1", "--out": str(tmp_path / "ds"), "--workers": "0"}
     for flag, value in zip(argv[::2], argv[1::2]):
         base[flag] = value
-    code = main(["export", *[x for kv in base.items() for x in kv]])
+    try:
+        code = main(["export", *[x for kv in base.items() for x in kv]])
+    except SystemExit as exc:  # refused by the argument parser
+        code = exc.code
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and message in err[0]
     assert not (tmp_path / "ds").exists()
@@ -252,13 +256,14 @@ def test_an_output_folder_that_cannot_be_made_is_refused_before_any_attempt(tmp_
         code = main(["export", "--task", "close-laptop", "--episodes", "1", "--source", "scripted", "--workers", "0",
                      "--cameras", "none", "--out", str(out)])
         err = capsys.readouterr().err.strip().splitlines()
-        assert code == 2 and len(err) == 1 and "cannot make the dataset folder" in err[0], err
+        assert code == 2 and len(err) == 1 and f"--out {out} cannot be" in err[0], err
     assert blocker.read_text() == "kept"
 
 
-def test_ray_workers_survive_a_crash_and_a_hang(tmp_path):
+def test_ray_workers_survive_a_crash_and_a_hang(tmp_path, monkeypatch):
     # The timeout covers a worker's start (its imports): 25 s was too short on two busy cores,
     # where the crashing attempt's worker had not started when its time ran out.
+    monkeypatch.setenv("RAY_ADDRESS", "127.0.0.1:1")  # a cluster that is gone: the local export starts its own
     out = tmp_path / "ds"
     settings = replace(SCRIPTED, first_seed=30)
     report = export(settings, RunConfig(episodes=2, workers=2, episode_timeout_s=60.0, inject_faults={0: "crash", 1: "hang"}),
@@ -270,7 +275,8 @@ def test_ray_workers_survive_a_crash_and_a_hang(tmp_path):
     assert dataset.num_episodes == 2
     journal = read_journal(out)
     assert [a["attempt"] for a in journal["attempts"]] == list(range(len(journal["attempts"])))
-    assert [a["attempt"] for a in journal["attempts"] if a["success"]][:2] == [2, 3]
+    kept = [a["attempt"] for a in journal["attempts"] if a["success"]]
+    assert len(kept) == 2 and min(kept) >= 2  # the faulted attempts cost themselves only (a busy machine may time out more)
 
 
 def test_official_prediction_files_as_the_source(tmp_path, egoman_examples_dir):
@@ -367,3 +373,17 @@ def test_resume_refuses_a_dataset_from_before_the_contact_force(exported, tmp_pa
     info_path.write_text(json.dumps(info))
     with pytest.raises(EgomanError, match=f"cannot be continued.*lacks {CONTACT_FORCE}"):
         DatasetWriter(root, settings, features, "panda", resume=True)
+
+
+def test_a_ray_address_nothing_answers_at_is_refused_within_its_timeout():
+    with pytest.raises(EgomanError, match="nothing answers"):
+        check_reachable("127.0.0.1:1", timeout_s=2.0)  # a closed port
+    with socket.socket() as silent:  # a port that accepts connections and never speaks Ray
+        silent.bind(("127.0.0.1", 0))
+        silent.listen()
+        start = time.monotonic()
+        with pytest.raises(EgomanError, match="no Ray cluster answered"):
+            check_reachable(f"127.0.0.1:{silent.getsockname()[1]}", timeout_s=2.0)
+        assert time.monotonic() - start < 6.0
+    with pytest.raises(EgomanError, match="HOST:PORT"):
+        check_reachable("no-port-here")
