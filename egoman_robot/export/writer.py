@@ -50,6 +50,26 @@ def _exchange(a: Path, b: Path) -> None:
     os.rename(old, b)
 
 
+def _sync_tree(root: Path) -> None:
+    """fsync every file and folder under `root` (and root): the new version is on the disk
+    before the swap makes it the dataset, so a power cut cannot leave a committed dataset with
+    missing data."""
+    for path in [*sorted(root.rglob("*")), root]:
+        fd = os.open(path, os.O_RDONLY | (os.O_DIRECTORY if path.is_dir() else 0))
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+def _sync_folder(folder: Path) -> None:
+    fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
 def recover(root: Path) -> None:
     """Undo what a killed commit left: a half-built `.next`, or a swap cut between its renames."""
     root = Path(root)
@@ -140,7 +160,11 @@ class DatasetWriter:
         if not any(r.success for r in self.pending):
             if self.root.exists():  # only failures: the journal alone changes, atomically
                 journal = {**self.journal, "attempts": self.journal["attempts"] + records}
-                write_journal(self.root, journal)
+                try:
+                    write_journal(self.root, journal)
+                except OSError as exc:
+                    raise EgomanError(f"could not commit to {self.root}: {exc.strerror or exc}; "
+                                      "the last commit is intact") from None
                 self.journal = journal
                 self.pending.clear()
             return  # before the first success there is no dataset: failures stay buffered
@@ -158,13 +182,18 @@ class DatasetWriter:
             self.encode_s += time.perf_counter() - t_write
             journal = {**self.journal, "attempts": self.journal["attempts"] + records}
             write_journal(self.next_root, journal)
+            _sync_tree(self.next_root)
             if self.root.exists():
                 _exchange(self.root, self.next_root)
             else:
                 os.rename(self.next_root, self.root)
-        except BaseException:
+            _sync_folder(self.root.parent)  # the swap itself
+        except BaseException as exc:
             if self.next_root.exists():
                 shutil.rmtree(self.next_root, ignore_errors=True)
+            if isinstance(exc, OSError):  # a full disk, a file size limit, a vanished folder
+                raise EgomanError(f"could not commit to {self.root}: {exc.strerror or exc} "
+                                  f"({exc.filename or 'writing the dataset'}); the last commit is intact") from None
             raise
         # In place: from here on these episodes are committed, even if removing the previous
         # version (now at .next; recover() removes a leftover) is cut short.

@@ -2,9 +2,11 @@
 
     python tests/cli/run_cases.py < cases.json > results.json
 
-stdin: a JSON list of {"argv": [...], "cwd": folder, "err": file}; stdout: a JSON list of
-{"code": exit code or null (killed after the timeout), "seconds": wall time}. Each child runs the
-command as the entry point does, with stderr (Python's and native libraries') in its "err" file.
+stdin: a JSON list of {"argv": [...], "cwd": folder, "err": file} with optionally
+"kill_after_s" (SIGKILL the child then, if it still runs) and "max_file_bytes" (RLIMIT_FSIZE in
+the child: a disk that fills up); stdout: a JSON list of {"code": exit code, -9 if killed, or
+null (killed after the timeout), "seconds": wall time}. Each child runs the command as the entry
+point does, with stderr (Python's and native libraries') in its "err" file.
 """
 
 from __future__ import annotations
@@ -18,8 +20,13 @@ import time
 TIMEOUT_S = 60.0
 
 
-def _child(argv: list[str], cwd: str, err_path: str) -> None:
+def _child(argv: list[str], cwd: str, err_path: str, max_file_bytes: int | None) -> None:
     os.chdir(cwd)
+    if max_file_bytes is not None:
+        import resource
+
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past the limit fails (EFBIG) instead of killing
+        resource.setrlimit(resource.RLIMIT_FSIZE, (max_file_bytes, max_file_bytes))
     sys.stdout = open(os.devnull, "w")
     sys.stderr = open(err_path, "w", buffering=1)
     os.dup2(sys.stderr.fileno(), 2)
@@ -39,9 +46,13 @@ def _child(argv: list[str], cwd: str, err_path: str) -> None:
     os._exit(code)
 
 
-def _wait(pid: int) -> int | None:
-    deadline = time.monotonic() + TIMEOUT_S
+def _wait(pid: int, kill_after_s: float | None) -> int | None:
+    start = time.monotonic()
+    deadline = start + TIMEOUT_S
     while time.monotonic() < deadline:
+        if kill_after_s is not None and time.monotonic() - start >= kill_after_s:
+            os.kill(pid, signal.SIGKILL)
+            return os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1])
         done, status = os.waitpid(pid, os.WNOHANG)
         if done:
             return os.waitstatus_to_exitcode(status)
@@ -61,8 +72,8 @@ def main() -> None:
         start = time.perf_counter()
         pid = os.fork()
         if pid == 0:
-            _child(case["argv"], case["cwd"], case["err"])
-        results.append({"code": _wait(pid), "seconds": time.perf_counter() - start})
+            _child(case["argv"], case["cwd"], case["err"], case.get("max_file_bytes"))
+        results.append({"code": _wait(pid, case.get("kill_after_s")), "seconds": time.perf_counter() - start})
     json.dump(results, sys.stdout)
 
 

@@ -164,37 +164,6 @@ def _wait_for_episodes(root: Path, count: int, proc: subprocess.Popen, timeout: 
     raise AssertionError("no committed episode in time")
 
 
-def test_a_killed_export_is_readable_and_resume_completes_it_without_duplicates(tmp_path):
-    out = tmp_path / "ds"
-    args = scripted_cli(episodes=3, out=out)
-    proc = subprocess.Popen([sys.executable, "-m", "egoman_robot.cli.main", *args], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
-    try:
-        _wait_for_episodes(out, 1, proc)
-        time.sleep(1.0)  # into the next episode (or its commit)
-        os.kill(proc.pid, signal.SIGKILL)
-        proc.wait()
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    killed = load(out)  # whatever the kill interrupted, the committed dataset reads
-    assert 1 <= killed.num_episodes < 3
-
-    assert main(args) == 2  # the folder exists: without --resume nothing is touched
-    assert load(out).num_episodes == killed.num_episodes
-    assert main(args + ["--resume"]) == 0
-    dataset = load(out)
-    journal = read_journal(out)
-    assert dataset.num_episodes == 3
-    attempts = [a["attempt"] for a in journal["attempts"]]
-    assert attempts == list(range(len(attempts)))  # every attempt once, in order
-    episode_attempts = [int(episode_column(dataset, e, "provenance.attempt").ravel()[0]) for e in range(3)]
-    assert episode_attempts == [a["attempt"] for a in journal["attempts"] if a["success"]]
-    assert len(set(episode_attempts)) == 3
-    assert main(args + ["--resume"]) == 0  # complete: nothing to do, nothing added
-    assert load(out).num_episodes == 3
-
-
 def _default_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)  # a background shell starts children with SIGINT ignored
 
