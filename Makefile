@@ -5,7 +5,9 @@
 
 VENV   := .venv
 PY     := $(VENV)/bin/python
-PIP    := $(PY) -m pip
+PIP    := $(PY) -m pip --disable-pip-version-check
+LOG    := setup.log
+STEP   := bash .ci/step.sh $(LOG)
 STAMP  := $(VENV)/.egoman-installed
 OUT    := out
 
@@ -14,26 +16,28 @@ OUT    := out
 setup: $(STAMP)
 
 $(STAMP): pyproject.toml Makefile
-	@bash .ci/system-packages.sh
-	@test -x $(PY) || python3 -m venv $(VENV)
-	$(PIP) install --quiet --upgrade pip
-	$(PIP) install --quiet -e ".[test]"
-	# robosuite's metadata pins an old mink (and numpy<2); we only use its MJCF assets.
-	$(PIP) install --quiet --no-deps "robosuite==1.5.2" "lerobot==0.4.4"
-	# torch's CUDA build brings triton; importing it after MuJoCo made its EGL context segfaults,
-	# and on the CPU torch does not need it.
-	$(PIP) uninstall --quiet --yes triton
+	@: > $(LOG)
+	@$(STEP) "system packages" bash .ci/system-packages.sh
+	@$(STEP) "virtual environment $(VENV)" sh -c 'test -x $(PY) || python3 -m venv $(VENV)'
+	@$(STEP) "pip" $(PIP) install --upgrade pip
+	@$(STEP) "egoman-robot and its dependencies" $(PIP) install -e ".[test]"
+	@# robosuite's metadata pins an old mink (and numpy<2); we only use its MJCF assets.
+	@$(STEP) "robosuite and lerobot (without their pins)" $(PIP) install --no-deps "robosuite==1.5.2" "lerobot==0.4.4"
+	@# torch's CUDA build brings triton; importing it after MuJoCo made its EGL context segfaults,
+	@# and on the CPU torch does not need it.
+	@$(STEP) "triton removed" $(PIP) uninstall --yes triton
 	@touch $(STAMP)
+	@echo "set up in $(VENV) (the set-up log: $(LOG))"
 
 demo: setup
-	$(VENV)/bin/egoman-robot retarget --intent "open cabinet" --out $(OUT)/open_cabinet --rerun $(OUT)/open_cabinet.rrd
+	@$(VENV)/bin/egoman-robot retarget --intent "open cabinet" --out $(OUT)/open_cabinet --rerun $(OUT)/open_cabinet.rrd
 
 test: setup lint
-	$(PY) -m pytest -q
+	@$(PY) -m pytest -q
 
 lint: setup
-	$(PY) -m ruff check egoman_robot
-	$(PY) -m mypy
+	@printf 'ruff: ' && $(PY) -m ruff check egoman_robot
+	@printf 'mypy: ' && $(PY) -m mypy
 
 bench: setup
 	$(PY) sim_eval/benchmarks/bench_retarget.py

@@ -14,7 +14,8 @@ ROOT = Path(__file__).resolve().parents[1] / PACKAGE
 
 # Lowest first. Packages in one layer are peers: they may not import each other.
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("__init__", "errors", "atomic_write"),  # the foundation: no project imports
+    ("__init__", "errors"),  # the error tree: no project imports
+    ("atomic_write", "output_paths", "file_limits"),  # files written whole, output paths checked, bounded readers
     ("egoman",),  # EgoMAN's formats, frames, readers, records
     ("robots",),  # robot specs and kinematic models
     ("retarget",),  # camera -> base frame, anchoring, gripper schedule
@@ -32,7 +33,7 @@ NARROW: dict[tuple[str, str], tuple[str, ...]] = {
     ("scripted", "sim"): ("egoman_robot.sim.interface",),  # the Interaction to demonstrate, not the simulators
 }
 # The predictor knows EgoMAN's formats and nothing of robots, scenes or plans.
-ONLY: dict[str, tuple[str, ...]] = {"predictor": ("__init__", "errors", "atomic_write", "egoman")}
+ONLY: dict[str, tuple[str, ...]] = {"predictor": ("__init__", "errors", "atomic_write", "file_limits", "egoman")}
 
 
 def layer_of(package: str) -> int:
