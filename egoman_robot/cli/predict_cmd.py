@@ -15,6 +15,7 @@ from egoman_robot.cli.args import FLOW_STEPS, SAMPLES, SEED, THREADS
 from egoman_robot.egoman.camera import read_intrinsics
 from egoman_robot.egoman.readers import read_past_motion, read_predictions
 from egoman_robot.errors import EgomanError
+from egoman_robot.file_limits import read_rgb
 from egoman_robot.output_paths import PathKind, StagedOutputs, check_paths
 from egoman_robot.predictor.model import VARIANTS
 from egoman_robot.predictor.predict import Predictor, PredictorInput, with_hand
@@ -46,11 +47,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _file_input(args: argparse.Namespace) -> PredictorInput:
-    try:
-        with Image.open(args.image) as im:
-            rgb = np.asarray(im.convert("RGB"))
-    except (OSError, ValueError) as e:
-        raise EgomanError(f"cannot read image {args.image}: {e}") from None
+    rgb = read_rgb(args.image)
     past = read_past_motion(args.past_motion) if args.past_motion else None
     feature = None
     if args.image_feature:

@@ -7,8 +7,6 @@ raw image rotated 90° clockwise; project_upright gives pixels in those JPGs, fo
 
 from __future__ import annotations
 
-import json
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,9 +14,13 @@ import numpy as np
 
 from egoman_robot.egoman.rotations import R_UPRIGHT_RAW
 from egoman_robot.errors import EgomanError
+from egoman_robot.file_limits import finite_number, read_json, shown
 
 _NUM_PARAMS = 15  # f, cu, cv, k0..k5, p0, p1, s0..s3
 _ON_AXIS = 1e-9  # below this radius the ray direction is undefined; official code uses (1, 0)
+# Ceilings of an intrinsics file: Aria's are f ~ 610 px, c ~ 704 px, |k| < 1, at 1408 x 1408.
+_MAX_PARAM = 1e6
+_MAX_IMAGE_SIDE = 1 << 16
 
 
 @dataclass(frozen=True, eq=False)  # eq=False: comparing ndarray fields has no single truth value
@@ -150,27 +152,18 @@ def upright_pixels(camera, points_raw: np.ndarray) -> tuple[tuple[int, int] | No
 
 
 def read_intrinsics(path: str | Path) -> Fisheye624:
-    """Read an EgoMAN `+cam_intri.json`: [[15 numbers], [W, H]]."""
-    try:
-        with open(path, encoding="utf-8") as fh:
-            data = json.load(fh)
-    except OSError as e:
-        raise EgomanError(f"cannot open {path}: {e.strerror or e}") from None
-    except (ValueError, UnicodeDecodeError) as e:
-        raise EgomanError(f"cannot read {path}: not valid JSON ({e})") from None
-
+    """Read an EgoMAN `+cam_intri.json`: [[15 numbers], [W, H]] (at most MAX_CONFIG_BYTES; numbers
+    finite and within _MAX_PARAM, sizes within _MAX_IMAGE_SIDE)."""
+    data = read_json(path, "intrinsics file")
     expected = "expected [[f, cu, cv, k0..k5, p0, p1, s0..s3], [W, H]]"
     if not (isinstance(data, list) and len(data) == 2 and all(isinstance(d, list) for d in data)):
         raise EgomanError(f"{path}: {expected}")
-    params, size = data
-    if len(params) != _NUM_PARAMS or not all(_is_finite_number(x) for x in params):
-        raise EgomanError(f"{path}: the first entry must be {_NUM_PARAMS} finite numbers; {expected}")
-    if len(size) != 2 or not all(isinstance(s, int) and not isinstance(s, bool) and s > 0 for s in size):
-        raise EgomanError(f"{path}: the image size must be two positive integers [W, H], got {size}")
-    if params[0] <= 0:
-        raise EgomanError(f"{path}: focal length must be positive, got {params[0]}")
+    raw_params, size = data
+    params = [finite_number(x) for x in raw_params]
+    if len(params) != _NUM_PARAMS or any(x is None or abs(x) > _MAX_PARAM for x in params):
+        raise EgomanError(f"{path}: the first entry must be {_NUM_PARAMS} finite numbers within ±{_MAX_PARAM:g}; {expected}")
+    if len(size) != 2 or not all(isinstance(s, int) and not isinstance(s, bool) and 0 < s <= _MAX_IMAGE_SIDE for s in size):
+        raise EgomanError(f"{path}: the image size must be two integers [W, H] in 1..{_MAX_IMAGE_SIDE}, got {shown(size)}")
+    if raw_params[0] <= 0:
+        raise EgomanError(f"{path}: focal length must be positive, got {raw_params[0]}")
     return Fisheye624(np.array(params, dtype=np.float64), size[0], size[1])
-
-
-def _is_finite_number(x: object) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)

@@ -9,6 +9,7 @@ A prediction's horizon is cut by format.trusted_steps; its hands come from the i
 
 from __future__ import annotations
 
+import io
 import pickle
 from pathlib import Path
 
@@ -53,9 +54,13 @@ from egoman_robot.egoman.types import (
     WristTrajectory,
 )
 from egoman_robot.errors import EgomanError
+from egoman_robot.file_limits import MAX_NPY_BYTES, read_bytes, read_npy
 
 EMBEDDING_DIM = 768  # CLIP ViT-L/14 text space of the official pred_act_emb
 _STAGE_FIELDS = {stage: f"pred_{stage}" for stage in STAGES}
+# No field of a prediction comes near this (metres, 6D rows, tau, a unit embedding) up to its END
+# step: beyond it a value is damage, and squaring it (rotation norms) would overflow.
+MAX_ABS_VALUE = 1e6
 
 
 # ---------------------------------------------------------------- reading
@@ -84,12 +89,12 @@ class _Record:
             raise self.fail(field, f"must be a string, got {type(value).__name__}")
         return value
 
-    def array(self, field: str, shape: tuple[int | None, ...]) -> np.ndarray:
-        """A finite float64 array of `shape` (None = any length >= 1)."""
+    def array(self, field: str, shape: tuple[int | None, ...], bounded: bool = True) -> np.ndarray:
+        """A finite float64 array of `shape` (None = any length >= 1), within ±MAX_ABS_VALUE if `bounded`."""
         try:
             raw = np.asarray(self.get(field))
-        except ValueError:  # ragged nested lists
-            raise self.fail(field, "is not a rectangular array") from None
+        except (ValueError, TypeError, OverflowError):  # ragged nested lists, ints beyond int64
+            raise self.fail(field, "is not a rectangular array of numbers") from None
         if raw.dtype.kind not in "fiu":
             raise self.fail(field, f"must be numeric, got dtype {raw.dtype}")
         if raw.ndim != len(shape) or any(
@@ -99,7 +104,13 @@ class _Record:
             raise self.fail(field, f"has shape {raw.shape}, expected {pretty}")
         if not np.all(np.isfinite(raw)):
             raise self.fail(field, "contains NaN or inf")
+        if bounded:
+            self.bounded(field, raw)
         return raw.astype(np.float64)
+
+    def bounded(self, field: str, values: np.ndarray) -> None:
+        if np.abs(values).max() > MAX_ABS_VALUE:
+            raise self.fail(field, f"has values beyond ±{MAX_ABS_VALUE:g}")
 
     def rotations(self, field: str, a6: np.ndarray) -> np.ndarray:
         try:
@@ -121,8 +132,10 @@ def _waypoints(rec: _Record) -> dict[str, Waypoint]:
 
 
 def _trajectory(rec: _Record, end_step: int) -> WristTrajectory:
-    raw = rec.array("ori_pred_wrist_pose", (None, FUTURE_STEPS, POSE_DIM))
-    pos, a6 = split_fm(raw[:, : end_step + 1])  # END is the last valid step, inclusive
+    raw = rec.array("ori_pred_wrist_pose", (None, FUTURE_STEPS, POSE_DIM), bounded=False)  # its tail is garbage
+    trusted = raw[:, : end_step + 1]  # END is the last valid step, inclusive
+    rec.bounded("ori_pred_wrist_pose", trusted)
+    pos, a6 = split_fm(trusted)
     rot = rec.rotations("ori_pred_wrist_pose", a6)
     return WristTrajectory(np.arange(end_step + 1) / FPS, pos, rot)
 
@@ -151,11 +164,10 @@ def _read_record(record: object, path: Path, index: int) -> Prediction:
     past = _past_from_record(rec)
     if image_name:
         stem = Path(image_name).stem
-        if (path.parent / image_name).is_file():
-            image_path = path.parent / image_name
-        if (intri := path.parent / f"{stem}+cam_intri.json").is_file():
+        image_path = _sibling(path, image_name)
+        if intri := _sibling(path, f"{stem}+cam_intri.json"):
             intrinsics = read_intrinsics(intri)
-        if (npy := path.parent / f"{stem}+past_motion.npy").is_file():
+        if npy := _sibling(path, f"{stem}+past_motion.npy"):
             past = read_past_motion(npy)  # full-precision quaternions beat the 6D copy
 
     meta = {"question": rec.record["question"]} if isinstance(rec.record.get("question"), str) else {}
@@ -171,6 +183,16 @@ def _read_record(record: object, path: Path, index: int) -> Prediction:
         source=f"{path}#{index}",
         meta=meta,
     )
+
+
+def _sibling(path: Path, name: str) -> Path | None:
+    """The file `name` beside `path`, or None: a name the file system cannot hold (too long,
+    a NUL byte) names no file either."""
+    sibling = path.parent / name
+    try:
+        return sibling if sibling.is_file() else None
+    except (OSError, ValueError):
+        return None
 
 
 def read_predictions(path: str | Path) -> list[Prediction]:
@@ -197,20 +219,17 @@ def prediction_from_record(record: dict, source: str = "prediction") -> Predicti
 
 
 def read_past_motion(path: str | Path) -> PastMotion:
-    """Read a `+past_motion.npy`: (5, 2, 7) [x, y, z, qx, qy, qz, qw], [left, right]."""
-    try:
-        raw = np.load(path, allow_pickle=False)  # never unpickle from an npy either
-    except OSError as e:
-        raise EgomanError(f"cannot open {path}: {e.strerror or e}") from None
-    except (ValueError, EOFError) as e:
-        raise EgomanError(f"cannot read {path}: not a plain numpy array ({e})") from None
-    if not isinstance(raw, np.ndarray) or raw.dtype.kind not in "fiu":
-        raise EgomanError(f"{path}: expected a numeric array")
-    if raw.shape != (PAST_FRAMES, 2, 7):
-        raise EgomanError(f"{path}: has shape {raw.shape}, expected ({PAST_FRAMES}, 2, 7)")
+    """Read a `+past_motion.npy`: (5, 2, 7) [x, y, z, qx, qy, qz, qw], [left, right]. Its
+    header is checked (numeric, that shape) before its data is read; it is never unpickled."""
+    data = read_bytes(path, MAX_NPY_BYTES, "past-motion file")
+    raw = read_npy(io.BytesIO(data), str(path), MAX_NPY_BYTES, shape=(PAST_FRAMES, 2, 7))
+    if raw.dtype.kind not in "fiu":
+        raise EgomanError(f"{path}: expected a numeric array, got dtype {raw.dtype}")
     raw = raw.astype(np.float64)
     if not np.all(np.isfinite(raw)):
         raise EgomanError(f"{path}: contains NaN or inf")
+    if np.abs(raw).max() > MAX_ABS_VALUE:
+        raise EgomanError(f"{path}: has values beyond ±{MAX_ABS_VALUE:g}")
     if (problem := quaternion_norm_problem(raw[..., 3:])) is not None:
         raise EgomanError(f"{path}: {problem}")
     return PastMotion(PAST_TIMES_S.copy(), raw[..., :3], quat_xyzw_to_matrix(raw[..., 3:]))

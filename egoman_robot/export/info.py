@@ -17,9 +17,16 @@ from pathlib import Path
 import numpy as np
 
 from egoman_robot.errors import EgomanError
-from egoman_robot.export.journal import JOURNAL, TOO_FORCEFUL, failure_category, read_journal, rolled_out
-from egoman_robot.export.json_file import read_json_object
+from egoman_robot.export.journal import (
+    JOURNAL,
+    TOO_FORCEFUL,
+    failure_category,
+    read_bounded_json_object,
+    read_journal,
+    rolled_out,
+)
 from egoman_robot.export.keys import ACTION, IMAGE_PREFIX, STATE
+from egoman_robot.file_limits import MAX_COUNT, MAX_INFO_BYTES, MAX_JOURNAL_BYTES, check_size, finite_number, shown
 
 INFO = Path("meta") / "info.json"
 CAMERA_DTYPES = ("video", "image")
@@ -131,11 +138,31 @@ def read_info(root: Path) -> dict:
     if not root.is_dir():
         raise EgomanError(f"{root} is not a folder")
     path = root / INFO
-    info = read_json_object(path, f"{root} is not a LeRobot dataset (no {INFO})")
+    info = read_bounded_json_object(path, f"{root} is not a LeRobot dataset (no {INFO})", MAX_INFO_BYTES)
     features = info.get("features")
     if not isinstance(features, dict) or not all(isinstance(v, dict) for v in features.values()) or "fps" not in info:
         raise EgomanError(f"{path}: not LeRobot dataset info (no features or fps)")
+    fps = finite_number(info["fps"])
+    if fps is None or fps <= 0:
+        raise EgomanError(f"{path}: fps must be a positive number, not {shown(info['fps'])}")
+    for key in ("total_episodes", "total_frames"):
+        if key in info and not _count(info[key]):
+            raise EgomanError(f"{path}: {key} must be an integer in 0..2^53, not {shown(info[key])}")
+    for key in ("codebase_version", "data_path", "video_path"):
+        if key in info and not isinstance(info[key], str):
+            raise EgomanError(f"{path}: {key} must be a string, not {shown(info[key])}")
+    if not isinstance(info.get("robot_type"), (str, type(None))):
+        raise EgomanError(f"{path}: robot_type must be a string or null")
+    for name, spec in features.items():
+        shape = spec.get("shape", [])
+        if not isinstance(spec.get("dtype", ""), str) or not (isinstance(shape, list) and all(_count(d) for d in shape)):
+            raise EgomanError(f"{path}: feature {shown(name)} needs a dtype string and a shape of non-negative integers")
     return info
+
+
+def _count(x: object) -> bool:
+    """A count a float holds exactly (durations and means divide them)."""
+    return isinstance(x, int) and not isinstance(x, bool) and 0 <= x <= MAX_COUNT
 
 
 def read_episodes(root: Path, info: dict) -> list[dict]:
@@ -146,10 +173,11 @@ def read_episodes(root: Path, info: dict) -> list[dict]:
         path = root / "meta" / "episodes.jsonl"
         if not path.is_file():
             raise EgomanError(f"{root}: LeRobot {version} dataset without meta/episodes.jsonl")
+        check_size(path, MAX_JOURNAL_BYTES, "episode metadata file")
         try:
             rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
-        except ValueError as exc:
-            raise EgomanError(f"{path}: unreadable ({exc})") from None
+        except (ValueError, RecursionError) as exc:
+            raise EgomanError(f"{path}: unreadable ({type(exc).__name__}: {' '.join(str(exc).split())[:200]})") from None
     else:
         import pyarrow as pa
         import pyarrow.parquet as pq
@@ -162,6 +190,12 @@ def read_episodes(root: Path, info: dict) -> list[dict]:
                     pq.read_table(f, columns=["episode_index", "tasks", "length"]).to_pylist()]
         except (OSError, KeyError, pa.ArrowException) as exc:
             raise EgomanError(f"{root}: unreadable episode metadata ({exc})") from None
+    for row in rows:
+        tasks = row.get("tasks") if isinstance(row, dict) else None
+        if not (isinstance(row, dict) and _count(row.get("episode_index")) and _count(row.get("length"))
+                and (tasks is None or isinstance(tasks, list) and all(isinstance(t, str) for t in tasks))):
+            raise EgomanError(f"{root}: episode metadata row {shown(row)} needs an episode_index, a length "
+                              "(integers in 0..2^53) and a list of task strings")
     return sorted(rows, key=lambda r: r["episode_index"])
 
 

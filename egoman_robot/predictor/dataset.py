@@ -43,6 +43,7 @@ from egoman_robot.egoman.records import TrainingRecord
 from egoman_robot.egoman.rotations import matrix_to_rot6d_rows
 from egoman_robot.egoman.types import HANDS, STAGES
 from egoman_robot.errors import EgomanError
+from egoman_robot.file_limits import image_dimensions, read_rgb
 from egoman_robot.predictor.layouts import pre_to_fm
 from egoman_robot.predictor.text import TextEncoder, action_caption
 
@@ -56,12 +57,7 @@ def image_tensor(rgb: np.ndarray, size: int) -> torch.Tensor:
 
 
 def load_image(path: Path, size: int) -> torch.Tensor:
-    try:
-        with Image.open(path) as im:
-            rgb = np.asarray(im.convert("RGB"))
-    except (OSError, ValueError) as e:
-        raise EgomanError(f"cannot read image {path}: {e}") from None
-    return image_tensor(rgb, size)
+    return image_tensor(read_rgb(path), size)  # dimensions checked before decoding
 
 
 def pre_vector(pos: np.ndarray, rot: np.ndarray) -> np.ndarray:
@@ -144,8 +140,7 @@ def encode_records(records: Sequence[TrainingRecord], image_size: int, text: Tex
         steps.append(st)
         wps.append(fut[st])
     if uv_scale is None:
-        with Image.open(records[0].image_path) as im:
-            uv_scale = float(max(im.size))
+        uv_scale = float(max(image_dimensions(records[0].image_path)))
     intents = [r.intent for r in records]
     actions = [r.action for r in records]
     tensors = {

@@ -6,10 +6,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from egoman_robot.egoman.rotations import R_UPRIGHT_RAW
 from egoman_robot.errors import EgomanError
+from egoman_robot.file_limits import finite_number, read_yaml, shown
 
 CALIBRATION_DIR = Path(__file__).resolve().parents[2] / "assets" / "calibrations"
 DEFAULT_CALIBRATION = "head_standing"
@@ -44,31 +44,52 @@ def rotation_from_look(yaw_deg: float, pitch_down_deg: float, roll_deg: float = 
     return R @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
 
 
+_KEYS = {"name", "description", "camera_frame", "T_base_cam"}
+_POSE_KEYS = {"position", "rotation", "look"}
+_LOOK_KEYS = {"yaw_deg", "pitch_down_deg", "roll_deg"}
+ROTATION_TOLERANCE = 1e-3  # |R Rᵀ - I| and |det R - 1| of a given rotation matrix (rounded decimals)
+
+
 def load_calibration(name_or_path: str | Path = DEFAULT_CALIBRATION) -> Calibration:
+    """A preset by name (assets/calibrations/NAME.yaml) or a YAML file: T_base_cam's position
+    (3 finite numbers, metres) and either rotation (a proper 3x3 rotation matrix) or look
+    angles (finite degrees); camera_frame "upright" (default) or "raw"."""
     path = Path(name_or_path)
     if not path.suffix:
         path = CALIBRATION_DIR / f"{name_or_path}.yaml"
     if not path.is_file():
         known = sorted(p.stem for p in CALIBRATION_DIR.glob("*.yaml"))
         raise EgomanError(f"calibration {str(name_or_path)!r} not found (presets: {', '.join(known)})")
-    try:
-        data = yaml.safe_load(path.read_text())
-        pose = data["T_base_cam"]
-        position = np.asarray(pose["position"], dtype=float).reshape(3)
-        if "rotation" in pose:
-            R = np.asarray(pose["rotation"], dtype=float).reshape(3, 3)
-        else:
-            look = pose["look"]
-            R = rotation_from_look(look.get("yaw_deg", 0.0), look["pitch_down_deg"], look.get("roll_deg", 0.0))
-        frame = data.get("camera_frame", "upright")
-    except (yaml.YAMLError, KeyError, TypeError, ValueError) as exc:
-        raise EgomanError(f"calibration {path}: malformed ({type(exc).__name__}: {exc})") from None
-    if not (np.all(np.isfinite(R)) and np.all(np.isfinite(position))):
-        raise EgomanError(f"calibration {path}: non-finite values")
-    if np.abs(R @ R.T - np.eye(3)).max() > 1e-3 or np.linalg.det(R) < 0:
-        raise EgomanError(f"calibration {path}: rotation is not a proper rotation matrix")
+    data = read_yaml(path, "calibration")  # bounded: size, UTF-8, nesting, values
+    where = f"calibration {path}"
+    _check_mapping(data, _KEYS, {"T_base_cam"}, where, "the file")
+    pose = data["T_base_cam"]
+    _check_mapping(pose, _POSE_KEYS, {"position"}, where, "T_base_cam")
+    position = _numbers(pose["position"], 3, where, "T_base_cam.position")
+    if "rotation" in pose:
+        rows = pose["rotation"]
+        if isinstance(rows, list) and len(rows) == 9:  # the matrix flattened, row by row
+            rows = [rows[0:3], rows[3:6], rows[6:9]]
+        if not (isinstance(rows, list) and len(rows) == 3):
+            raise EgomanError(f"{where}: T_base_cam.rotation must be a 3x3 matrix (three rows of three numbers)")
+        R = np.stack([_numbers(row, 3, where, "T_base_cam.rotation row") for row in rows])
+        tol = ROTATION_TOLERANCE
+        # Entries first: beyond ±1 it is no rotation, and R Rᵀ of huge entries would overflow.
+        if np.abs(R).max() > 1.0 + tol or np.abs(R @ R.T - np.eye(3)).max() > tol or abs(np.linalg.det(R) - 1.0) > tol:
+            raise EgomanError(f"{where}: T_base_cam.rotation is not a proper rotation matrix (RᵀR = I, det R = 1)")
+    elif "look" in pose:
+        look = pose["look"]
+        _check_mapping(look, _LOOK_KEYS, {"pitch_down_deg"}, where, "T_base_cam.look")
+        angles = {k: _numbers([look.get(k, 0.0)], 1, where, f"T_base_cam.look.{k}")[0] for k in _LOOK_KEYS}
+        R = rotation_from_look(angles["yaw_deg"], angles["pitch_down_deg"], angles["roll_deg"])
+    else:
+        raise EgomanError(f"{where}: T_base_cam needs a rotation (3x3) or look angles")
+    frame = data.get("camera_frame", "upright")
     if frame not in ("upright", "raw"):
-        raise EgomanError(f"calibration {path}: camera_frame must be 'upright' or 'raw', not {frame!r}")
+        raise EgomanError(f"{where}: camera_frame must be 'upright' or 'raw', not {shown(frame)}")
+    for key in ("name", "description"):
+        if not isinstance(data.get(key, ""), str):
+            raise EgomanError(f"{where}: {key} must be a string")
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = R, position
     if frame == "raw":  # stored for the raw sensor frame: convert to upright
@@ -76,6 +97,23 @@ def load_calibration(name_or_path: str | Path = DEFAULT_CALIBRATION) -> Calibrat
         T_raw_up[:3, :3] = R_UPRIGHT_RAW.T
         T = T @ T_raw_up
     return Calibration(data.get("name", path.stem), data.get("description", ""), T)
+
+
+def _check_mapping(raw: object, allowed: set[str], required: set[str], where: str, what: str) -> None:
+    if not isinstance(raw, dict):
+        raise EgomanError(f"{where}: {what} must be a mapping, not {type(raw).__name__}")
+    if unknown := set(raw) - allowed:
+        raise EgomanError(f"{where}: {what} has unknown keys {', '.join(sorted(shown(k) for k in unknown))}")
+    if missing := required - set(raw):
+        raise EgomanError(f"{where}: {what} lacks {', '.join(sorted(missing))}")
+
+
+def _numbers(raw: object, n: int, where: str, what: str) -> np.ndarray:
+    """n finite numbers (not bools, not ints too large for a float)."""
+    numbers = [finite_number(x) for x in raw] if isinstance(raw, list) else []
+    if len(numbers) != n or any(x is None for x in numbers):
+        raise EgomanError(f"{where}: {what} must be {n} finite number{'s' if n > 1 else ''}, got {shown(raw)}")
+    return np.asarray(numbers, dtype=float)
 
 
 def perturbed(calibration: Calibration, position_m: float, rotation_deg: float, rng: np.random.Generator) -> Calibration:

@@ -10,9 +10,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from egoman_robot.errors import EgomanError
+from egoman_robot.file_limits import finite_number, read_yaml, shown
 from egoman_robot.robots.spec import HAND_TO_TOOL_PRESETS, ArmSpec, HandToTool, RobotSpec
 
 # The repository's assets folder (the package is used from a checkout or an editable install).
@@ -40,10 +40,7 @@ def load_robot(name_or_path: str | Path) -> RobotSpec:
             raise EgomanError(f"unknown robot {str(name_or_path)!r}; known robots: {known}")
     if not path.is_file():
         raise EgomanError(f"robot file {path} not found")
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as e:
-        raise EgomanError(f"robot file {path}: invalid YAML: {' '.join(str(e).split())}") from None
+    raw = read_yaml(path, "robot file")  # bounded: size, UTF-8, nesting, values
     try:
         return _robot_from_dict(raw, default_name=path.stem)
     except (KeyError, TypeError, ValueError) as e:
@@ -56,10 +53,10 @@ def _robot_from_dict(raw: Any, default_name: str) -> RobotSpec:
     if not isinstance(arms, list) or not arms:
         raise ValueError("'arms' must be a non-empty list")
     spec = RobotSpec(
-        name=str(raw.get("name", default_name)),
-        description=str(raw.get("description", "")),
+        name=_text(raw, "name", default_name),
+        description=_text(raw, "description", ""),
         arms=tuple(_arm_from_dict(a) for a in arms),
-        table_height=float(raw["table_height"]),
+        table_height=_number(raw, "table_height"),
     )
     names = [a.name for a in spec.arms]
     if len(set(names)) != len(names) or len(set(spec.joint_names)) != len(spec.joint_names):
@@ -69,31 +66,38 @@ def _robot_from_dict(raw: Any, default_name: str) -> RobotSpec:
 
 def _arm_from_dict(raw: Any) -> ArmSpec:
     _check_keys(raw, _ARM_KEYS, required=_ARM_KEYS - {"follows_hand", "hand_to_tool"}, what="arm")
-    name = str(raw["name"])
-    joints = tuple(str(j) for j in raw["joint_names"])
+    name = _text(raw, "name")
+    joints = raw["joint_names"]
+    if not isinstance(joints, list) or not joints or not all(isinstance(j, str) and j for j in joints):
+        raise ValueError(f"arm {shown(name)}: 'joint_names' must be a non-empty list of names")
+    joints = tuple(joints)
     per_joint = {k: _vector(raw, k, len(joints)) for k in _PER_JOINT}
     if np.any(per_joint["q_min"] >= per_joint["q_max"]):
-        raise ValueError(f"arm {name!r}: q_min must be below q_max")
+        raise ValueError(f"arm {shown(name)}: q_min must be below q_max")
     if np.any(per_joint["home_q"] < per_joint["q_min"]) or np.any(per_joint["home_q"] > per_joint["q_max"]):
-        raise ValueError(f"arm {name!r}: home_q outside [q_min, q_max]")
+        raise ValueError(f"arm {shown(name)}: home_q outside [q_min, q_max]")
     for k in ("qd_max", "qdd_max", "qddd_max", "tau_max"):
         if np.any(per_joint[k] <= 0):
-            raise ValueError(f"arm {name!r}: {k} must be positive")
+            raise ValueError(f"arm {shown(name)}: {k} must be positive")
     follows = raw.get("follows_hand")
     if follows not in (None, "left", "right"):
-        raise ValueError(f"arm {name!r}: follows_hand must be null, 'left' or 'right', not {follows!r}")
-    approach, closing = str(raw["tool_approach_axis"]), str(raw["tool_closing_axis"])
+        raise ValueError(f"arm {shown(name)}: follows_hand must be null, 'left' or 'right', not {shown(follows)}")
+    approach, closing = _text(raw, "tool_approach_axis"), _text(raw, "tool_closing_axis")
     quat = _vector(raw, "base_quat", 4)
+    if np.linalg.norm(quat) < 1e-6:
+        raise ValueError(f"arm {shown(name)}: 'base_quat' must not be zero")
     radius = _vector(raw, "reach_radius", 2)
+    if not 0 <= radius[0] < radius[1]:
+        raise ValueError(f"arm {shown(name)}: 'reach_radius' must be [min, max] with 0 <= min < max, got {radius.tolist()}")
     arm = ArmSpec(
         name=name,
         follows_hand=follows,
-        robosuite_robot=str(raw["robosuite_robot"]),
-        robosuite_gripper=str(raw["robosuite_gripper"]),
+        robosuite_robot=_text(raw, "robosuite_robot"),
+        robosuite_gripper=_text(raw, "robosuite_gripper"),
         base_pos=_vector(raw, "base_pos", 3),
         base_quat=quat / np.linalg.norm(quat),
         joint_names=joints,
-        tool_site=str(raw["tool_site"]),
+        tool_site=_text(raw, "tool_site"),
         tool_approach_axis=approach,
         tool_closing_axis=closing,
         hand_to_tool=_hand_to_tool(raw.get("hand_to_tool", "palm")),
@@ -108,14 +112,14 @@ def _arm_from_dict(raw: Any) -> ArmSpec:
 def _hand_to_tool(raw: Any) -> HandToTool:
     if isinstance(raw, str):
         if raw not in HAND_TO_TOOL_PRESETS:
-            raise ValueError(f"unknown hand_to_tool preset {raw!r}; presets: {', '.join(HAND_TO_TOOL_PRESETS)}")
+            raise ValueError(f"unknown hand_to_tool preset {shown(raw)}; presets: {', '.join(HAND_TO_TOOL_PRESETS)}")
         return HAND_TO_TOOL_PRESETS[raw]
     _check_keys(raw, set(HandToTool.__dataclass_fields__), required=set(), what="hand_to_tool")
     default = HandToTool()
     offset = _vector(raw, "tcp_offset_wrist", 3) if "tcp_offset_wrist" in raw else default.tcp_offset_wrist
     return HandToTool(
-        approach_axis_wrist=str(raw.get("approach_axis_wrist", default.approach_axis_wrist)),
-        closing_axis_wrist=str(raw.get("closing_axis_wrist", default.closing_axis_wrist)),
+        approach_axis_wrist=_text(raw, "approach_axis_wrist", default.approach_axis_wrist),
+        closing_axis_wrist=_text(raw, "closing_axis_wrist", default.closing_axis_wrist),
         tcp_offset_wrist=(float(offset[0]), float(offset[1]), float(offset[2])),
     )
 
@@ -124,13 +128,34 @@ def _check_keys(raw: Any, allowed: set[str], required: set[str], what: str) -> N
     if not isinstance(raw, dict):
         raise ValueError(f"{what} must be a mapping, not {type(raw).__name__}")
     if unknown := set(raw) - allowed:
-        raise ValueError(f"{what}: unknown keys {sorted(unknown)}")
+        raise ValueError(f"{what}: unknown keys {', '.join(sorted(shown(k) for k in unknown))}")
     if missing := required - set(raw):
         raise ValueError(f"{what}: missing keys {sorted(missing)}")
 
 
+_NO_VALUE = object()
+
+
+def _text(raw: dict, key: str, default: object = _NO_VALUE) -> str:
+    value = raw.get(key, default)
+    if value is _NO_VALUE:
+        raise KeyError(key)
+    if not isinstance(value, str):
+        raise ValueError(f"{key!r} must be a string, got {shown(value)}")
+    return value
+
+
+def _number(raw: dict, key: str) -> float:
+    value = finite_number(raw[key])
+    if value is None:
+        raise ValueError(f"{key!r} must be a finite number, got {shown(raw[key])}")
+    return value
+
+
 def _vector(raw: dict, key: str, n: int) -> np.ndarray:
-    v = np.asarray(raw[key], dtype=float)
-    if v.shape != (n,) or not np.all(np.isfinite(v)):
-        raise ValueError(f"{key!r} must be {n} finite numbers, got {raw[key]!r}")
-    return v
+    """n finite numbers (a YAML int too large for a float, or a bool, is not one)."""
+    values = raw[key]
+    numbers = [finite_number(x) for x in values] if isinstance(values, list) else []
+    if len(numbers) != n or any(x is None for x in numbers):
+        raise ValueError(f"{key!r} must be {n} finite numbers, got {shown(values)}")
+    return np.asarray(numbers, dtype=float)

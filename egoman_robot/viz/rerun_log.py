@@ -16,11 +16,11 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 import rerun as rr
-from PIL import Image
 
 from egoman_robot.egoman.camera import Fisheye624
 from egoman_robot.egoman.rotations import raw_to_upright_points
 from egoman_robot.egoman.types import HANDS, Prediction
+from egoman_robot.file_limits import read_rgb
 from egoman_robot.plan.plan_file import SEGMENT_MOTION, Plan
 from egoman_robot.retarget.calibration import Calibration
 from egoman_robot.robots.model import RobotModel
@@ -36,7 +36,7 @@ if TYPE_CHECKING:
 def _log_image(rec: rr.RecordingStream, prediction: Prediction) -> None:
     if prediction.image_path is None or not Path(prediction.image_path).is_file():
         return
-    image = np.asarray(Image.open(prediction.image_path).convert("RGB"))
+    image = read_rgb(prediction.image_path)
     rec.log("image", rr.Image(image), static=True)
     camera = prediction.intrinsics or Fisheye624.fallback()
     for h, hand in enumerate(HANDS):

@@ -15,6 +15,7 @@ import pickle
 import shutil
 import subprocess
 import sys
+import zlib
 from collections import Counter
 from pathlib import Path
 
@@ -90,6 +91,7 @@ CASES: list[list[str]] = [
     ["predict", "--intent", "open drawer", "--image", "afile", "--out", "r.pkl"],
     ["predict", "--intent", "open drawer", "--image", "missing.jpg", "--out", "r.pkl"],
     ["predict", "--intent", "open drawer", "--image", "bomb.png", "--out", "r.pkl"],
+    ["predict", "--intent", "open drawer", "--image", "big.png", "--out", "r.pkl"],
     ["predict", "--intent", "open drawer", "--image", "img.jpg", "--intrinsics", "bad.json", "--out", "keep.pkl"],
     ["predict", "--intent", "open drawer", "--image", "img.jpg", "--intrinsics", "missing.json", "--out", "r.pkl"],
     ["predict", "--intent", "open drawer", "--image", "img.jpg", "--past-motion", "afile", "--out", "r.pkl"],
@@ -203,12 +205,15 @@ def fixture_folder(tmp_path_factory, egoman_examples_dir) -> Path:
     shutil.copy(egoman_examples_dir / f"{EXAMPLE}_result.pkl", root / "pred.npz")
     Image.new("RGB", (64, 48), (120, 80, 40)).save(root / "img.jpg")
     Image.new("RGB", (64, 48), (120, 80, 40)).save(root / "pic.pkl", format="PNG")
-    # a PNG whose header claims 40000 x 40000 pixels (1.6 gigapixels): a decompression bomb
+    # PNGs whose headers (valid checksums) claim 40000 x 40000 pixels (1.6 gigapixels: PIL's own
+    # bomb limit) and 12000 x 12000 (144 megapixels: under PIL's limit, over ours)
     small = root / "small.png"
     Image.new("L", (1, 1)).save(small)
-    data = bytearray(small.read_bytes())
-    data[16:24] = (40000).to_bytes(4, "big") * 2
-    (root / "bomb.png").write_bytes(bytes(data))
+    for name, side in (("bomb.png", 40000), ("big.png", 12000)):
+        data = bytearray(small.read_bytes())
+        data[16:24] = side.to_bytes(4, "big") * 2
+        data[29:33] = zlib.crc32(bytes(data[12:29])).to_bytes(4, "big")
+        (root / name).write_bytes(bytes(data))
     small.unlink()
     (root / "bad.json").write_text('{"not": "intrinsics"}')
     (root / "evil.pkl").write_bytes(_evil_pickle())

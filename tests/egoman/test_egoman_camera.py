@@ -128,3 +128,19 @@ def test_read_intrinsics_rejects_bad_files(tmp_path, content):
 def test_read_intrinsics_missing_file(tmp_path):
     with pytest.raises(EgomanError, match="cannot open"):
         read_intrinsics(tmp_path / "nope.json")
+
+
+@pytest.mark.parametrize(("content", "message"), [
+    (json.dumps([LAPTOP_PARAMS[:-1] + [10**400], [1408, 1408]]), "15 finite numbers"),  # an int no float holds
+    (json.dumps([LAPTOP_PARAMS[:-1] + [1e12], [1408, 1408]]), r"within ±1e\+06"),
+    (json.dumps([LAPTOP_PARAMS, [1408, 10**9]]), r"\[W, H\] in 1\.\.65536"),
+    (json.dumps([LAPTOP_PARAMS, [True, 1408]]), r"\[W, H\]"),
+    ("[" * 20_000 + "]" * 20_000, "nested deeper"),
+    (" " * (70 << 10), "more than the 64.0 kB|more than the 65536 bytes"),
+])
+def test_read_intrinsics_refuses_hostile_values_in_one_line(tmp_path, content, message):
+    path = tmp_path / "bad+cam_intri.json"
+    path.write_text(content)
+    with pytest.raises(EgomanError, match=message) as info:
+        read_intrinsics(path)
+    assert "\n" not in str(info.value)

@@ -276,3 +276,31 @@ def test_read_past_motion(tmp_path):
 def test_read_past_motion_rejects(tmp_path, array, message):
     with pytest.raises(EgomanError, match=message):
         read_past_motion(_past_npy(tmp_path, array))
+
+
+def test_values_beyond_the_ceiling_are_refused_where_they_are_used(tmp_path, synthetic):
+    record, _ = synthetic
+    contact = list(record["pred_contact"])
+    contact[2] = 1e300  # squared in a norm, it would overflow
+    with pytest.raises(EgomanError, match=r"field 'pred_contact' has values beyond ±1e\+06"):
+        read_predictions(dump([{**record, "pred_contact": contact}], tmp_path / "p.pkl"))
+    record["ori_pred_wrist_pose"][:, 5, 0] = 1e30  # step 5 is before END
+    with pytest.raises(EgomanError, match="'ori_pred_wrist_pose' has values beyond"):
+        read_predictions(dump([record], tmp_path / "p.pkl"))
+
+
+def test_an_image_name_no_file_system_can_hold_is_no_sibling(tmp_path, synthetic):
+    record, _ = synthetic
+    record["image"] = "x" * 5000 + ".jpg"  # too long for a file name: no sibling, not an OSError
+    (pred,) = read_predictions(dump([record], tmp_path / "p.pkl"))
+    assert pred.image_path is None and pred.intrinsics is None
+
+
+def test_a_past_motion_header_claiming_gigabytes_is_refused_unread(tmp_path):
+    path = _past_npy(tmp_path, np.zeros((5, 2, 7)))
+    path.write_bytes(path.read_bytes().replace(b"'shape': (5, 2, 7)", b"'shape': (10000000000,)"))
+    with pytest.raises(EgomanError, match=r"shape \(10000000000,\), expected \(5, 2, 7\)"):
+        read_past_motion(path)
+    path.write_bytes(b"\x80\x04N.")  # a pickle, not an npy: never unpickled
+    with pytest.raises(EgomanError, match="not a plain numpy array"):
+        read_past_motion(path)

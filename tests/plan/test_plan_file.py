@@ -59,3 +59,76 @@ def test_a_failed_write_keeps_the_previous_plan(tmp_path, monkeypatch):
         write_plan(_plan(m=30), path)
     assert path.read_bytes() == before
     assert list(tmp_path.glob(".plan-*")) == []
+
+
+# ---- checked on read (issue 14): a plan file may come from anywhere
+
+import dataclasses  # noqa: E402
+import zipfile  # noqa: E402
+
+
+def _write_raw(path, header, **arrays):
+    np.savez_compressed(path, header=np.array(json.dumps(header)), **arrays)
+    return path
+
+
+def _arrays(plan: Plan) -> dict:
+    return {f.name: getattr(plan, f.name) for f in dataclasses.fields(plan) if f.name != "header"}
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    (lambda h, a: ([1, 2], a), "header must be a mapping, not a list"),
+    (lambda h, a: ({**h, "format_version": 7}, a), "plan format version 7"),
+    (lambda h, a: ({**h, "task": [3]}, a), "header 'task' must be a dict"),
+    (lambda h, a: (h, {**a, "t": a["t"][::-1].copy()}), "times must increase strictly, but step 1"),
+    (lambda h, a: (h, {**a, "q": a["q"][:, :3], "qd": a["qd"][:, :3]}),
+     r"array 'qdd' has shape \(12, 7\), expected n = 3"),
+    (lambda h, a: (h, {**a, "gripper": a["gripper"][:5]}), r"array 'gripper' has shape \(5, 1\), expected M = 12"),
+    (lambda h, a: (h, {k: v[:0] for k, v in a.items()}), "non-empty"),
+    (lambda h, a: (h, {**a, "qd": np.where(np.eye(12, 7, dtype=bool), np.inf, a["qd"])}), r"array 'qd' holds inf at \(0, 0\)"),
+    (lambda h, a: (h, {**a, "tool_pos_planned": np.full_like(a["tool_pos_planned"], np.inf)}), "holds inf"),
+    (lambda h, a: (h, {**a, "segment": np.full(12, 9)}), "segment codes must be integers 0..4"),
+    (lambda h, a: (h, {**a, "q": a["q"].astype(np.int64)}), "'q' must hold floats, not int64"),
+    (lambda h, a: (h, {**a, "q": a["q"].astype(np.complex128)}), "not a plain numpy array of numbers"),
+    (lambda h, a: ({**h, "joint_names": ["a"]}, a), "joint_names must name the plan's 7 joints"),
+])
+def test_bad_plans_are_refused_in_one_line(tmp_path, edit, message):
+    plan = _plan()
+    header, arrays = edit(dict(plan.header, format_version=1), _arrays(plan))
+    path = _write_raw(tmp_path / "bad.npz", header, **arrays)
+    with pytest.raises(EgomanError, match=message) as info:
+        read_plan(path)
+    assert "\n" not in str(info.value)
+
+
+def test_nan_is_allowed_only_where_there_is_no_ik_target(tmp_path):
+    back = read_plan(write_plan(_plan(), tmp_path / "p.npz"))  # planned poses and IK errors all NaN
+    assert np.isnan(back.tool_pos_planned).all() and np.isnan(back.ik_position_error_m).all()
+    arrays = _arrays(_plan())
+    arrays["tool_pos_achieved"] = np.full_like(arrays["tool_pos_achieved"], np.nan)
+    with pytest.raises(EgomanError, match="'tool_pos_achieved' holds nan"):
+        read_plan(_write_raw(tmp_path / "nan.npz", dict(_plan().header, format_version=1), **arrays))
+
+
+def test_a_missing_array_and_an_unpickled_one_are_refused(tmp_path):
+    arrays = _arrays(_plan())
+    arrays.pop("qdd")
+    with pytest.raises(EgomanError, match="has no array 'qdd'"):
+        read_plan(_write_raw(tmp_path / "a.npz", dict(_plan().header, format_version=1), **arrays))
+    arrays = _arrays(_plan())
+    arrays["q"] = np.array([None] * 12, dtype=object)
+    with pytest.raises(EgomanError, match="not a plain numpy array of numbers"):
+        read_plan(_write_raw(tmp_path / "b.npz", dict(_plan().header, format_version=1), **arrays))
+
+
+def test_a_member_claiming_terabytes_is_refused_before_it_is_read(tmp_path):
+    path = write_plan(_plan(), tmp_path / "p.npz")
+    with zipfile.ZipFile(path) as z:
+        members = {name: z.read(name) for name in z.namelist()}
+    q = members["q.npy"]
+    members["q.npy"] = q.replace(b"'shape': (12, 7)", b"'shape': (999999999999, 7)")  # 672 bytes claiming 56 TB
+    with zipfile.ZipFile(tmp_path / "claim.npz", "w") as z:
+        for name, data in members.items():
+            z.writestr(name, data)
+    with pytest.raises(EgomanError, match=r"array 'q': an array of shape \(999999999999, 7\) float64 would take"):
+        read_plan(tmp_path / "claim.npz")

@@ -61,3 +61,33 @@ def test_perturbed_calibration_moves_and_turns_by_the_requested_amounts():
     assert np.linalg.norm(off.T_base_cam_upright[:3, 3] - calib.T_base_cam_upright[:3, 3]) == pytest.approx(0.03)
     delta = off.T_base_cam_upright[:3, :3] @ calib.T_base_cam_upright[:3, :3].T
     assert np.degrees(np.arccos((np.trace(delta) - 1) / 2)) == pytest.approx(3.0)
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("- a list\n", "the file must be a mapping, not list"),
+    ("T_base_cam: [0, 0, 1]\n", "T_base_cam must be a mapping"),
+    ("T_base_cam:\n  position: [0, 0, .nan]\n  look: {pitch_down_deg: 40}\n", r"T_base_cam\.position must be 3 finite numbers"),
+    ("T_base_cam:\n  position: [0, 0, 1]\n  look: {pitch_down_deg: 1e999}\n", r"look\.pitch_down_deg must be 1 finite number"),
+    ("T_base_cam:\n  position: [0, 0, 1]\n  look: [40]\n", r"T_base_cam\.look must be a mapping"),
+    ("T_base_cam:\n  position: [0, 0, 1]\n  rotation: [[1,0,0],[0,1,0],[0,0,-1]]\n", "not a proper rotation matrix"),  # det -1
+    ("T_base_cam:\n  position: [0, 0, 1]\n  rotation: [[1.0e+308,0,0],[0,1,0],[0,0,1]]\n", "not a proper rotation matrix"),
+    ("T_base_cam:\n  position: [0, 0, 1]\n  rotation: [[1,0],[0,1]]\n", "3x3 matrix"),
+    ("T_base_cam:\n  position: [0, 0, " + "9" * 400 + "]\n  look: {pitch_down_deg: 40}\n", "3 finite numbers"),
+    ("T_base_cam:\n  position: [0, 0, 1]\n", "needs a rotation"),
+    ("T_base_cam: {position: [0, 0, 1], look: {pitch_down_deg: 40}}\ncamera_frame: [raw]\n", "camera_frame must be"),
+    ("T_base_cam: {position: [0, 0, 1], look: {pitch_down_deg: 40}}\ncolour: red\n", "unknown keys 'colour'"),
+    ("T_base_cam: {position: [0, 0, 1], look: {pitch_down_deg: 40}}\nname: [1]\n", "name must be a string"),
+    ("a: " + "[" * 80 + "]" * 80 + "\n", "nested deeper"),
+])
+def test_malformed_calibrations_are_refused_in_one_line_naming_the_key(tmp_path, text, message):
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    with pytest.raises(EgomanError, match=message) as info:
+        load_calibration(path)
+    assert "\n" not in str(info.value)
+
+
+def test_a_flat_rotation_matrix_is_read_row_by_row(tmp_path):
+    path = tmp_path / "flat.yaml"
+    path.write_text("T_base_cam:\n  position: [0, 0, 1]\n  rotation: [0, -1, 0, 1, 0, 0, 0, 0, 1]\n")
+    np.testing.assert_allclose(load_calibration(path).T_base_cam_upright[:3, :3], [[0, -1, 0], [1, 0, 0], [0, 0, 1]])

@@ -140,3 +140,44 @@ def test_palm_preset():
         for arm in load_robot(name).arms:
             R = arm.rotation_wrist_tool()
             np.testing.assert_allclose(R @ axis_vector(arm.tool_approach_axis), [1, 0, 0])
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda r: r.update(table_height=float("nan")), "'table_height' must be a finite number"),
+        (lambda r: r.update(table_height=10**400), "'table_height' must be a finite number"),
+        (lambda r: r["arms"][0].update(q_min=[-1e999] * 7), "'q_min' must be 7 finite numbers"),
+        (lambda r: r["arms"][0].update(q_max=[True] * 7), "'q_max' must be 7 finite numbers"),
+        (lambda r: r["arms"][0].update(q_min=r["arms"][0]["q_max"]), "q_min must be below q_max"),
+        (lambda r: r["arms"][0].update(joint_names=[]), "'joint_names' must be a non-empty list"),
+        (lambda r: r["arms"][0].update(joint_names=[1, 2, 3, 4, 5, 6, 7]), "'joint_names' must be a non-empty list"),
+        (lambda r: r["arms"][0].update(tool_site=["site"]), "'tool_site' must be a string"),
+        (lambda r: r["arms"][0].update(base_quat=[0, 0, 0, 0]), "'base_quat' must not be zero"),
+        (lambda r: r["arms"][0].update(reach_radius=[0.9, 0.1]), "'reach_radius' must be \\[min, max\\]"),
+        (lambda r: r.update(arms={"arm": 1}), "'arms' must be a non-empty list"),
+        (lambda r: r["arms"].__setitem__(0, ["not", "a", "mapping"]), "arm must be a mapping"),
+    ],
+)
+def test_malformed_values_are_refused_naming_the_key(tmp_path, edit, message):
+    raw = _panda_raw()
+    edit(raw)
+    with pytest.raises(EgomanError, match=message) as info:
+        load_robot(_write(tmp_path, raw))
+    assert "\n" not in str(info.value)
+
+
+def test_hostile_robot_files_are_refused_quickly(tmp_path):
+    import time
+
+    text = (ROBOTS_DIR / "panda.yaml").read_text()
+    bomb = "x: &a [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]\n" + "".join(
+        f"{c}: &{c} [{', '.join(['*' + p] * 10)}]\n" for p, c in zip("abcdefgh", "bcdefghi"))
+    cases = {"bomb.yaml": (text + bomb).encode(), "deep.yaml": ("a: " + "[" * 500 + "]" * 500).encode(),
+             "latin1.yaml": text.encode().replace(b"Panda", b"Pand\xe4"), "big.yaml": b"# padding\n" * 10_000}
+    for name, data in cases.items():
+        (tmp_path / name).write_bytes(data)
+        start = time.perf_counter()
+        with pytest.raises(EgomanError) as info:
+            load_robot(tmp_path / name)
+        assert time.perf_counter() - start < 2.0 and "\n" not in str(info.value), name
