@@ -95,6 +95,17 @@ def read_text(path: str | Path, limit: int, what: str) -> str:
         raise EgomanError(f"{what} {path} is not UTF-8 text (byte {e.start} is {data[e.start]:#04x})") from None
 
 
+def mapping_problem(raw: object, allowed: set[str], required: set[str], what: str) -> str | None:
+    """Why `raw` is not a mapping with only `allowed` keys and all `required` ones, or None."""
+    if not isinstance(raw, dict):
+        return f"{what} must be a mapping, not {type(raw).__name__}"
+    if unknown := set(raw) - allowed:
+        return f"{what} has unknown keys {', '.join(sorted(shown(k) for k in unknown))}"
+    if missing := required - set(raw):
+        return f"{what} lacks {', '.join(sorted(missing))}"
+    return None
+
+
 def check_nesting(obj: object, where: str) -> None:
     """Refuse a document nested deeper than MAX_NESTING or with more than MAX_NODES values. YAML
     aliases are shared, not copied, so a few kB can stand for billions of values: every use is

@@ -9,7 +9,7 @@ import numpy as np
 
 from egoman_robot.egoman.rotations import R_UPRIGHT_RAW
 from egoman_robot.errors import EgomanError
-from egoman_robot.file_limits import finite_number, read_yaml, shown
+from egoman_robot.file_limits import finite_number, mapping_problem, read_yaml, shown
 
 CALIBRATION_DIR = Path(__file__).resolve().parents[2] / "assets" / "calibrations"
 DEFAULT_CALIBRATION = "head_standing"
@@ -100,12 +100,8 @@ def load_calibration(name_or_path: str | Path = DEFAULT_CALIBRATION) -> Calibrat
 
 
 def _check_mapping(raw: object, allowed: set[str], required: set[str], where: str, what: str) -> None:
-    if not isinstance(raw, dict):
-        raise EgomanError(f"{where}: {what} must be a mapping, not {type(raw).__name__}")
-    if unknown := set(raw) - allowed:
-        raise EgomanError(f"{where}: {what} has unknown keys {', '.join(sorted(shown(k) for k in unknown))}")
-    if missing := required - set(raw):
-        raise EgomanError(f"{where}: {what} lacks {', '.join(sorted(missing))}")
+    if problem := mapping_problem(raw, allowed, required, what):
+        raise EgomanError(f"{where}: {problem}")
 
 
 def _numbers(raw: object, n: int, where: str, what: str) -> np.ndarray:

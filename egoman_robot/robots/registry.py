@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from egoman_robot.errors import EgomanError
-from egoman_robot.file_limits import finite_number, read_yaml, shown
+from egoman_robot.file_limits import finite_number, mapping_problem, read_yaml, shown
 from egoman_robot.robots.spec import HAND_TO_TOOL_PRESETS, ArmSpec, HandToTool, RobotSpec
 
 # The repository's assets folder (the package is used from a checkout or an editable install).
@@ -125,12 +125,8 @@ def _hand_to_tool(raw: Any) -> HandToTool:
 
 
 def _check_keys(raw: Any, allowed: set[str], required: set[str], what: str) -> None:
-    if not isinstance(raw, dict):
-        raise ValueError(f"{what} must be a mapping, not {type(raw).__name__}")
-    if unknown := set(raw) - allowed:
-        raise ValueError(f"{what}: unknown keys {', '.join(sorted(shown(k) for k in unknown))}")
-    if missing := required - set(raw):
-        raise ValueError(f"{what}: missing keys {sorted(missing)}")
+    if problem := mapping_problem(raw, allowed, required, what):
+        raise ValueError(problem)  # load_robot names the file
 
 
 _NO_VALUE = object()
