@@ -1,7 +1,7 @@
 """An export survives being killed at any moment and a disk that fills up.
 
-Killed with SIGKILL at 20 random moments (each run resumes the last), the export ends with
-exactly the episodes asked for, every attempt once and in order, no episode twice, and video
+Killed with SIGKILL at 20 random moments (each run resumes the last), then resumed to one more
+episode than it holds, the export ends with exactly the episodes asked for, every attempt once and in order, no episode twice, and video
 frames that belong to their rows (decoded frames against the same episode made again). A file
 size limit in the child (RLIMIT_FSIZE: writes fail as on a full disk) gives one line and exit 2,
 and leaves the last commit as it was, resumable.
@@ -24,11 +24,11 @@ from egoman_robot.export.keys import IMAGE_PREFIX
 from egoman_robot.export.settings import EpisodeSpec, ExportSettings
 
 RUNNER = Path(__file__).resolve().parents[1] / "cli" / "run_cases.py"
-EPISODES = 6
 KILLS = 20
+UNREACHED = 100
 
 
-def _args(out: Path, episodes: int = EPISODES) -> list[str]:
+def _args(out: Path, episodes: int) -> list[str]:
     return ["export", "--task", "close-laptop", "--source", "scripted", "--samples", "3", "--episodes", str(episodes),
             "--image-size", "32x32", "--cameras", "front", "--robot-meshes", "collision", "--workers", "0",
             "--seed", "40", "--commit-every", "0", "--out", str(out)]
@@ -56,34 +56,37 @@ def test_killed_at_twenty_random_moments_the_export_ends_whole(tmp_path):
     out = tmp_path / "ds"
     assert main(_args(out, episodes=1)) == 0  # the folder exists: every killed run resumes it
     rng = np.random.default_rng(7)
-    moments = rng.uniform(0.3, 6.0, KILLS)  # from opening the dataset to the middle of a commit
-    results = _run([{"argv": _args(out) + ["--resume"], "cwd": str(tmp_path), "err": str(tmp_path / f"{i}.err"),
-                     "kill_after_s": float(t)} for i, t in enumerate(moments)])
+    moments = rng.uniform(0.3, 10.0, KILLS)  # from opening the dataset to a second episode or its commit
+    # more episodes than 20 short runs can make: every run is still at work when it is killed
+    results = _run([{"argv": _args(out, episodes=UNREACHED) + ["--resume"], "cwd": str(tmp_path),
+                     "err": str(tmp_path / f"{i}.err"), "kill_after_s": float(t)} for i, t in enumerate(moments)])
     killed = sum(r["code"] == -9 for r in results)
-    assert _load(out).num_episodes <= EPISODES  # readable after the kills
-    assert main(_args(out) + ["--resume"]) == 0
+    held = _load(out).num_episodes  # readable after the kills
+    episodes = held + 1  # one more to finish
+    assert main(_args(out, episodes=episodes) + ["--resume"]) == 0
     dataset = _load(out)
     journal = read_journal(out)
-    assert dataset.num_episodes == EPISODES
+    assert dataset.num_episodes == episodes
     attempts = [a["attempt"] for a in journal["attempts"]]
     assert attempts == list(range(len(attempts)))  # every attempt once, in order
     kept = [a for a in journal["attempts"] if a["success"]]
     rows = np.asarray(dataset.hf_dataset["episode_index"])
     provenance = np.asarray(dataset.hf_dataset["provenance.attempt"]).ravel()
-    episode_attempts = [int(provenance[np.flatnonzero(rows == e)[0]]) for e in range(EPISODES)]
-    assert episode_attempts == [a["attempt"] for a in kept] and len(set(episode_attempts)) == EPISODES
-    assert [int((rows == e).sum()) for e in range(EPISODES)] == [a["frames"] for a in kept]
+    episode_attempts = [int(provenance[np.flatnonzero(rows == e)[0]]) for e in range(episodes)]
+    assert episode_attempts == [a["attempt"] for a in kept] and len(set(episode_attempts)) == episodes
+    assert [int((rows == e).sum()) for e in range(episodes)] == [a["frames"] for a in kept]
     # Video frames belong to their rows: two episodes made again, frames decoded at three rows each.
     settings = ExportSettings.from_json(journal["settings"])
-    for e in (0, EPISODES - 1):
+    for e in (0, episodes - 1):
         again = generate_episode(settings, EpisodeSpec(kept[e]["attempt"], kept[e]["seed"])).frames
         first = int(np.flatnonzero(rows == e)[0])
         for j in (0, len(again) // 2, len(again) - 1):
             decoded = dataset[first + j][IMAGE_PREFIX + "front"].permute(1, 2, 0).numpy() * 255.0
             errors = [np.abs(decoded - again.images["front"][i]).mean() for i in range(len(again))]
             assert errors[j] < 8.0 and int(np.argmin(errors)) in (j - 1, j, j + 1), (e, j, errors[j])
-    print(f"\n{killed} of {KILLS} runs killed mid-way; {len(attempts)} attempts, {EPISODES} episodes in the end")
-    assert killed >= KILLS // 2  # most kills landed while the export was at work
+    print(f"\n{killed} of {KILLS} runs killed mid-way, {held - 1} episodes committed between kills; "
+          f"{len(attempts)} attempts, {episodes} episodes in the end")
+    assert killed == KILLS  # every run was at work when it was killed
 
 
 def test_a_full_disk_gives_one_line_and_keeps_the_last_commit(tmp_path):
