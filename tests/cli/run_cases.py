@@ -3,7 +3,8 @@
     python tests/cli/run_cases.py < cases.json > results.json
 
 stdin: a JSON list of {"argv": [...], "cwd": folder, "err": file} with optionally
-"kill_after_s" (SIGKILL the child then, if it still runs) and "max_file_bytes" (RLIMIT_FSIZE in
+"kill_after_s" (SIGKILL the child then, if it still runs), "kill_after_path": [path, seconds]
+(SIGKILL it that long after the path appears: a moment inside a given stage) and "max_file_bytes" (RLIMIT_FSIZE in
 the child: a disk that fills up); stdout: a JSON list of {"code": exit code, -9 if killed, or
 null (killed after the timeout), "seconds": wall time}. Each child runs the command as the entry
 point does, with stderr (Python's and native libraries') in its "err" file.
@@ -46,10 +47,12 @@ def _child(argv: list[str], cwd: str, err_path: str, max_file_bytes: int | None)
     os._exit(code)
 
 
-def _wait(pid: int, kill_after_s: float | None) -> int | None:
+def _wait(pid: int, kill_after_s: float | None, kill_after_path: list | None = None) -> int | None:
     start = time.monotonic()
     deadline = start + TIMEOUT_S
     while time.monotonic() < deadline:
+        if kill_after_path is not None and kill_after_s is None and os.path.exists(kill_after_path[0]):
+            kill_after_s = time.monotonic() - start + float(kill_after_path[1])
         if kill_after_s is not None and time.monotonic() - start >= kill_after_s:
             os.kill(pid, signal.SIGKILL)
             return os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1])
@@ -73,7 +76,8 @@ def main() -> None:
         pid = os.fork()
         if pid == 0:
             _child(case["argv"], case["cwd"], case["err"], case.get("max_file_bytes"))
-        results.append({"code": _wait(pid, case.get("kill_after_s")), "seconds": time.perf_counter() - start})
+        results.append({"code": _wait(pid, case.get("kill_after_s"), case.get("kill_after_path")),
+                        "seconds": time.perf_counter() - start})
     json.dump(results, sys.stdout)
 
 

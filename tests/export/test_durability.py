@@ -1,10 +1,11 @@
 """An export survives being killed at any moment and a disk that fills up.
 
-Killed with SIGKILL at 20 random moments (each run resumes the last), then resumed to one more
-episode than it holds, the export ends with exactly the episodes asked for, every attempt once and in order, no episode twice, and video
-frames that belong to their rows (decoded frames against the same episode made again). A file
-size limit in the child (RLIMIT_FSIZE: writes fail as on a full disk) gives one line and exit 2,
-and leaves the last commit as it was, resumable.
+Killed with SIGKILL at 20 random moments, half of them inside a commit (each run resumes the
+last), then resumed to one more episode than it holds, the export ends with exactly the
+episodes asked for, every attempt once and in order, no episode twice, and video frames that
+belong to their rows (decoded frames against the same episode made again). A file size limit
+in the child (RLIMIT_FSIZE: writes fail as on a full disk) gives one line and exit 2, and
+leaves the last commit as it was, resumable.
 """
 
 from __future__ import annotations
@@ -56,11 +57,15 @@ def test_killed_at_twenty_random_moments_the_export_ends_whole(tmp_path):
     out = tmp_path / "ds"
     assert main(_args(out, episodes=1)) == 0  # the folder exists: every killed run resumes it
     rng = np.random.default_rng(7)
-    moments = rng.uniform(0.3, 10.0, KILLS)  # from opening the dataset to a second episode or its commit
-    # more episodes than 20 short runs can make: every run is still at work when it is killed
+    # Half the kills at a random moment of the run (opening, planning, simulating, rendering), half
+    # at a random moment of a commit (after its next version appears beside the dataset). The
+    # runs ask for more episodes than they can make: each is at work when it is killed.
+    kills = [{"kill_after_s": float(t)} for t in rng.uniform(0.3, 6.0, KILLS // 2)]
+    kills += [{"kill_after_path": [str(out.with_name("ds.next")), float(t)]} for t in rng.uniform(0.0, 1.5, KILLS // 2)]
+    order = rng.permutation(KILLS)
     results = _run([{"argv": _args(out, episodes=UNREACHED) + ["--resume"], "cwd": str(tmp_path),
-                     "err": str(tmp_path / f"{i}.err"), "kill_after_s": float(t)} for i, t in enumerate(moments)])
-    killed = sum(r["code"] == -9 for r in results)
+                     "err": str(tmp_path / f"{i}.err"), **kills[k]} for i, k in enumerate(order)])
+    killed = sum(r["code"] in (-9, None) for r in results)
     held = _load(out).num_episodes  # readable after the kills
     episodes = held + 1  # one more to finish
     assert main(_args(out, episodes=episodes) + ["--resume"]) == 0
