@@ -13,6 +13,24 @@ from pathlib import Path
 from typing import BinaryIO
 
 
+def fsync_path(path: str | Path) -> None:
+    """Flush a file or a folder (its entries: renames, new files) to the disk."""
+    fd = os.open(path, os.O_RDONLY | (os.O_DIRECTORY if os.path.isdir(path) else 0))
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def settle(tmp: str | Path) -> None:
+    """A temporary file made ready to be renamed into place: on the disk, with the user's usual
+    permissions (mkstemp alone makes 0600)."""
+    fsync_path(tmp)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
+
+
 @contextmanager
 def atomic_path(path: str | Path) -> Iterator[Path]:
     """`with atomic_path(path) as tmp: writer(tmp)`: a temporary path beside `path` with the same
@@ -25,14 +43,7 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     tmp = Path(name)
     try:
         yield tmp
-        fd = os.open(tmp, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
+        settle(tmp)
         os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)

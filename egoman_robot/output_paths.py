@@ -15,6 +15,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Literal
 
+from egoman_robot.atomic_write import settle
 from egoman_robot.errors import EgomanError
 
 PathKind = Literal["file", "folder"]
@@ -103,15 +104,8 @@ class StagedOutputs:
         return [final for _, final in self._staged]
 
     def commit(self) -> list[Path]:
-        umask = os.umask(0)
-        os.umask(umask)
         for tmp, _ in self._staged:
-            fd = os.open(tmp, os.O_RDONLY)
-            try:
-                os.fsync(fd)
-            finally:
-                os.close(fd)
-            os.chmod(tmp, 0o666 & ~umask)  # mkstemp made it 0600
+            settle(tmp)
         for tmp, final in self._staged:
             os.replace(tmp, final)
         finals = self.finals

@@ -15,7 +15,8 @@ ROOT = Path(__file__).resolve().parents[1] / PACKAGE
 # Lowest first. Packages in one layer are peers: they may not import each other.
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("__init__", "errors"),  # the error tree: no project imports
-    ("atomic_write", "output_paths", "file_limits"),  # files written whole, output paths checked, bounded readers
+    ("atomic_write", "file_limits"),  # files written whole; bounded readers of untrusted files
+    ("output_paths",),  # output paths checked before the work; a run's files renamed into place together
     ("egoman",),  # EgoMAN's formats, frames, readers, records
     ("robots",),  # robot specs and kinematic models
     ("retarget",),  # camera -> base frame, anchoring, gripper schedule

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from pathlib import Path
 from typing import NoReturn
 
 from egoman_robot.errors import EgomanError
@@ -30,6 +31,13 @@ def image_size(text: str, flag: str, max_hw: tuple[int, int], example: str = "12
     if not (16 <= h <= max_hw[0] and 16 <= w <= max_hw[1]):
         raise EgomanError(f"{flag} {text}: height must be 16..{max_hw[0]} and width 16..{max_hw[1]}")
     return h, w
+
+
+def require_suffix(path: Path, suffix: str, flag: str, kind: str) -> Path:
+    """`path` if it ends in `suffix` (the writers pick the format by the name), else an error."""
+    if path.suffix != suffix:
+        raise EgomanError(f"{flag} must name {kind} file, not {path}")
+    return path
 
 
 class OneLineParser(argparse.ArgumentParser):

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from egoman_robot.cli.args import FLOW_STEPS, INDEX, RATE_HZ, SAMPLES, SEED
+from egoman_robot.cli.args import FLOW_STEPS, INDEX, RATE_HZ, SAMPLES, SEED, require_suffix
 from egoman_robot.cli.simulation import simulate
 from egoman_robot.compose.episodes import EpisodeConfig, plan_for_task
 from egoman_robot.compose.execution import RolloutConfig
@@ -309,17 +309,13 @@ def _check_paths(args: argparse.Namespace) -> None:
     if scene:
         outputs["--out's ego image"] = (_ego_image_path(args), "file")
     if args.rerun:
-        if args.rerun.suffix != ".rrd":
-            raise EgomanError(f"--rerun must name a .rrd file, not {args.rerun}")
-        outputs["--rerun"] = (args.rerun, "file")
+        outputs["--rerun"] = (require_suffix(args.rerun, ".rrd", "--rerun", "a .rrd"), "file")
         if scene and not args.no_rollout:
             outputs["--rerun's rollout recording"] = (_rollout_recording_path(args.rerun), "file")
     if args.video and not (scene and not args.no_rollout):
         raise EgomanError("--video is the video of a task scene's rollout: give --task (without --no-rollout)")
     if scene and not args.no_rollout:
-        if _video_path(args).suffix != ".mp4":
-            raise EgomanError(f"--video must name an .mp4 file, not {_video_path(args)}")
-        outputs["--video"] = (_video_path(args), "file")
+        outputs["--video"] = (require_suffix(_video_path(args), ".mp4", "--video", "an .mp4"), "file")
     inputs = {"--prediction": args.prediction, "--checkpoint": args.checkpoint}
     for flag, value in (("--calib", args.calib), ("--robot", args.robot)):
         if value and Path(value).suffix in (".yaml", ".yml"):

@@ -6,7 +6,7 @@ import argparse
 import time
 from pathlib import Path
 
-from egoman_robot.cli.args import SEED, image_size
+from egoman_robot.cli.args import SEED, image_size, require_suffix
 from egoman_robot.cli.simulation import simulate
 from egoman_robot.compose.execution import RolloutConfig
 from egoman_robot.errors import EgomanError
@@ -33,13 +33,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def _check_paths(args: argparse.Namespace) -> None:
     outputs: dict[str, tuple[Path, PathKind]] = {}
     if args.video:
-        if args.video.suffix != ".mp4":
-            raise EgomanError(f"--video must name an .mp4 file, not {args.video}")
-        outputs["--video"] = (args.video, "file")
+        outputs["--video"] = (require_suffix(args.video, ".mp4", "--video", "an .mp4"), "file")
     if args.rerun:
-        if args.rerun.suffix != ".rrd":
-            raise EgomanError(f"--rerun must name a .rrd file, not {args.rerun}")
-        outputs["--rerun"] = (args.rerun, "file")
+        outputs["--rerun"] = (require_suffix(args.rerun, ".rrd", "--rerun", "a .rrd"), "file")
     check_paths(outputs, {"--plan": args.plan})
 
 

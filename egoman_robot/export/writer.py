@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from egoman_robot.atomic_write import fsync_path
 from egoman_robot.errors import EgomanError, ResumableError
 from egoman_robot.export.info import BOOKKEEPING, read_info
 from egoman_robot.export.journal import JOURNAL_FORMAT, read_journal, write_journal
@@ -55,19 +56,7 @@ def _sync_tree(root: Path) -> None:
     before the swap makes it the dataset, so a power cut cannot leave a committed dataset with
     missing data."""
     for path in [*sorted(root.rglob("*")), root]:
-        fd = os.open(path, os.O_RDONLY | (os.O_DIRECTORY if path.is_dir() else 0))
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-
-
-def _sync_folder(folder: Path) -> None:
-    fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
+        fsync_path(path)
 
 
 def recover(root: Path) -> None:
@@ -187,7 +176,7 @@ class DatasetWriter:
                 _exchange(self.root, self.next_root)
             else:
                 os.rename(self.next_root, self.root)
-            _sync_folder(self.root.parent)  # the swap itself
+            fsync_path(self.root.parent)  # the swap itself
         except BaseException as exc:
             if self.next_root.exists():
                 shutil.rmtree(self.next_root, ignore_errors=True)
