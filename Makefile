@@ -43,6 +43,7 @@ bench: setup
 	$(PY) sim_eval/benchmarks/bench_retarget.py
 	$(PY) sim_eval/benchmarks/bench_predictor.py
 	$(PY) sim_eval/benchmarks/bench_export.py
+	$(PY) sim_eval/benchmarks/bench_cli.py
 
 clean:
 	rm -rf $(OUT) .pytest_cache .mypy_cache .ruff_cache

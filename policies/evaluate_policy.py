@@ -28,7 +28,7 @@ if __package__ in (None, ""):  # run as a script: make `policies` importable
 import numpy as np
 import torch
 
-from egoman_robot.cli.export_cmd import contact_limit, limit_text
+from egoman_robot.cli.options.export import contact_limit, limit_text
 from egoman_robot.errors import EgomanError
 from egoman_robot.compose.recording import DEFAULT_MAX_CONTACT_N
 from policies.common import (

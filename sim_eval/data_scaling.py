@@ -50,7 +50,8 @@ def _say(message: str) -> None:
 
 
 def export_stage(task: str, folder: Path, episodes: int, source: str, mode: str) -> Path:
-    from egoman_robot.export.runner import RunConfig, export
+    from egoman_robot.export.runner import export
+    from egoman_robot.export.settings import RunConfig
 
     data = folder / "data"
     settings = ExportSettings(task=task, first_seed=EXPORT_SEED, source=source, mode=mode, cameras=())

@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from egoman_robot.compose.config import RolloutConfig
 from egoman_robot.compose.episodes import EpisodeConfig, run_episode
-from egoman_robot.compose.execution import RolloutConfig
 from egoman_robot.errors import EgomanError
 from egoman_robot.plan.plan_file import SEGMENT_NAMES
 from egoman_robot.sim.registry import MUJOCO_TASKS, ROBOSUITE_TASKS, make_task

@@ -5,7 +5,7 @@ import pytest
 
 from egoman_robot.compose.planning import PlanningConfig, medoid_sample, plan_prediction, plan_sample, select_samples
 from egoman_robot.errors import EgomanError
-from egoman_robot.plan.assemble import TimingConfig
+from egoman_robot.plan.config import TimingConfig
 from egoman_robot.plan.plan_file import SEGMENT_APPROACH, SEGMENT_MOTION, SEGMENT_RELEASE, SEGMENT_RETREAT, SEGMENT_RETURN
 from egoman_robot.retarget.calibration import load_calibration
 from egoman_robot.robots.model import build_robot_model

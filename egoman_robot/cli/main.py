@@ -1,7 +1,9 @@
 """`egoman-robot`: one sub-command per job. Errors the user can fix print one line, exit 2.
 
-Only the chosen sub-command's module is imported (its own heavy imports with it), so
-`egoman-robot dataset-info` never loads MuJoCo or torch, and `--help` answers at once.
+A sub-command is two modules: `cli/options/<name>.py` (its arguments and the checks that need no
+simulator or model) and `cli/<name>_cmd.py` (the job). The chosen sub-command's options are
+parsed and checked first; only then is its job imported with its heavy imports (torch, MuJoCo,
+lerobot, Ray), so `--help` and every argument error answer at once.
 """
 
 from __future__ import annotations
@@ -13,23 +15,23 @@ import sys
 from egoman_robot.cli.args import OneLineParser
 from egoman_robot.errors import EgomanError, NothingReachableError, ResumableError, exit_code
 
-# sub-command -> (its module under egoman_robot.cli, one line of help)
+# sub-command -> (its modules' name: cli/options/<name>.py and cli/<name>_cmd.py, one line of help)
 COMMANDS = {
-    "retarget": ("retarget_cmd",
+    "retarget": ("retarget",
                   "retarget an EgoMAN prediction into robot plan files"),
-    "predict": ("predict_cmd",
+    "predict": ("predict",
                  "predict K future wrist trajectories from an ego image, past motion and an intent (official pickle layout)"),
-    "train": ("train_cmd",
+    "train": ("train",
                "train the EgoMAN predictor (reasoning, motion, joint, FM-base stages) on annotation records"),
-    "export": ("export_cmd",
+    "export": ("export",
                 "export successful rollouts (scene -> prediction -> plan -> rollout) as a LeRobot v3.0 dataset"),
-    "rollout": ("rollout_cmd",
+    "rollout": ("rollout",
                  "execute a plan in a simulated task (success, tracking error, contact forces, video)"),
-    "robots": ("robots_cmd",
+    "robots": ("robots",
                 "list the built-in robots"),
-    "tasks": ("tasks_cmd",
+    "tasks": ("tasks",
                "list the simulated tasks, their intents and success rules"),
-    "dataset-info": ("dataset_info_cmd",
+    "dataset-info": ("dataset_info",
                       "summarize a LeRobot dataset (episodes, features, tasks, export journal); optionally write preview PNGs"),
 }
 # What a library error's kind means in this command line's words.
@@ -39,8 +41,12 @@ FLAG_HINTS: dict[type[EgomanError], str] = {
 }
 
 
-def _module(command: str):
-    return importlib.import_module(f"egoman_robot.cli.{COMMANDS[command][0]}")
+def _options(command: str):
+    return importlib.import_module(f"egoman_robot.cli.options.{COMMANDS[command][0]}")
+
+
+def _job(command: str):
+    return importlib.import_module(f"egoman_robot.cli.{COMMANDS[command][0]}_cmd")
 
 
 def _chosen(argv: list[str]) -> str | None:
@@ -57,13 +63,14 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     for name, (_, help_text) in COMMANDS.items():
         command = sub.add_parser(name, help=help_text, description=help_text)
         if argv is None or name == chosen:
-            _module(name).add_arguments(command)
+            _options(name).add_arguments(command)
     return parser
 
 
 def _run(command: str, args: argparse.Namespace) -> int:
     try:
-        return _module(command).run(args)
+        _options(command).check(args)
+        return _job(command).run(args)
     except EgomanError as exc:
         hint = next((h for kind, h in FLAG_HINTS.items() if isinstance(exc, kind)), None)
         if hint is None:

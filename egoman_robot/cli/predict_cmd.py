@@ -1,49 +1,23 @@
-"""`egoman-robot predict`: run the EgoMAN predictor, write predictions in the official layout."""
+"""`egoman-robot predict`: run the EgoMAN predictor, write predictions in the official layout.
+
+Its options and their checks: cli/options/predict.py."""
 
 from __future__ import annotations
 
 import argparse
 import pickle
 import time
-from pathlib import Path
 
 import numpy as np
 import torch
 from PIL import Image
 
-from egoman_robot.cli.args import FLOW_STEPS, SAMPLES, SEED, THREADS
-from egoman_robot.egoman.camera import read_intrinsics
+from egoman_robot.cli.options.predict import intrinsics_name
 from egoman_robot.egoman.readers import read_past_motion, read_predictions
 from egoman_robot.errors import EgomanError
 from egoman_robot.file_limits import read_rgb
-from egoman_robot.output_paths import PathKind, StagedOutputs, check_paths
-from egoman_robot.predictor.model import VARIANTS
+from egoman_robot.output_paths import StagedOutputs
 from egoman_robot.predictor.predict import Predictor, PredictorInput, with_hand
-from egoman_robot.predictor.sampling import SamplingConfig
-
-SAMPLING = SamplingConfig()  # the defaults
-
-
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--intent", required=True, help='e.g. "open cabinet" (the hand is taken from the task or appended: right)')
-    scene = p.add_argument_group("input from a simulated scene")
-    scene.add_argument("--task", help="built-in task whose scene gives the ego image and past motion (see `egoman-robot tasks`)")
-    scene.add_argument("--seed", type=SEED, default=0, help=f"scene seed (also seeds the sampling noise), {SEED}")
-    files = p.add_argument_group("input from files")
-    files.add_argument("--image", type=Path, help="upright egocentric RGB image at t0")
-    files.add_argument("--past-motion", type=Path, help="official +past_motion.npy (5, 2, 7); without it the past is zeros")
-    files.add_argument("--intrinsics", type=Path, help="official +cam_intri.json, copied beside --out for the reader")
-    files.add_argument("--image-feature", type=Path,
-                       help="a precomputed image vector (.npy, e.g. DINOv3) for a model trained with --image-features")
-    p.add_argument("--hand", choices=["left", "right", "both"], help="acting hand if the intent names none")
-    p.add_argument("--samples", type=SAMPLES, default=SAMPLING.samples,
-                   help=f"K trajectories, {SAMPLES} (default {SAMPLING.samples})")
-    p.add_argument("--flow-steps", type=FLOW_STEPS, default=SAMPLING.flow_steps,
-                   help=f"Euler steps of the flow, {FLOW_STEPS} (default {SAMPLING.flow_steps}, as the paper)")
-    p.add_argument("--variant", default="full", choices=VARIANTS, help="full model, FM-base (no waypoints) or static")
-    p.add_argument("--checkpoint", type=Path, help="predictor.pt (default: the shipped assets/checkpoints/egoman_small.pt)")
-    p.add_argument("--threads", type=THREADS, default=1, help=f"torch CPU threads, {THREADS} (default 1)")
-    p.add_argument("--out", type=Path, default=Path("out/prediction_result.pkl"), help="output pickle")
 
 
 def _file_input(args: argparse.Namespace) -> PredictorInput:
@@ -72,35 +46,8 @@ def _scene_input(args: argparse.Namespace) -> PredictorInput:
     return query
 
 
-def _check_paths(args: argparse.Namespace) -> None:
-    """--out writable and none of the inputs, before the model is loaded; a bad intrinsics file
-    is refused now, not after the prediction."""
-    if args.out.suffix not in (".pkl", ".pickle"):
-        raise EgomanError(f"--out must name a .pkl file, not {args.out}")
-    from egoman_robot.compose.scene_prediction import scene_image_name
-
-    outputs: dict[str, tuple[Path, PathKind]] = {"--out": (args.out, "file")}
-    if args.task:
-        outputs["--out's ego image"] = (args.out.with_name(scene_image_name(args.task, args.seed)), "file")
-    if args.intrinsics:
-        read_intrinsics(args.intrinsics)
-        outputs["--out's intrinsics"] = (args.out.parent / _intrinsics_name(args), "file")
-    check_paths(outputs, {"--image": args.image, "--past-motion": args.past_motion, "--intrinsics": args.intrinsics,
-                          "--image-feature": args.image_feature, "--checkpoint": args.checkpoint})
-
-
-def _intrinsics_name(args: argparse.Namespace) -> str:
-    from egoman_robot.compose.scene_prediction import scene_image_name
-
-    image = scene_image_name(args.task, args.seed) if args.task else args.image.name
-    return f"{Path(image).stem}+cam_intri.json"
-
-
 def run(args: argparse.Namespace) -> int:
     torch.set_num_threads(max(1, args.threads))
-    if bool(args.task) == bool(args.image):
-        raise EgomanError("give either --task (a simulated scene) or --image (with --past-motion)")
-    _check_paths(args)
     t0 = time.perf_counter()
     query = _scene_input(args) if args.task else _file_input(args)
     t1 = time.perf_counter()
@@ -115,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
             for r in records:
                 r["image"] = image_path.name
         if args.intrinsics:
-            staged.path(args.out.parent / _intrinsics_name(args)).write_bytes(args.intrinsics.read_bytes())
+            staged.path(args.out.parent / intrinsics_name(args)).write_bytes(args.intrinsics.read_bytes())
         with open(staged.path(args.out), "wb") as fh:
             pickle.dump(records, fh, protocol=4)
         staged.commit()

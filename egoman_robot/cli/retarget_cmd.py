@@ -1,4 +1,6 @@
-"""`egoman-robot retarget`: EgoMAN prediction -> timed, limit-respecting robot plan file(s)."""
+"""`egoman-robot retarget`: EgoMAN prediction -> timed, limit-respecting robot plan file(s).
+
+Its options and their checks: cli/options/retarget.py."""
 
 from __future__ import annotations
 
@@ -8,113 +10,44 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 from PIL import Image
 
-from egoman_robot.cli.args import FLOW_STEPS, INDEX, RATE_HZ, SAMPLES, SEED, require_suffix
+from egoman_robot.cli.options.retarget import (
+    anchor_point,
+    ego_image_path,
+    plan_path,
+    rollout_recording_path,
+    uses_scene,
+    video_path,
+)
 from egoman_robot.cli.simulation import simulate
+from egoman_robot.compose.config import EpisodeMode
 from egoman_robot.compose.episodes import EpisodeConfig, plan_for_task
-from egoman_robot.compose.execution import RolloutConfig
 from egoman_robot.compose.planning import PlanningConfig, plan_prediction
 from egoman_robot.egoman.camera import Pinhole
 from egoman_robot.egoman.readers import read_predictions
 from egoman_robot.egoman.types import Prediction
 from egoman_robot.errors import EgomanError
-from egoman_robot.ik.tracker import FLIPS, IKConfig
-from egoman_robot.output_paths import PathKind, StagedOutputs, check_paths
-from egoman_robot.plan.assemble import TIMING_MODES, TimingConfig
+from egoman_robot.ik.config import IKConfig
+from egoman_robot.output_paths import StagedOutputs
+from egoman_robot.plan.config import TimingConfig
 from egoman_robot.plan.plan_file import Plan, write_plan
 from egoman_robot.predictor.sampling import SamplingConfig
 from egoman_robot.retarget.calibration import DEFAULT_CALIBRATION, load_calibration
-from egoman_robot.retarget.gripper import STAGE_EVENTS, GripperSchedule
+from egoman_robot.retarget.gripper import GripperSchedule
 from egoman_robot.retarget.retarget import Anchor, RetargetConfig, resolve_acting_hands
 from egoman_robot.robots.model import build_robot_model
 from egoman_robot.robots.registry import DEFAULT_ROBOT, load_robot
 from egoman_robot.scripted.human_demo import scripted_prediction
-from egoman_robot.sim.interface import CONTROLLERS, SimTask
+from egoman_robot.sim.interface import SimTask
 from egoman_robot.viz.rerun_log import write_recording
 
 EGO_IMAGE_SIZE = 448  # px, the square ego image saved beside a task plan
 ROLLOUT_VIDEO_SIZE = (360, 480)  # (height, width) of the rollout video
-SAMPLING, GRIPPER, IK, TIMING = SamplingConfig(), GripperSchedule(), IKConfig(), TimingConfig()  # the defaults
-
-
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    src = p.add_argument_group("prediction")
-    src.add_argument("--prediction", type=Path, help="official EgoMAN prediction pickle (*_result.pkl or a batch file)")
-    src.add_argument("--example", type=INDEX, default=None,
-                     help="record index in a batch file (default: 0, or the one matching --intent)")
-    src.add_argument("--intent", help="intent text; without --prediction, the built-in predictor runs on the scene of the task "
-                                      "this intent names (or --task), or --source scripted demonstrates it")
-    src.add_argument("--source", default="model", choices=["model", "scripted"],
-                     help="without --prediction: the EgoMAN predictor (default) or a scripted demonstration")
-    src.add_argument("--checkpoint", type=Path,
-                     help="predictor checkpoint (default: the shipped assets/checkpoints/egoman_small.pt)")
-    src.add_argument("--samples", type=SAMPLES, default=SAMPLING.samples,
-                     help=f"K trajectories predicted / demonstrated, {SAMPLES} (default {SAMPLING.samples})")
-    src.add_argument("--flow-steps", type=FLOW_STEPS, default=SAMPLING.flow_steps,
-                     help=f"Euler steps of the predictor's flow, {FLOW_STEPS} (default {SAMPLING.flow_steps})")
-    src.add_argument("--seed", type=SEED, default=0, help=f"scene seed; also seeds sampling and IK starts ({SEED})")
-    rob = p.add_argument_group("robot and frames")
-    rob.add_argument("--robot", default=None,
-                     help=f"robot spec name or YAML path (see `egoman-robot robots`; default {DEFAULT_ROBOT})")
-    rob.add_argument("--task", help="plan for a simulated task's scene (see `egoman-robot tasks`): its ego camera is the "
-                                    "calibration, its grasp site the anchor, its scripted demonstration the default prediction")
-    rob.add_argument("--calib", default=None, help=f"calibration preset or YAML file (default {DEFAULT_CALIBRATION}; a task "
-                                                  "scene brings its own)")
-    rob.add_argument("--hand", choices=["left", "right", "both"], help="acting hand (default: from the intent text, else right)")
-    ret = p.add_argument_group("retargeting")
-    ret.add_argument("--mode", default=None, choices=["rigid", "anchored", "snap"],
-                     help="default: snap in a task scene (the predicted CONTACT picks the nearest known grasp site, "
-                          "which anchors the plan), rigid otherwise")
-    ret.add_argument("--anchor",
-                     help="anchored mode: X,Y,Z target in the robot base frame (metres) for the acting hand's CONTACT")
-    ret.add_argument("--fit-workspace", action="store_true",
-                     help="shift the trajectory into the robot's reachable space if needed")
-    ret.add_argument("--close-at", default=GRIPPER.close_at, choices=STAGE_EVENTS, help="stage at which the gripper closes")
-    ret.add_argument("--open-at", default=GRIPPER.open_at, choices=STAGE_EVENTS, help="stage at which the gripper opens")
-    ret.add_argument("--flip", default=IK.flip, choices=FLIPS, help="gripper turned 180 deg about its axis")
-    tim = p.add_argument_group("planning")
-    tim.add_argument("--sample", default="best", type=_sample_choice,
-                     help="best | first | medoid | all | N (default best: plan all K, keep the most "
-                          "feasible; first: medoid first, stop at the first clean plan)")
-    tim.add_argument("--timing", default=TIMING.mode, choices=TIMING_MODES,
-                     help="TOPPRA time-optimal, or human pace slowed only where needed")
-    tim.add_argument("--torque-limits", action="store_true", help="add Pinocchio RNEA torque limits to TOPPRA")
-    tim.add_argument("--rate", type=RATE_HZ, default=IK.rate_hz,
-                     help=f"control rate in Hz, {RATE_HZ} (default {IK.rate_hz:g})")
-    out = p.add_argument_group("output")
-    out.add_argument("--out", type=Path, default=Path("out/plan"), help="plan file (.npz); with --sample all, a prefix")
-    out.add_argument("--rerun", type=Path, help="write a rerun recording (.rrd) of the best plan")
-    out.add_argument("--no-rollout", action="store_true", help="in a task scene: plan only, do not execute the plan")
-    out.add_argument("--controller", default=RolloutConfig.controller, choices=CONTROLLERS,
-                     help="how the rollout follows the plan: stiff joint servos (default) or compliant ones")
-    out.add_argument("--video", type=Path, help="rollout video (default: the plan path with .mp4)")
-
-
-def _sample_choice(text: str) -> str:
-    """--sample: best | first | medoid | all | a sample index."""
-    if text in ("best", "first", "medoid", "all") or text.isdigit():
-        return text
-    raise argparse.ArgumentTypeError(f"must be best, first, medoid, all or a sample index, not {text!r}")
-
-
-def _parse_anchor(text: str | None) -> np.ndarray | None:
-    if text is None:
-        return None
-    try:
-        values = np.array([float(v) for v in text.split(",")])
-    except ValueError:
-        raise EgomanError(f"--anchor must be X,Y,Z in metres, not {text!r}") from None
-    if values.shape != (3,) or not np.all(np.isfinite(values)):
-        raise EgomanError(f"--anchor must be three finite numbers X,Y,Z, not {text!r}")
-    return values
 
 
 def _load_prediction(args: argparse.Namespace, calibration):
     if args.prediction is None:
-        if not args.intent:
-            raise EgomanError("give --prediction FILE, --intent TEXT or --task T")
         return scripted_prediction(args.intent, calibration, samples=args.samples, seed=args.seed)
     predictions = read_predictions(args.prediction)
     if args.example is not None:
@@ -129,14 +62,6 @@ def _load_prediction(args: argparse.Namespace, calibration):
     return predictions[0]
 
 
-def _uses_scene(args: argparse.Namespace) -> bool:
-    """A task scene is built for --task, and for --intent alone unless a calibration-only
-    scripted demonstration was asked for (--source scripted without --task)."""
-    if args.task:
-        return True
-    return args.prediction is None and args.source == "model"
-
-
 def _predict_in_scene(args: argparse.Namespace, task: SimTask, intent: str, staged: StagedOutputs) -> Prediction:
     """The built-in predictor on the scene's ego image and the person's past motion."""
     import torch
@@ -149,7 +74,7 @@ def _predict_in_scene(args: argparse.Namespace, task: SimTask, intent: str, stag
     made = predict_in_scene(predictor, task, args.seed, intent, SamplingConfig(args.samples, args.flow_steps))
     print(f"predicted '{made.query.intent}' with {predictor.source}: K={args.samples}, {args.flow_steps} flow steps, "
           f"{made.seconds:.2f} s", file=sys.stderr)
-    return _with_ego_image(made.prediction, made.query.image, task.ego_fovy_deg, staged.path(_ego_image_path(args)))
+    return _with_ego_image(made.prediction, made.query.image, task.ego_fovy_deg, staged.path(ego_image_path(args)))
 
 
 def _plan_for_task(args: argparse.Namespace, ik: IKConfig, staged: StagedOutputs):
@@ -167,7 +92,7 @@ def _plan_for_task(args: argparse.Namespace, ik: IKConfig, staged: StagedOutputs
     if args.robot not in (None, task.info.robot):
         raise EgomanError(f"task {name} runs robot {task.info.robot!r}, not {args.robot!r}")
     intent = args.intent or task.info.intents[0]
-    mode = args.mode or ("snap" if args.prediction is None and args.source == "model" else "anchored")
+    mode: EpisodeMode = args.mode or ("snap" if args.prediction is None and args.source == "model" else "anchored")
     config = EpisodeConfig(mode=mode, samples=args.samples, selection=args.sample,
                            planning=PlanningConfig(ik=ik, timing=TimingConfig(mode=args.timing),
                                                    torque_limits=args.torque_limits))
@@ -182,7 +107,7 @@ def _plan_for_task(args: argparse.Namespace, ik: IKConfig, staged: StagedOutputs
     calibration = task.ego_calibration()
     if prediction.image_path is None:  # the scene's ego view, for the recording's projected trajectories
         prediction = _with_ego_image(prediction, task.render("ego", EGO_IMAGE_SIZE, EGO_IMAGE_SIZE), task.ego_fovy_deg,
-                                     staged.path(_ego_image_path(args)))
+                                     staged.path(ego_image_path(args)))
     for planned in ranked:
         planned.plan.header["task"] = {"name": name, "seed": args.seed}
     return task, prediction, ranked, calibration, load_robot(task.info.robot)
@@ -224,10 +149,6 @@ def print_summary(path: Path, planned, rank: int, total: int) -> None:
         print(f"    ... {len(runs) - 6} more runs (all listed in the plan file header)")
 
 
-def _ego_image_path(args: argparse.Namespace) -> Path:
-    return args.out.with_name(f"{args.out.stem}_ego.png")
-
-
 def _with_ego_image(prediction, rgb, fovy_deg: float, path: Path):
     """Save the scene's ego image (the upright image EgoMAN sees) and attach it with its pinhole model."""
     Image.fromarray(rgb).save(path, format="PNG")
@@ -235,19 +156,11 @@ def _with_ego_image(prediction, rgb, fovy_deg: float, path: Path):
     return dataclasses.replace(prediction, image_path=path, intrinsics=Pinhole.from_fovy(fovy_deg, width, height))
 
 
-def _video_path(args: argparse.Namespace) -> Path:
-    return args.video or args.out.with_suffix(".mp4")
-
-
-def _rollout_recording_path(rerun: Path) -> Path:
-    return rerun.with_name(f"{rerun.stem}_rollout.rrd")
-
-
 def _roll_out(args: argparse.Namespace, task: SimTask, plan: Plan, staged: StagedOutputs) -> tuple[bool, dict]:
     """Execute the plan in the scene it was made for; video of the front camera, rerun of all three."""
     cameras = tuple(dict.fromkeys(("front",) + (tuple(task.camera_names) if args.rerun else ())))
-    rrd = _rollout_recording_path(args.rerun) if args.rerun else None
-    result, stages = simulate(task, plan, args.seed, cameras, ROLLOUT_VIDEO_SIZE, _video_path(args), "front", rrd,
+    rrd = rollout_recording_path(args.rerun) if args.rerun else None
+    result, stages = simulate(task, plan, args.seed, cameras, ROLLOUT_VIDEO_SIZE, video_path(args), "front", rrd,
                               staged, args.controller)
     return result.success, stages
 
@@ -259,10 +172,8 @@ def _plan_without_scene(args: argparse.Namespace, ik: IKConfig):
     calibration = load_calibration(args.calib or DEFAULT_CALIBRATION)
     prediction = _load_prediction(args, calibration)
     read_s = time.perf_counter() - t0
-    anchor = _parse_anchor(args.anchor)
+    anchor = anchor_point(args.anchor)
     mode = args.mode or "rigid"
-    if mode == "anchored" and anchor is None:
-        raise EgomanError("--mode anchored needs --anchor X,Y,Z (or --task)")
     hands = resolve_acting_hands(prediction, args.hand)
     config = PlanningConfig(
         retarget=RetargetConfig(mode=mode, anchors={hands[0]: Anchor(anchor)} if anchor is not None else {},
@@ -276,51 +187,17 @@ def _plan_without_scene(args: argparse.Namespace, ik: IKConfig):
     return prediction, ranked, calibration, robot, read_s
 
 
-def _check_scene_options(args: argparse.Namespace) -> None:
-    if args.mode == "snap" and not _uses_scene(args):
-        raise EgomanError("--mode snap needs a scene's grasp sites: give --task (or --intent alone)")
-    if _uses_scene(args) and args.anchor:
-        raise EgomanError("--anchor and a task scene exclude each other: the scene's grasp site is the anchor")
-    if _uses_scene(args) and args.calib:
-        raise EgomanError("--calib and a task scene exclude each other: the scene's ego camera is the calibration")
-
-
-def _plan_path(args: argparse.Namespace, sample: int) -> Path:
-    return args.out.with_name(f"{args.out.stem}_s{sample}.npz") if args.sample == "all" else args.out.with_suffix(".npz")
-
-
 def _write_plans(args: argparse.Namespace, ranked: list, staged: StagedOutputs) -> list[Path]:
     """The best plan (--sample best/first/N/medoid) or every ranked plan (--sample all), with
     summaries; staged, they appear together when the run ends without an error."""
     kept = ranked[:1] if args.sample in ("best", "first") else ranked
     written = []
     for rank, planned in enumerate(kept, 1):
-        path = _plan_path(args, planned.sample)
+        path = plan_path(args, planned.sample)
         write_plan(planned.plan, staged.path(path))
         written.append(path)
         print_summary(path, planned, rank, len(ranked))
     return written
-
-
-def _check_paths(args: argparse.Namespace) -> None:
-    """Every output writable and none an input, before any work."""
-    scene = _uses_scene(args)
-    outputs: dict[str, tuple[Path, PathKind]] = {"--out": (_plan_path(args, 0), "file")}
-    if scene:
-        outputs["--out's ego image"] = (_ego_image_path(args), "file")
-    if args.rerun:
-        outputs["--rerun"] = (require_suffix(args.rerun, ".rrd", "--rerun", "a .rrd"), "file")
-        if scene and not args.no_rollout:
-            outputs["--rerun's rollout recording"] = (_rollout_recording_path(args.rerun), "file")
-    if args.video and not (scene and not args.no_rollout):
-        raise EgomanError("--video is the video of a task scene's rollout: give --task (without --no-rollout)")
-    if scene and not args.no_rollout:
-        outputs["--video"] = (require_suffix(_video_path(args), ".mp4", "--video", "an .mp4"), "file")
-    inputs = {"--prediction": args.prediction, "--checkpoint": args.checkpoint}
-    for flag, value in (("--calib", args.calib), ("--robot", args.robot)):
-        if value and Path(value).suffix in (".yaml", ".yml"):
-            inputs[flag] = Path(value)
-    check_paths(outputs, inputs)
 
 
 def _print_prediction(prediction: Prediction, ranked: list) -> None:
@@ -345,12 +222,10 @@ def _stage_times(read_s: float, prediction: Prediction, ranked: list) -> dict[st
 def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     ik = IKConfig(rate_hz=args.rate, flip=args.flip, seed=args.seed)
-    _check_scene_options(args)
-    _check_paths(args)
     task = None
     with StagedOutputs() as staged:  # nothing appears unless the whole run gets through
         try:
-            if _uses_scene(args):
+            if uses_scene(args):
                 task, prediction, ranked, calibration, robot = _plan_for_task(args, ik, staged)
                 read_s = 0.0
             else:

@@ -7,10 +7,6 @@ import argparse
 from egoman_robot.robots.registry import list_robots, load_robot
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    pass
-
-
 def run(args: argparse.Namespace) -> int:
     for name in list_robots():
         spec = load_robot(name)

@@ -7,7 +7,8 @@ import sys
 import time
 from pathlib import Path
 
-from egoman_robot.compose.execution import RolloutConfig, execute_plan, video_stride
+from egoman_robot.compose.config import RolloutConfig
+from egoman_robot.compose.execution import execute_plan, video_stride
 from egoman_robot.output_paths import StagedOutputs
 from egoman_robot.plan.plan_file import Plan
 from egoman_robot.sim.interface import Controller, SimTask

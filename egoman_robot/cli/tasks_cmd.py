@@ -7,10 +7,6 @@ import argparse
 from egoman_robot.sim.registry import list_tasks
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    pass
-
-
 def run(args: argparse.Namespace) -> int:
     for info in list_tasks():
         print(f"{info.name:24s} [{info.simulator}, {info.robot}]  success: {info.success_rule}")

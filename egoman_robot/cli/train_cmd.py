@@ -11,53 +11,12 @@ import torch
 from tqdm import tqdm
 
 from egoman_robot.atomic_write import atomic_write
-from egoman_robot.cli.args import BATCH_SIZE, LEARNING_RATE, SEED, STEPS, THREADS, TRAIN_IMAGE_SIZE, Ranged
+from egoman_robot.cli.options.train import train_config
 from egoman_robot.egoman.records import read_records
 from egoman_robot.errors import EgomanError
-from egoman_robot.output_paths import check_paths
-from egoman_robot.predictor.backbones.small import SmallBackboneConfig
+from egoman_robot.predictor.config import PredictorConfig, SmallBackboneConfig
 from egoman_robot.predictor.dataset import encode_records
-from egoman_robot.predictor.model import PredictorConfig
-from egoman_robot.predictor.train import DEFAULT_LR, DEFAULT_STEPS, STAGES, TrainConfig, new_model, train
-
-TRAIN = TrainConfig()  # the defaults
-
-
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--records", type=Path, required=True,
-                   help="folder with records_train.pkl (and records_val.pkl), e.g. from sim_eval/make_training_records.py")
-    p.add_argument("--out", type=Path, required=True, help="run folder: stage checkpoints, loss_log.jsonl, predictor.pt")
-    p.add_argument("--stages", default=",".join(STAGES), help=f"comma-separated, in order (default {','.join(STAGES)})")
-    p.add_argument("--steps", default="", help="per-stage steps, e.g. reason=1500,motion=3000 (defaults: "
-                   + ",".join(f"{k}={v}" for k, v in DEFAULT_STEPS.items()) + ")")
-    p.add_argument("--lr", default="", help="per-stage learning rates, e.g. reason=1e-3 (defaults: "
-                   + ",".join(f"{k}={v:g}" for k, v in DEFAULT_LR.items()) + ")")
-    p.add_argument("--batch-size", type=BATCH_SIZE, default=TRAIN.batch_size, help=f"{BATCH_SIZE} (default %(default)s)")
-    p.add_argument("--image-size", type=TRAIN_IMAGE_SIZE, default=SmallBackboneConfig.image_size,
-                   help=f"square image size the CNN sees, {TRAIN_IMAGE_SIZE} (default %(default)s px)")
-    p.add_argument("--image-features", type=Path,
-                   help="precomputed image vectors instead of the CNN: a pickle {image: vector}, e.g. the official "
-                        "egoman_dinov3_features.pkl (read without running code)")
-    p.add_argument("--qwen", type=Path, help="a local Qwen2.5-VL / Qwen3-VL folder as the reasoning backbone (full size)")
-    p.add_argument("--motion", default="small", choices=["small", "paper"],
-                   help="motion expert size: small (128 wide, 2+2 layers) or the paper's (768 wide, 6+6)")
-    p.add_argument("--seed", type=SEED, default=TRAIN.seed, help=f"{SEED} (default %(default)s)")
-    p.add_argument("--threads", type=THREADS, default=1,
-                   help=f"torch CPU threads, {THREADS} (default 1: fastest on 2 shared cores)")
-    p.add_argument("--resume", action="store_true", help="continue an unfinished stage in --out")
-
-
-def _per_stage(text: str, kind: Ranged, defaults: dict, flag: str) -> dict:
-    values = dict(defaults)
-    for item in filter(None, (s.strip() for s in text.split(","))):
-        name, _, value = item.partition("=")
-        if name not in STAGES or not value:
-            raise EgomanError(f"{flag}: expected STAGE=VALUE with a stage in {', '.join(STAGES)}, got {item!r}")
-        try:
-            values[name] = kind(value)
-        except argparse.ArgumentTypeError as exc:
-            raise EgomanError(f"{flag} {item}: {exc}") from None
-    return values
+from egoman_robot.predictor.train import new_model, train
 
 
 def _features(path: Path | None) -> dict | None:
@@ -96,13 +55,8 @@ def _write_summary(path: Path, summary: dict) -> None:
 
 def run(args: argparse.Namespace) -> int:
     torch.set_num_threads(max(1, args.threads))
-    check_paths({"--out": (args.out, "folder")},
-                {"--records": args.records, "--image-features": args.image_features, "--qwen": args.qwen})
     t0 = time.perf_counter()
-    cfg = TrainConfig(stages=tuple(s for s in args.stages.split(",") if s),
-                      steps=_per_stage(args.steps, STEPS, DEFAULT_STEPS, "--steps"),
-                      lr=_per_stage(args.lr, LEARNING_RATE, DEFAULT_LR, "--lr"),
-                      batch_size=args.batch_size, seed=args.seed)
+    cfg = train_config(args)
     train_records, val_records = _read(args.records, "train", True), _read(args.records, "val", False)
     print(f"records: {len(train_records)} train, {len(val_records or [])} val from {args.records}")
     features = _features(args.image_features)

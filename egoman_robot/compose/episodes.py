@@ -11,7 +11,9 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from egoman_robot.compose.execution import Rollout, RolloutConfig, execute_plan
+from egoman_robot.compose.config import EpisodeMode, RolloutConfig
+from egoman_robot.compose.execution import Rollout, execute_plan
+from egoman_robot.compose.depth_anchoring import DepthViewConfig, depth_task_planning
 from egoman_robot.compose.planning import PlannedSample, PlanningConfig, plan_prediction
 from egoman_robot.egoman.types import Prediction
 from egoman_robot.predictor.sampling import SamplingConfig
@@ -21,15 +23,14 @@ from egoman_robot.retarget.gripper import GripperSchedule
 from egoman_robot.retarget.retarget import Anchor, RetargetConfig
 from egoman_robot.retarget.snap import SnapChoice, predicted_contact_point, snap_to_site
 from egoman_robot.robots.registry import load_robot
-from egoman_robot.robots.spec import ArmSpec, RobotSpec, axis_vector
+from egoman_robot.robots.spec import ArmSpec, RobotSpec
 from egoman_robot.scripted.human_demo import cut_at_end, demonstrate, demonstrate_bimanual
 from egoman_robot.sim.interface import Interaction, KnownGraspSites, KnownObstacles, MultiObject, SimTask, TwoHanded
 
 
 @dataclass(frozen=True)
 class EpisodeConfig:
-    mode: str = "anchored"  # "rigid" | "anchored" (CONTACT on the task's grasp site) | "snap" (on the known
-    # grasp site nearest the predicted CONTACT: the prediction picks the object, the scene its handle)
+    mode: EpisodeMode = "anchored"  # how the plan meets the object (compose.config.EpisodeMode)
     samples: int = SamplingConfig.samples  # K of the scripted demonstration
     selection: str = "best"
     planning: PlanningConfig = field(default_factory=PlanningConfig)  # its retarget part is filled per task
@@ -38,6 +39,7 @@ class EpisodeConfig:
     # prediction still comes from the true camera, as with a real, imperfectly calibrated head camera.
     calibration_error_m: float = 0.0
     calibration_error_deg: float = 0.0
+    depth: DepthViewConfig = field(default_factory=DepthViewConfig)  # the depth frame of `depth` mode
 
 
 @dataclass(frozen=True)
@@ -51,16 +53,13 @@ class Episode:
 
 def arm_for_hand(robot: RobotSpec, hand: str) -> ArmSpec:
     """The arm that follows `hand` (a bimanual robot's left/right arm); a single arm follows any hand."""
-    return next((arm for arm in robot.arms if arm.follows_hand == hand), robot.arms[0])
+    return robot.arm_for_hand(hand)
 
 
 def grasp_rotation(interaction: Interaction, robot: RobotSpec) -> np.ndarray:
     """R_base_tool that points the tool's approach axis along approach_dir and closes along closing_dir,
     for the tool of the arm that follows interaction.hand."""
-    arm = arm_for_hand(robot, interaction.hand)
-    a_t, c_t = axis_vector(arm.tool_approach_axis), axis_vector(arm.tool_closing_axis)
-    a_b, c_b = interaction.approach_dir, interaction.closing_dir
-    return np.column_stack([a_b, c_b, np.cross(a_b, c_b)]) @ np.column_stack([a_t, c_t, np.cross(a_t, c_t)]).T
+    return robot.arm_for_hand(interaction.hand).tool_rotation(interaction.approach_dir, interaction.closing_dir)
 
 
 def grasp_anchor(interaction: Interaction, robot: RobotSpec) -> Anchor:
@@ -165,8 +164,15 @@ def plan_for_task(task: SimTask, seed: int, config: EpisodeConfig = EpisodeConfi
     snapped = choices = None
     if config.mode == "snap":
         snapped, choices = snap_interactions(task, robot, prediction, calibration)
-    ranked = plan_prediction(prediction, robot, calibration, task_planning_config(task, robot, config, snapped),
-                             config.selection)
+    depth = None
+    if config.mode == "depth":  # the robot's depth frame only: no call below reads the scene's geometry
+        planning, depth = depth_task_planning(task, robot, prediction, calibration, config.planning, config.depth)
+    else:
+        planning = task_planning_config(task, robot, config, snapped)
+    ranked = plan_prediction(prediction, robot, calibration, planning, config.selection)
+    if depth:
+        for planned in ranked:
+            planned.plan.header["depth"] = depth
     if choices:
         for planned in ranked:
             planned.plan.header["snap"] = {hand: {"site": c.site, "distance_m": round(c.distance_m, 4),

@@ -10,37 +10,22 @@ is held for `settle_s` so the objects come to rest before success is judged.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from egoman_robot.compose.config import RolloutConfig
 from egoman_robot.errors import EgomanError
 from egoman_robot.plan.plan_file import SEGMENT_MOTION, Plan
 from egoman_robot.plan.validate import check_executable
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.sim.environment_state import ENVIRONMENT_STATE_NAMES
-from egoman_robot.sim.interface import Controller, SimTask
+from egoman_robot.sim.interface import SimTask
 from egoman_robot.timing.limits import JointLimits
 from egoman_robot.timing.ruckig_motion import track_reference
 from egoman_robot.timing.timed_path import TimedPath
 
 FREE_SPACE_FORCE_N = 1.0  # below this the robot counts as touching nothing
-
-
-@dataclass(frozen=True)
-class RolloutConfig:
-    cameras: tuple[str, ...] = ()  # cameras recorded every `image_every` steps (none: fastest)
-    image_size: tuple[int, int] = (128, 128)  # (height, width)
-    image_every: int = 1  # control steps between recorded frames: the cameras' images and the object state
-    settle_s: float = 1.0
-    controller: Controller = "stiff"  # how the task's joints follow the targets (sim.interface.Controller)
-    # compliant only: above this robot contact force (N) the arm yields and the reference waits,
-    # for at most guard_wait_s in all; a reference not finished by then ends the rollout there.
-    force_guard_n: float = 100.0
-    guard_retry_s: float = 0.1  # held this long before the refused reference step is tried again
-    guard_wait_s: float = 3.0
-    progress: Callable[[int, int], None] | None = None  # called with (step, total) for long rollouts
 
 
 @dataclass(frozen=True)

@@ -11,8 +11,10 @@ import numpy as np
 
 from egoman_robot.egoman.types import HANDS, Prediction
 from egoman_robot.errors import EgomanError, NothingReachableError
-from egoman_robot.ik.tracker import IKConfig, JointPath, track_tool_path
-from egoman_robot.plan.assemble import Piece, TimingConfig, plan_pieces, stitch
+from egoman_robot.ik.config import IKConfig
+from egoman_robot.ik.tracker import JointPath, track_tool_path
+from egoman_robot.plan.assemble import Piece, plan_pieces, stitch
+from egoman_robot.plan.config import TimingConfig
 from egoman_robot.plan.feasibility import feasibility_score, summarize
 from egoman_robot.plan.plan_file import SEGMENT_MOTION, SEGMENT_RETREAT, Plan
 from egoman_robot.retarget.calibration import Calibration

@@ -9,6 +9,7 @@ import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+from egoman_robot.compose.config import scene_image_name
 from egoman_robot.egoman.types import Prediction
 from egoman_robot.errors import EgomanError
 from egoman_robot.predictor.predict import Predictor, PredictorInput, with_hand
@@ -67,11 +68,6 @@ def scene_input(task: SimTask, seed: int, intent: str, image_size: int = IMAGE_S
         raise EgomanError(f"{task.info.name} seed {seed}: no past motion")
     return PredictorInput(task.render(EGO, image_size, image_size), with_hand(intent, interaction.hand),
                           demo.past_motion, image_name=scene_image_name(task.info.name, seed))
-
-
-def scene_image_name(task: str, seed: int) -> str:
-    """The file name of a scene's ego image beside a prediction made from it."""
-    return f"{task}_{seed}.png"
 
 
 def predict_in_scene(predictor: Predictor, task: SimTask, seed: int, intent: str | None = None,

@@ -8,7 +8,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 # p_up = R_UPRIGHT_RAW @ p_raw = (-y, x, z): raw +x points down, raw +y left in the upright image.
 R_UPRIGHT_RAW = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
@@ -50,12 +49,16 @@ def matrix_to_rot6d_rows(R: np.ndarray) -> np.ndarray:
 
 def quat_xyzw_to_matrix(q: np.ndarray) -> np.ndarray:
     """(..., 4) scalar-last quaternions -> (..., 3, 3); scipy normalises them."""
+    from scipy.spatial.transform import Rotation  # here: scipy.spatial costs ~0.3 s to import
+
     q = np.asarray(q, dtype=np.float64)
     return Rotation.from_quat(q.reshape(-1, 4)).as_matrix().reshape(q.shape[:-1] + (3, 3))
 
 
 def matrix_to_quat_xyzw(R: np.ndarray) -> np.ndarray:
     """(..., 3, 3) -> (..., 4) scalar-last quaternions."""
+    from scipy.spatial.transform import Rotation
+
     R = np.asarray(R, dtype=np.float64)
     return Rotation.from_matrix(R.reshape(-1, 3, 3)).as_quat().reshape(R.shape[:-2] + (4,))
 

@@ -11,8 +11,8 @@ from __future__ import annotations
 import time
 from typing import Protocol, runtime_checkable
 
+from egoman_robot.compose.config import RolloutConfig
 from egoman_robot.compose.episodes import EpisodeConfig, run_episode
-from egoman_robot.compose.execution import RolloutConfig
 from egoman_robot.compose.recording import stride_for
 from egoman_robot.compose.scene_prediction import person_view_task
 from egoman_robot.egoman.types import Prediction

@@ -25,11 +25,10 @@ from pathlib import Path
 
 from egoman_robot.compose.recording import stride_for
 from egoman_robot.errors import EgomanError
-from egoman_robot.export.faults import Fault
 from egoman_robot.export.frames import dataset_features
 from egoman_robot.export.generate import check_source, close_worker_cache, generate_episode, kitchen_target
 from egoman_robot.export.journal import failure_category
-from egoman_robot.export.settings import EpisodeResult, EpisodeSpec, ExportSettings
+from egoman_robot.export.settings import EpisodeResult, EpisodeSpec, ExportSettings, RunConfig
 from egoman_robot.export.writer import DatasetWriter
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.sim.registry import TASKS
@@ -38,33 +37,6 @@ STAGES = ("predict", "plan", "simulate", "render")  # measured in the workers; "
 
 
 RAY_CONNECT_TIMEOUT_S = 5.0  # s a Ray cluster's port may take to answer; a whole join twice that
-
-
-@dataclass(frozen=True)
-class RunConfig:
-    episodes: int  # successful episodes the dataset should hold
-    workers: int | None = None  # Ray worker processes (default 1, or all of --ray-address's CPUs); 0: in this process
-    ray_address: str | None = None  # join this Ray cluster instead of starting a local instance
-    episode_timeout_s: float = 600.0
-    max_attempts: int | None = None  # default 3 * episodes + 10
-    # Seconds between commits (0: after every successful episode). A commit reopens the dataset,
-    # which costs more the more files it has: committing every episode of a long run would
-    # make thousands of small files and slow every commit down.
-    commit_every_s: float = 30.0
-    # Test hook (export/faults.py): attempt -> the fault its worker acts out. Empty in production.
-    inject_faults: dict[int, Fault] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        if self.episodes < 1:
-            raise EgomanError(f"episodes must be at least 1, not {self.episodes}")
-        if self.workers is not None and self.workers < 0:
-            raise EgomanError(f"workers must be 0 (in this process) or more, not {self.workers}")
-        if self.workers == 0 and self.ray_address:
-            raise EgomanError(f"0 workers run in this process: they cannot join the Ray cluster at {self.ray_address}")
-        if self.commit_every_s < 0:
-            raise EgomanError(f"seconds between commits must be 0 or more, not {self.commit_every_s}")
-        if self.episode_timeout_s <= 0:
-            raise EgomanError(f"the episode timeout must be positive, not {self.episode_timeout_s} s")
 
 
 @dataclass

@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+from egoman_robot.compose.config import EPISODE_MODES, EpisodeMode
 from egoman_robot.compose.recording import DEFAULT_MAX_CONTACT_N
 from egoman_robot.errors import EgomanError
 from egoman_robot.export.faults import Fault
@@ -16,11 +17,37 @@ from egoman_robot.sim.interface import CAMERAS, CONTROLLERS, Controller
 
 Source = Literal["model", "scripted", "file"]
 SOURCES: tuple[Source, ...] = ("model", "scripted", "file")
-MODES = ("snap", "anchored", "rigid")
 SELECTIONS = ("first", "best")
 ROBOT_MESHES = ("visual", "collision")
 # Settings added after the first exports, and what a journal without them had: no such check.
 LEGACY_SETTINGS = {"max_contact_n": None, "controller": "stiff"}
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    episodes: int  # successful episodes the dataset should hold
+    workers: int | None = None  # Ray worker processes (default 1, or all of --ray-address's CPUs); 0: in this process
+    ray_address: str | None = None  # join this Ray cluster instead of starting a local instance
+    episode_timeout_s: float = 600.0
+    max_attempts: int | None = None  # default 3 * episodes + 10
+    # Seconds between commits (0: after every successful episode). A commit reopens the dataset,
+    # which costs more the more files it has: committing every episode of a long run would
+    # make thousands of small files and slow every commit down.
+    commit_every_s: float = 30.0
+    # Test hook (export/faults.py): attempt -> the fault its worker acts out. Empty in production.
+    inject_faults: dict[int, Fault] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.episodes < 1:
+            raise EgomanError(f"episodes must be at least 1, not {self.episodes}")
+        if self.workers is not None and self.workers < 0:
+            raise EgomanError(f"workers must be 0 (in this process) or more, not {self.workers}")
+        if self.workers == 0 and self.ray_address:
+            raise EgomanError(f"0 workers run in this process: they cannot join the Ray cluster at {self.ray_address}")
+        if self.commit_every_s < 0:
+            raise EgomanError(f"seconds between commits must be 0 or more, not {self.commit_every_s}")
+        if self.episode_timeout_s <= 0:
+            raise EgomanError(f"the episode timeout must be positive, not {self.episode_timeout_s} s")
 
 
 @dataclass(frozen=True)
@@ -34,7 +61,7 @@ class ExportSettings:
     checkpoint: str | None = None  # source "model": default the shipped checkpoint
     samples: int = SamplingConfig.samples  # K
     flow_steps: int = SamplingConfig.flow_steps
-    mode: str = "snap"  # retargeting: "snap" | "anchored" | "rigid"
+    mode: EpisodeMode = "snap"  # retargeting (compose.config.EpisodeMode)
     selection: str = "first"  # which sample runs: "first" clean plan, medoid first (fast), or "best" of all K
     fps: int = 20
     cameras: tuple[str, ...] = CAMERAS
@@ -49,8 +76,8 @@ class ExportSettings:
             raise EgomanError(f"source must be one of {', '.join(SOURCES)}, not {self.source!r}")
         if self.source == "file" and not self.predictions:
             raise EgomanError("source 'file' needs a predictions file")
-        if self.mode not in MODES:
-            raise EgomanError(f"mode must be one of {', '.join(MODES)}, not {self.mode!r}")
+        if self.mode not in EPISODE_MODES:
+            raise EgomanError(f"mode must be one of {', '.join(EPISODE_MODES)}, not {self.mode!r}")
         if self.selection not in SELECTIONS:
             raise EgomanError(f"sample selection must be one of {', '.join(SELECTIONS)}, not {self.selection!r}")
         SamplingConfig(self.samples, self.flow_steps)  # checks both

@@ -11,12 +11,12 @@ from __future__ import annotations
 
 from contextlib import nullcontext
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 
-from egoman_robot.errors import EgomanError
-from egoman_robot.ik.tracker import IKConfig, JointPath, track_from
+from egoman_robot.ik.config import IKConfig
+from egoman_robot.ik.tracker import JointPath, track_from
+from egoman_robot.plan.config import TimingConfig
 from egoman_robot.plan.plan_file import SEGMENT_APPROACH, SEGMENT_MOTION, SEGMENT_RELEASE, SEGMENT_RETREAT, SEGMENT_RETURN
 from egoman_robot.robots.model import RobotModel
 from egoman_robot.robots.obstacles import Obstacles
@@ -26,9 +26,6 @@ from egoman_robot.timing.human_pacing import human_paced
 from egoman_robot.timing.limits import JointLimits
 from egoman_robot.timing.timed_path import TimedPath
 from egoman_robot.timing.toppra_timing import time_optimal_with_waypoint_times
-
-TimingMode = Literal["optimal", "human"]
-TIMING_MODES: tuple[TimingMode, ...] = ("optimal", "human")
 
 # The move from home keeps this far from the table and the obstacles (m); closer, it goes via lifted poses.
 APPROACH_CLEARANCE_M = 0.03
@@ -40,20 +37,6 @@ APPROACH_CHECK_EVERY = 3  # control steps between clearance checks
 # joint limits: it arrives at the handle slowly, so touching it is a push, not an impact.
 FINAL_APPROACH_M = 0.04
 FINAL_APPROACH_SPEED = 0.15
-
-
-@dataclass(frozen=True)
-class TimingConfig:
-    """How the plan's pieces are timed and joined."""
-
-    mode: TimingMode = "optimal"  # "optimal": TOPPRA time-optimal; "human": human pace, slowed only where needed
-    gripper_dwell_s: float = 0.4  # hold still after a gripper command changes (Panda fingers: ~0.3 s)
-    retreat_m: float = 0.08  # after a release, back off along the tool's approach axis (0: don't)
-    return_home: bool = True  # a joint-space move home: it knows the table, not the objects
-
-    def __post_init__(self) -> None:
-        if self.mode not in TIMING_MODES:
-            raise EgomanError(f"unknown timing mode {self.mode!r} (use one of: {', '.join(TIMING_MODES)})")
 
 
 @dataclass(frozen=True)

@@ -155,7 +155,8 @@ def load_predictor(path: str | Path):
     is built: the checkpoint's types, its configuration's values (within the MAX_CONFIG_*
     ceilings) and, on the meta device (no memory), that the configured model's state dict has
     exactly the weights' keys and shapes."""
-    from egoman_robot.predictor.model import EgomanModel, PredictorConfig
+    from egoman_robot.predictor.config import PredictorConfig
+    from egoman_robot.predictor.model import EgomanModel
 
     path = Path(path)
     ckpt = _load(path)

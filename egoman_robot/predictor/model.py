@@ -9,7 +9,7 @@ tensors; egoman_robot/predictor/predict.py turns them into official prediction r
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import replace
 from typing import Any
 
 import torch
@@ -17,48 +17,14 @@ from torch import Tensor, nn
 
 from egoman_robot.egoman.format import ROW_ROT, ROW_XYZ, STEPS_PER_TAU
 from egoman_robot.errors import EgomanError
-from egoman_robot.predictor.backbones.small import SmallBackbone, SmallBackboneConfig
+from egoman_robot.predictor.backbones.small import SmallBackbone
+from egoman_robot.predictor.config import VARIANTS, PredictorConfig, default_motion_config
 from egoman_robot.predictor.layouts import pre_to_fm
-from egoman_robot.predictor.motion_expert import MotionExpert, MotionExpertConfig, sample
+from egoman_robot.predictor.motion_expert import MotionExpert, sample
 from egoman_robot.predictor.reasoning import BackboneModule, ReasoningModule, TrajectoryTokens
 from egoman_robot.predictor.sampling import SamplingConfig
-from egoman_robot.predictor.text import TEXT_DIM
 
-VARIANTS = ("full", "fm-base", "static")
 WAYPOINT_SLOTS = slice(6, 9)  # the START/CONTACT/END slots of the motion expert's 9-token context
-
-
-def default_motion_config(image_dim: int, size: str = "small") -> MotionExpertConfig:
-    """small: 128 wide, 2+2 layers (trains here); paper: 768 wide, 6+6 layers (§2.2)."""
-    if size == "paper":
-        return MotionExpertConfig.paper(image_dim=image_dim, act_emb_dim=TEXT_DIM)
-    if size != "small":
-        raise EgomanError(f"motion expert size must be small or paper, not {size!r}")
-    return MotionExpertConfig.small(cond_dim=128, image_dim=image_dim, act_emb_dim=TEXT_DIM)
-
-
-@dataclass(frozen=True)
-class PredictorConfig:
-    backbone: SmallBackboneConfig = field(default_factory=SmallBackboneConfig)
-    head_hidden: int = 128  # the paper's heads are 512 wide over a 3584-wide LLM
-    act_dim: int = TEXT_DIM
-    motion: MotionExpertConfig | None = None  # None: default_motion_config(backbone's image_dim, motion_size)
-    motion_size: str = "small"
-    qwen_path: str | None = None  # a local Qwen2.5-VL / Qwen3-VL folder: the reasoning backbone instead of `backbone`
-
-    def to_dict(self) -> dict:
-        return {"backbone": self.backbone.to_dict(), "head_hidden": self.head_hidden, "act_dim": self.act_dim,
-                "motion": asdict(self.motion) if self.motion else None, "motion_size": self.motion_size,
-                "qwen_path": self.qwen_path}
-
-    @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> PredictorConfig:
-        try:
-            return cls(backbone=SmallBackboneConfig.from_dict(d["backbone"]), head_hidden=int(d["head_hidden"]),
-                       act_dim=int(d["act_dim"]), motion=MotionExpertConfig(**d["motion"]) if d.get("motion") else None,
-                       motion_size=d.get("motion_size", "small"), qwen_path=d.get("qwen_path"))
-        except (KeyError, TypeError, ValueError) as e:
-            raise EgomanError(f"bad predictor configuration: {e}") from None
 
 
 def build_backbone(cfg: PredictorConfig) -> BackboneModule:

@@ -19,14 +19,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
-from typing import Any, overload
+from typing import overload
 
 import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from egoman_robot.egoman.format import FM_ROT_DIMS, FM_XYZ_DIMS, FUTURE_STEPS, PAST_FRAMES, POSE_DIM
+from egoman_robot.egoman.format import FM_ROT_DIMS, FM_XYZ_DIMS
+from egoman_robot.predictor.config import MotionExpertConfig
 from egoman_robot.predictor.layouts import (  # re-exported for convenience
     fm_to_positions_rotations,
     fm_to_pre,
@@ -37,7 +37,6 @@ from egoman_robot.predictor.layouts import (  # re-exported for convenience
 from egoman_robot.predictor.sampling import SamplingConfig
 
 __all__ = [
-    "MotionExpertConfig",
     "MotionExpert",
     "SinusoidalPosEmb",
     "flow_matching_loss",
@@ -58,61 +57,6 @@ CONTEXT_KEYS = (
     "waypoint_steps",
     "context_valid",
 )
-
-
-@dataclass(frozen=True)
-class MotionExpertConfig:
-    cond_dim: int = 768  # width of the context token before cond_proj
-    action_dim: int = POSE_DIM
-    hidden_dim: int = 768
-    num_encoder_layers: int = 6
-    num_decoder_layers: int = 6
-    nhead: int = 8
-    ffn_dim: int = 2048
-    dropout: float = 0.1
-    time_emb_dim: int = 256
-    future_steps: int = FUTURE_STEPS
-    max_positions: int = 56
-    image_dim: int = 1024  # DINOv3 feature (vis_proj input)
-    act_emb_dim: int = 768  # CLIP ACT embedding (text_proj input)
-    num_past: int = PAST_FRAMES
-    num_waypoints: int = 3
-    num_self_attn_layers: int = 2  # the residual SelfAttnEncoder in the decoder branch
-    film_clamp: float = 3.0
-    time_max_period: float = 1e4
-
-    def __post_init__(self) -> None:
-        if self.hidden_dim % self.nhead:
-            raise ValueError("hidden_dim must be divisible by nhead")
-        if self.time_emb_dim % 2 or self.time_emb_dim < 4:
-            raise ValueError("time_emb_dim must be even and >= 4")
-        if self.action_dim != POSE_DIM:
-            raise ValueError("the xyz/6D heads assume the 18-d two-hand FM layout")
-        if self.num_past + self.future_steps + 1 > self.max_positions:
-            raise ValueError("max_positions must be >= num_past + future_steps + 1")
-
-    @property
-    def context_len(self) -> int:
-        return 1 + self.num_past + self.num_waypoints
-
-    @classmethod
-    def paper(cls, **overrides: Any) -> MotionExpertConfig:
-        """The released layout: 768 wide, 6 encoder + 6 decoder layers, 8 heads, FFN 2048."""
-        return replace(cls(), **overrides)
-
-    @classmethod
-    def small(cls, cond_dim: int = 768, **overrides: Any) -> MotionExpertConfig:
-        """A CPU-trainable default (hidden 128, 2+2 layers, 4 heads, FFN 256)."""
-        base = cls(
-            cond_dim=cond_dim,
-            hidden_dim=128,
-            num_encoder_layers=2,
-            num_decoder_layers=2,
-            nhead=4,
-            ffn_dim=256,
-            time_emb_dim=64,
-        )
-        return replace(base, **overrides)
 
 
 class SinusoidalPosEmb(nn.Module):

@@ -29,8 +29,9 @@ from egoman_robot.egoman.intent_text import with_hands
 from egoman_robot.egoman.readers import prediction_from_record
 from egoman_robot.egoman.types import HANDS, PastMotion, Prediction
 from egoman_robot.errors import EgomanError
+from egoman_robot.predictor.config import VARIANTS
 from egoman_robot.predictor.dataset import image_tensor, past_vector
-from egoman_robot.predictor.model import VARIANTS, EgomanModel
+from egoman_robot.predictor.model import EgomanModel
 from egoman_robot.predictor.sampling import SamplingConfig
 from egoman_robot.predictor.text import TextEncoder
 

@@ -22,7 +22,7 @@ import json
 import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -35,39 +35,12 @@ from egoman_robot.predictor.checkpoint import (
     load_stage,
     save_predictor,
 )
+from egoman_robot.predictor.config import STAGES, PredictorConfig, TrainConfig
 from egoman_robot.predictor.dataset import EncodedRecords
 from egoman_robot.predictor.layouts import pre_to_fm
-from egoman_robot.predictor.model import EgomanModel, PredictorConfig, fm_base_valid
+from egoman_robot.predictor.model import EgomanModel, fm_base_valid
 from egoman_robot.predictor.motion_expert import flow_matching_loss
 from egoman_robot.predictor.reasoning import reasoning_loss
-
-STAGES = ("reason", "motion", "joint", "fm-base")
-DEFAULT_STEPS = {"reason": 1500, "motion": 3000, "joint": 600, "fm-base": 3000}
-DEFAULT_LR = {"reason": 1e-3, "motion": 5e-4, "joint": 1e-4, "fm-base": 5e-4}
-
-
-@dataclass
-class TrainConfig:
-    stages: tuple[str, ...] = STAGES
-    steps: dict[str, int] = field(default_factory=lambda: dict(DEFAULT_STEPS))
-    lr: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_LR))
-    batch_size: int = 64
-    weight_decay: float = 1e-4
-    warmup: float = 0.05  # share of a stage's steps
-    grad_clip: float = 1.0
-    seed: int = 42
-    log_every: int = 25
-    checkpoint_every: int = 200
-    val_every: int = 250
-    val_batches: int = 4
-
-    def __post_init__(self) -> None:
-        unknown = [s for s in self.stages if s not in STAGES]
-        if unknown:
-            raise EgomanError(f"unknown training stage {unknown[0]!r}; stages: {', '.join(STAGES)}")
-        if self.batch_size < 1 or any(self.steps.get(s, 1) < 1 for s in self.stages):
-            raise EgomanError("batch size and steps must be >= 1")
-
 
 # The modules each stage trains: what its checkpoint contributes when it is loaded. Other
 # modules in a stage file are copies from when it ran (a stage run in a second process may

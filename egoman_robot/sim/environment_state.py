@@ -7,7 +7,6 @@ height: sim.interface.SimTask.progress), and the acting hand's grasp site positi
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 
 ENVIRONMENT_STATE_NAMES = ("object_x", "object_y", "object_z", "object_qw", "object_qx", "object_qy", "object_qz",
@@ -18,6 +17,8 @@ def environment_state(object_pos: np.ndarray, object_rot: np.ndarray, progress: 
                       ) -> np.ndarray:
     """(len(ENVIRONMENT_STATE_NAMES),) float64 from a (3,) position, a (3, 3) R_base_object,
     the progress value and a (3,) grasp site position."""
+    import mujoco  # here: this module's names are read by the exporter's light modules
+
     quat = np.empty(4)
     mujoco.mju_mat2Quat(quat, np.ascontiguousarray(object_rot, dtype=float).reshape(9))
     if quat[0] < 0:  # q and -q are one rotation: keep the one a policy sees change smoothly near identity

@@ -3,7 +3,7 @@ environments, scripted demonstrations, evaluations). Our own MuJoCo tasks and th
 adapters implement `SimTask`; nothing above this file knows which simulator runs.
 
 Optional capabilities are the runtime-checkable Protocols below (`TwoHanded`, `KnownGraspSites`,
-`MultiObject`, `MultiTarget`); callers test them with `isinstance(task, KnownGraspSites)`.
+`DepthCamera`, `MultiObject`, `MultiTarget`); callers test them with `isinstance(task, KnownGraspSites)`.
 
 All poses are in the robot base frame (metres, rotation matrices), the frame plans use.
 """
@@ -11,12 +11,14 @@ All poses are in the robot base frame (metres, rotation matrices), the frame pla
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Literal, Protocol, runtime_checkable
 
 import numpy as np
 
-from egoman_robot.retarget.calibration import Calibration
-from egoman_robot.robots.obstacles import Obstacles
+if TYPE_CHECKING:  # annotations only: the interface imports nothing heavy
+    from egoman_robot.egoman.camera import Pinhole
+    from egoman_robot.retarget.calibration import Calibration
+    from egoman_robot.robots.obstacles import Obstacles
 
 # How a task's joints follow the targets: "stiff" servos, or "compliant" ones that track in free
 # space and yield on contact (see each task's set_controller).
@@ -137,6 +139,17 @@ class KnownObstacles(Protocol):
     clear of it."""
 
     def obstacles(self) -> Obstacles: ...  # the objects' boxes in the base frame, at the current state
+
+
+@runtime_checkable
+class DepthCamera(Protocol):
+    """A task whose cameras also measure depth, as a robot's RGB-D head camera does (its pose:
+    ego_calibration()). The images leave the robot's own body out, as a real robot's
+    self-filter does with its kinematics; `depth` retargeting reads nothing else of the scene."""
+
+    def render_depth(self, camera: str, width: int, height: int) -> np.ndarray: ...  # (H, W) planar z, m; 0: no return
+
+    def camera_intrinsics(self, camera: str, width: int, height: int) -> Pinhole: ...  # of a width x height image
 
 
 @runtime_checkable

@@ -22,7 +22,8 @@ from pathlib import Path
 import torch
 
 from egoman_robot.export.settings import ExportSettings
-from egoman_robot.export.runner import RunConfig, export
+from egoman_robot.export.runner import export
+from egoman_robot.export.settings import RunConfig
 
 MIMICGEN_PER_HOUR_PER_PROCESS = 100.0
 

@@ -14,7 +14,8 @@ import numpy as np
 import torch
 
 from egoman_robot.predictor.sampling import SamplingConfig
-from egoman_robot.predictor.motion_expert import MotionExpert, MotionExpertConfig, sample
+from egoman_robot.predictor.motion_expert import MotionExpert, sample
+from egoman_robot.predictor.config import MotionExpertConfig
 from egoman_robot.predictor.predict import Predictor, PredictorInput, make_batch
 
 

@@ -8,11 +8,12 @@ from __future__ import annotations
 
 import argparse
 
+from egoman_robot.compose.config import RolloutConfig
 from egoman_robot.compose.episodes import EpisodeConfig, plan_for_task
+from egoman_robot.compose.execution import rollout
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.sim.registry import make_task
 from egoman_robot.sim.render import RenderOptions
-from egoman_robot.compose.execution import RolloutConfig, rollout
 from egoman_robot.timing.limits import JointLimits
 
 

@@ -69,7 +69,8 @@ def main() -> None:
     import egoman_robot.cli.main as cli
 
     for name in cli.COMMANDS:  # every command's imports, once, before the forks
-        cli._module(name)
+        cli._options(name)
+        cli._job(name)
     results = []
     for case in json.load(sys.stdin):
         start = time.perf_counter()

@@ -7,8 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from egoman_robot.compose.config import RolloutConfig
 from egoman_robot.compose.episodes import EpisodeConfig, plan_for_task
-from egoman_robot.compose.execution import RolloutConfig, execute_plan
+from egoman_robot.compose.execution import execute_plan
 from egoman_robot.plan.plan_file import SEGMENT_MOTION, Plan
 from egoman_robot.robots.model import build_robot_model
 from egoman_robot.robots.registry import load_robot

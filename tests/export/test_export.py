@@ -20,7 +20,8 @@ from egoman_robot.export import generate, runner
 from egoman_robot.export.keys import ACTION, CONTACT_FORCE, ENVIRONMENT_STATE, IMAGE_PREFIX, STATE
 from egoman_robot.export.generate import generate_episode
 from egoman_robot.export.settings import DEFAULT_MAX_CONTACT_N, EpisodeSpec, ExportSettings
-from egoman_robot.export.runner import RunConfig, check_reachable, export
+from egoman_robot.export.runner import check_reachable, export
+from egoman_robot.export.settings import RunConfig
 from egoman_robot.export.journal import JOURNAL, TOO_FORCEFUL, failure_category, read_journal
 from egoman_robot.export.writer import DatasetWriter
 from egoman_robot.export.frames import dataset_features
@@ -300,7 +301,7 @@ def test_a_too_forceful_attempt_is_not_kept_and_the_journal_says_why(forceful):
 
 
 def test_the_contact_force_limit_is_on_by_default_and_off_switches_it_off(tmp_path):
-    from egoman_robot.cli.export_cmd import settings_from
+    from egoman_robot.cli.options.export import settings_from
     from egoman_robot.cli.main import build_parser
 
     base = ["export", "--task", "close-laptop", "--episodes", "1", "--out", str(tmp_path / "ds")]

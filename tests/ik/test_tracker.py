@@ -1,8 +1,9 @@
 import numpy as np
 import pytest
 
-from egoman_robot.ik.interpolate import spanning_grid, resample_poses, resample_steps
-from egoman_robot.ik.tracker import IKConfig, rotation_angle_deg, track_tool_path
+from egoman_robot.ik.config import IKConfig
+from egoman_robot.ik.interpolate import resample_poses, resample_steps, spanning_grid
+from egoman_robot.ik.tracker import rotation_angle_deg, track_tool_path
 from egoman_robot.retarget.calibration import load_calibration
 from egoman_robot.retarget.retarget import retarget
 from egoman_robot.retarget.tool_trajectory import ArmToolTrajectory, ToolTrajectory, WorkspaceReport

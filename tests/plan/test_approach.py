@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from egoman_robot.ik.tracker import IKConfig, JointPath
+from egoman_robot.ik.config import IKConfig
+from egoman_robot.ik.tracker import JointPath
 from egoman_robot.plan.assemble import APPROACH_CLEARANCE_M, approach_pieces
 from egoman_robot.robots.model import CLEARANCE_GRID_M, build_robot_model
 from egoman_robot.robots.obstacles import Obstacles

@@ -12,7 +12,8 @@ from egoman_robot.egoman.format import MISSING
 from egoman_robot.predictor.reasoning import (
     ReasoningModule, action_loss, geodesic_angle, reasoning_loss, waypoint_loss,
 )
-from egoman_robot.predictor.backbones.small import SmallBackbone, SmallBackboneConfig
+from egoman_robot.predictor.backbones.small import SmallBackbone
+from egoman_robot.predictor.config import SmallBackboneConfig
 
 
 def _rows(n=4, seed=0):

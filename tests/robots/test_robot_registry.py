@@ -7,7 +7,8 @@ import pytest
 import yaml
 
 from egoman_robot.errors import EgomanError
-from egoman_robot.robots import HAND_TO_TOOL_PRESETS, HandToTool, list_robots, load_robot
+from egoman_robot.robots.registry import list_robots, load_robot
+from egoman_robot.robots.spec import HAND_TO_TOOL_PRESETS, HandToTool
 from egoman_robot.robots.registry import ROBOTS_DIR
 from egoman_robot.robots.spec import axis_vector
 

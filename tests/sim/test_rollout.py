@@ -6,11 +6,12 @@ import dataclasses
 import numpy as np
 import pytest
 
+from egoman_robot.compose.config import RolloutConfig
 from egoman_robot.compose.episodes import EpisodeConfig, plan_for_task
+from egoman_robot.compose.execution import rollout
 from egoman_robot.plan.plan_file import ARRAY_FIELDS, SEGMENT_MOTION
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.sim.registry import make_task
-from egoman_robot.compose.execution import RolloutConfig, rollout
 from egoman_robot.timing.limits import JointLimits
 
 SEED = 3

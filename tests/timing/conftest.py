@@ -10,7 +10,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from egoman_robot.timing import JointLimits, TimedPath
+from egoman_robot.timing.limits import JointLimits
+from egoman_robot.timing.timed_path import TimedPath
 
 PANDA_QD = [2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61]
 PANDA_QDD = [15, 7.5, 10, 12.5, 15, 20, 20]

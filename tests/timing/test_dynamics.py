@@ -3,7 +3,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from egoman_robot.timing import ArmDynamics
+from egoman_robot.timing.dynamics import ArmDynamics
 from egoman_robot.timing.dynamics import robosuite_robots_dir
 
 

@@ -1,7 +1,9 @@
 import numpy as np
 import pytest
 
-from egoman_robot.timing import TimingError, human_paced, time_optimal
+from egoman_robot.timing.errors import TimingError
+from egoman_robot.timing.human_pacing import human_paced
+from egoman_robot.timing.toppra_timing import time_optimal
 
 
 def human_motion(panda, amplitude: float, duration: float = 4.5, burst: float = 0.0, ik_rate: float = 30.0):

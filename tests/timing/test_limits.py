@@ -3,7 +3,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from egoman_robot.timing import JointLimits
+from egoman_robot.timing.limits import JointLimits
 
 
 def test_arrays_are_float_copies_and_read_only(panda):

@@ -1,7 +1,12 @@
 import numpy as np
 import pytest
 
-from egoman_robot.timing import JointLimits, TimedPath, TimingError, human_paced, move, time_optimal, track_reference
+from egoman_robot.timing.errors import TimingError
+from egoman_robot.timing.human_pacing import human_paced
+from egoman_robot.timing.limits import JointLimits
+from egoman_robot.timing.ruckig_motion import move, track_reference
+from egoman_robot.timing.timed_path import TimedPath
+from egoman_robot.timing.toppra_timing import time_optimal
 
 
 def test_move_ends_at_the_goal_at_rest_jerk_limited(panda, check):

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from egoman_robot.timing import TimedPath, concatenate, covering_grid
+from egoman_robot.timing.timed_path import TimedPath, concatenate, covering_grid
 
 
 def cubic_path(t0: float = 0.0, duration: float = 1.0, dt: float = 0.01) -> TimedPath:

@@ -15,7 +15,6 @@ feature for the motion expert is the mean of the CNN's grid (or the given featur
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass
 from typing import Any
 
 import torch
@@ -23,30 +22,8 @@ from torch import Tensor, nn
 
 from egoman_robot.egoman.format import PAST_FRAMES, TRAJECTORY_TOKENS
 from egoman_robot.errors import EgomanError
+from egoman_robot.predictor.config import SmallBackboneConfig
 from egoman_robot.predictor.reasoning import BackboneModule, BackboneOutput, PastMotionEncoder
-from egoman_robot.predictor.text import TEXT_DIM
-
-
-@dataclass(frozen=True)
-class SmallBackboneConfig:
-    image_size: int = 96
-    channels: tuple[int, ...] = (32, 64, 96, 128)
-    hidden_dim: int = 128
-    layers: int = 3
-    heads: int = 4
-    ffn_dim: int = 256
-    dropout: float = 0.1
-    text_dim: int = TEXT_DIM
-    feature_dim: int | None = None  # precomputed image features instead of the CNN
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> SmallBackboneConfig:
-        d = dict(d)
-        d["channels"] = tuple(d.get("channels", cls.channels))
-        return cls(**d)
 
 
 def _conv_block(c_in: int, c_out: int) -> nn.Sequential:
