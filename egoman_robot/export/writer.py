@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from egoman_robot.atomic_write import fsync_path
+from egoman_robot.atomic_write import fsync_path, signals_deferred
 from egoman_robot.errors import EgomanError, ResumableError
 from egoman_robot.export.info import BOOKKEEPING, read_info
 from egoman_robot.export.journal import JOURNAL_FORMAT, read_journal, write_journal
@@ -158,6 +158,7 @@ class DatasetWriter:
                 self.pending.clear()
             return  # before the first success there is no dataset: failures stay buffered
         t0 = time.perf_counter()
+        swapped = False
         try:
             dataset = self._open_next()
             t_write = time.perf_counter()
@@ -172,23 +173,27 @@ class DatasetWriter:
             journal = {**self.journal, "attempts": self.journal["attempts"] + records}
             write_journal(self.next_root, journal)
             _sync_tree(self.next_root)
-            if self.root.exists():
-                _exchange(self.root, self.next_root)
-            else:
-                os.rename(self.next_root, self.root)
-            fsync_path(self.root.parent)  # the swap itself
+            with signals_deferred():  # a Ctrl-C now lands after the swap and its record, not between
+                if self.root.exists():
+                    _exchange(self.root, self.next_root)
+                else:
+                    os.rename(self.next_root, self.root)
+                # In place: from here on these episodes are committed, even if syncing the swap or
+                # removing the previous version (now at .next; recover() removes a leftover) fails.
+                self.journal, swapped = journal, True
+                self.pending.clear()
+                self.commits += 1
+                fsync_path(self.root.parent)  # the swap itself
         except BaseException as exc:
             if self.next_root.exists():
                 shutil.rmtree(self.next_root, ignore_errors=True)
+            if isinstance(exc, OSError) and swapped:
+                raise EgomanError(f"committed {self.root}, but syncing the commit to the disk failed: "
+                                  f"{exc.strerror or exc}") from None
             if isinstance(exc, OSError):  # a full disk, a file size limit, a vanished folder
                 raise EgomanError(f"could not commit to {self.root}: {exc.strerror or exc} "
                                   f"({exc.filename or 'writing the dataset'}); the last commit is intact") from None
             raise
-        # In place: from here on these episodes are committed, even if removing the previous
-        # version (now at .next; recover() removes a leftover) is cut short.
-        self.journal = journal
-        self.pending.clear()
-        self.commits += 1
         shutil.rmtree(self.next_root, ignore_errors=True)
         self.commit_s += time.perf_counter() - t0
         self.last_commit = time.monotonic()
