@@ -27,6 +27,7 @@ MAX_CONFIG_BYTES = 64 << 10
 MAX_INFO_BYTES = 1 << 20  # a LeRobot dataset's meta/info.json (its features and their names)
 MAX_JOURNAL_BYTES = 256 << 20  # an export journal: about 300 bytes an attempt
 MAX_NPY_BYTES = 1 << 20  # a past-motion .npy (688 bytes)
+MAX_DEPTH_BYTES = 1 << 28  # a depth .npy (256 MiB: a 4096 x 4096 float64 image takes half of it)
 MAX_PLAN_BYTES = 1 << 30  # a plan .npz, its arrays uncompressed (a few MB for a minute of motion)
 MAX_IMAGE_PIXELS = 50_000_000  # EgoMAN's images are 1408 x 1408 (2 MP)
 MAX_COUNT = 1 << 53  # counts and indices in metadata (frames, episodes, seeds): what a float holds exactly

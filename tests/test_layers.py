@@ -18,7 +18,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("atomic_write", "file_limits"),  # files written whole; bounded readers of untrusted files
     ("output_paths",),  # output paths checked before the work; a run's files renamed into place together
     ("egoman",),  # EgoMAN's formats, frames, readers, records
-    ("robots",),  # robot specs and kinematic models
+    ("robots", "perception"),  # robot specs and kinematic models; depth images and local geometric fits
     ("retarget",),  # camera -> base frame, anchoring, gripper schedule
     ("ik",),  # mink differential IK
     ("timing",),  # TOPPRA, Ruckig, human pacing

@@ -11,9 +11,10 @@ from egoman_robot.sim.interface import Controller
 
 # How the plan meets the object: "rigid" trusts the prediction through the calibration alone;
 # "anchored" puts the CONTACT on the task's grasp site; "snap" on the known grasp site nearest the
-# predicted CONTACT (the prediction picks the object, the scene its handle).
-EpisodeMode = Literal["rigid", "anchored", "snap"]
-EPISODE_MODES: tuple[EpisodeMode, ...] = ("rigid", "anchored", "snap")
+# predicted CONTACT (the prediction picks the object, the scene its handle); "depth" where the
+# robot's own depth frame sees a handle, edge or object at the predicted CONTACT (no scene knowledge).
+EpisodeMode = Literal["rigid", "anchored", "snap", "depth"]
+EPISODE_MODES: tuple[EpisodeMode, ...] = ("rigid", "anchored", "snap", "depth")
 
 
 @dataclass(frozen=True)

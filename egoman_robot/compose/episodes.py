@@ -12,8 +12,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from egoman_robot.compose.config import EpisodeMode, RolloutConfig
-from egoman_robot.compose.execution import Rollout, execute_plan
 from egoman_robot.compose.depth_anchoring import DepthViewConfig, depth_task_planning
+from egoman_robot.compose.execution import Rollout, execute_plan
 from egoman_robot.compose.planning import PlannedSample, PlanningConfig, plan_prediction
 from egoman_robot.egoman.types import Prediction
 from egoman_robot.predictor.sampling import SamplingConfig

@@ -85,6 +85,13 @@ class ArmSpec:
     def rotation_wrist_tool(self) -> np.ndarray:
         return self.hand_to_tool.rotation_wrist_tool(self.tool_approach_axis, self.tool_closing_axis)
 
+    def tool_rotation(self, approach_dir: np.ndarray, closing_dir: np.ndarray) -> np.ndarray:
+        """R_base_tool that points the tool's approach axis along approach_dir and closes along
+        closing_dir ((3,) each, unit and perpendicular, base frame)."""
+        a_t, c_t = axis_vector(self.tool_approach_axis), axis_vector(self.tool_closing_axis)
+        a_b, c_b = np.asarray(approach_dir, dtype=float), np.asarray(closing_dir, dtype=float)
+        return np.column_stack([a_b, c_b, np.cross(a_b, c_b)]) @ np.column_stack([a_t, c_t, np.cross(a_t, c_t)]).T
+
 
 @dataclass(frozen=True)
 class RobotSpec:
@@ -92,6 +99,10 @@ class RobotSpec:
     description: str
     arms: tuple[ArmSpec, ...]
     table_height: float  # z of the table top in the base frame (metres)
+
+    def arm_for_hand(self, hand: str) -> ArmSpec:
+        """The arm that follows `hand` (a bimanual robot's left/right arm); a single arm follows any hand."""
+        return next((arm for arm in self.arms if arm.follows_hand == hand), self.arms[0])
 
     @property
     def is_bimanual(self) -> bool:

@@ -15,6 +15,7 @@ from typing import ClassVar
 import mujoco
 import numpy as np
 
+from egoman_robot.egoman.camera import Pinhole
 from egoman_robot.errors import EgomanError
 from egoman_robot.retarget.calibration import DEFAULT_CALIBRATION, Calibration, load_calibration
 from egoman_robot.robots.model import GRIPPER_PREFIX
@@ -223,6 +224,19 @@ class MujocoTask:
         if camera not in self.camera_names:
             raise EgomanError(f"unknown camera {camera!r}; cameras: {', '.join(self.camera_names)}")
         return self._renderer.rgb(self.model, self.data, camera, width, height)
+
+    def render_depth(self, camera: str, width: int, height: int) -> np.ndarray:
+        """(H, W) planar depth in metres (0: no return) with the same view as render(), without
+        the robot (interface.DepthCamera)."""
+        if camera not in self.camera_names:
+            raise EgomanError(f"unknown camera {camera!r}; cameras: {', '.join(self.camera_names)}")
+        return self._renderer.depth(self.model, self.data, camera, width, height)
+
+    def camera_intrinsics(self, camera: str, width: int, height: int) -> Pinhole:
+        """The pinhole of a camera's width x height image (MuJoCo cameras: fovy, square pixels)."""
+        if camera not in self.camera_names:
+            raise EgomanError(f"unknown camera {camera!r}; cameras: {', '.join(self.camera_names)}")
+        return Pinhole.from_fovy(float(self.model.camera(camera).fovy[0]), width, height)
 
     def segmentation(self, camera: str, width: int, height: int) -> np.ndarray:
         """(H, W) int32 geom id seen at each pixel (-1: none), with the same view as render()."""

@@ -85,6 +85,27 @@ class SceneRenderer:
         """(height, width, 3) uint8 image of a named camera."""
         return self._render(model, data, camera, width, height, segment=False)
 
+    def depth(self, model: mujoco.MjModel, data: mujoco.MjData, camera: str, width: int, height: int) -> np.ndarray:
+        """(height, width) float64 planar depth (m, along the camera's axis) of a named camera,
+        0 where nothing is within the far clipping plane. The robot is left out (as a real
+        robot's self-filter leaves its own body out of its depth camera's points). Translucent
+        geoms (0 < alpha < 1) count as solid: OpenGL writes no depth for them, a sensor sees them."""
+        translucent = (model.geom_rgba[:, 3] > 0) & (model.geom_rgba[:, 3] < 1)
+        alpha = model.geom_rgba[translucent, 3].copy()
+        model.geom_rgba[translucent, 3] = 1.0
+        try:
+            self._render(model, data, camera, width, height, segment=False, hide_robot=True)
+        finally:
+            model.geom_rgba[translucent, 3] = alpha
+        buffer = np.empty((height, width), dtype=np.float32)
+        mujoco.mjr_readPixels(None, buffer, mujoco.MjrRect(0, 0, width, height), self._bound()[0])
+        extent = model.stat.extent
+        near, far = model.vis.map.znear * extent, model.vis.map.zfar * extent
+        z = buffer[::-1].astype(np.float64)  # OpenGL's rows run bottom-up
+        linear = near / (1.0 - z * (1.0 - near / far))  # the depth buffer is non-linear in z
+        linear[z >= 1.0 - 1e-7] = 0.0  # the far plane: no return
+        return linear
+
     def geom_ids(self, model: mujoco.MjModel, data: mujoco.MjData, camera: str, width: int, height: int) -> np.ndarray:
         """(height, width) int32: the geom id seen at each pixel, -1 where none."""
         image = self._render(model, data, camera, width, height, segment=True).astype(np.int64)
@@ -101,7 +122,8 @@ class SceneRenderer:
         _free(self._gl_resources)
         self._gl = self._context = self._scene = self._model = self._assets = None
 
-    def _render(self, model, data, camera: str, width: int, height: int, segment: bool) -> np.ndarray:
+    def _render(self, model, data, camera: str, width: int, height: int, segment: bool,
+                hide_robot: bool = False) -> np.ndarray:
         max_w, max_h = model.vis.global_.offwidth, model.vis.global_.offheight
         if not (0 < width <= max_w and 0 < height <= max_h):
             raise EgomanError(f"image size {width}x{height} outside 1x1 .. {max_w}x{max_h} (the offscreen buffer)")
@@ -110,7 +132,7 @@ class SceneRenderer:
         context, scene = self._bound()
         self._gl.make_current()
         self._camera.fixedcamid = model.camera(camera).id
-        option = self._option_no_robot if camera in self.options.hide_robot_in else self._option
+        option = self._option_no_robot if hide_robot or camera in self.options.hide_robot_in else self._option
         mujoco.mjv_updateScene(model, data, option, None, self._camera, mujoco.mjtCatBit.mjCAT_ALL, scene)
         scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = segment
         scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = segment

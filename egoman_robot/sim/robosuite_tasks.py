@@ -463,7 +463,7 @@ class RobosuiteDoor(_RobosuiteTask):
     opens about +z by 0..0.4 rad (robosuite's hinge range; damping 0.1, no friction, as robosuite
     sets them). The handle, a horizontal bar 0.1 m out from the panel (4 cm tall, 3 cm thick), is
     pinched from the front: pointing into the door, pitched DOOR_GRASP_TILT down as our own
-    bar handles are (parts.FRONT_GRASP_TILT), fingers closing across the bar's height. (From
+    bar handles are (perception.grasps.FRONT_GRASP_TILT), fingers closing across the bar's height. (From
     above, the 0.2 m wide hand closes along the door normal and hits the panel: 700-900 N.) The
     arc then turns the grasp to DOOR_OPEN_RAD, between the 0.3 rad success threshold and the
     0.4 rad stop; the plan opens the gripper there and backs off along the tool axis.

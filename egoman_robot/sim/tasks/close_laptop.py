@@ -26,6 +26,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from egoman_robot.perception.grasps import EDGE_PUSH_INSET_M
 from egoman_robot.sim.interface import Interaction
 from egoman_robot.sim.mujoco_task import MujocoTask
 from egoman_robot.sim.tasks.parts import DARK, METAL, box, grasp_site, panda_task_info, sample, table_body
@@ -48,7 +49,8 @@ CLOSING = np.array([0.0, 1.0, 0.0])
 _ACROSS = 0.011 * np.cross(APPROACH, CLOSING)
 TIP_FRONT = 0.0125 * APPROACH - _ACROSS  # touches the lid's back first
 TIP_LOW = 0.0125 * APPROACH + _ACROSS  # rests on the lid at the end
-CONTACT_BELOW_EDGE, CONTACT_GAP = 0.03, 0.005  # start: tips 3 cm below the top edge, 5 mm off the lid
+CONTACT_BELOW_EDGE = EDGE_PUSH_INSET_M  # start: the tips this far below the top edge (as perception pushes)
+CONTACT_GAP = 0.005  # and 5 mm off the lid
 END_REACH, END_ANGLE = 0.17, np.radians(8.0)  # end: tips 0.17 m from the hinge, lid 8 deg from closed
 SUCCESS_ANGLE = np.radians(20.0)
 

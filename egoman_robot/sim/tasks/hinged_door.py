@@ -8,7 +8,7 @@ hinge and colour, the handle, the hand, the thresholds) and says where the carca
 door body "cabinet_door" (its hinge: HINGE), geoms "cabinet_door_panel" and "cabinet_handle".
 
 Interaction: pinch the bar from the front (approach into the door, pitched down by
-parts.FRONT_GRASP_TILT; fingers closing horizontally across the bar), then an arc to
+perception.grasps.FRONT_GRASP_TILT; fingers closing horizontally across the bar), then an arc to
 TARGET_ANGLE about the hinge. Success: door angle > SUCCESS_ANGLE.
 """
 

@@ -10,7 +10,7 @@ That puts the grasp point about 0.55 m ahead and 0.12..0.2 m to the right of the
 
 Door: 1.7 kg, hinge damping 0.5 N m s/rad, friction 0.05 N m, opens 0..105 deg.
 Interaction: pinch the bar from the front (approach into the door, pitched 30 deg down, see
-parts.FRONT_GRASP_TILT; fingers closing horizontally across the bar), then an arc to 45 deg
+perception.grasps.FRONT_GRASP_TILT; fingers closing horizontally across the bar), then an arc to 45 deg
 about the hinge. Success: door angle > 30 deg.
 """
 

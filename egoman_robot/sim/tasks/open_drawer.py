@@ -8,7 +8,7 @@ closing axis, stays off the table), bar 1.6..2.2 cm thick, 4.5..5.5 cm in front 
 
 Drawer: 1.5 kg, slide damping 8 N s/m, friction 1.5 N, travel 0..0.25 m.
 Interaction: pinch the bar from the front (approach pitched 30 deg down, see
-parts.FRONT_GRASP_TILT; fingers closing across the bar in the vertical plane, so the front
+perception.grasps.FRONT_GRASP_TILT; fingers closing across the bar in the vertical plane, so the front
 finger hooks behind it), then a line to 0.15 m out of the chest. Success: travel > 0.10 m.
 """
 

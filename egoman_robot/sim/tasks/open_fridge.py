@@ -13,7 +13,7 @@ tall, handle centre 0.28..0.34 above the table (a 0.36 m bar), bar 1.8..2.4 cm t
 
 Door: 5 kg, hinge damping 2 N m s/rad and friction 0.4 N m (a cabinet door: 1.7 kg, 0.5, 0.05):
 a seal-free but heavier, stiffer door. Interaction: pinch the bar from
-the front (approach into the door, pitched 30 deg down, see parts.FRONT_GRASP_TILT; fingers
+the front (approach into the door, pitched 30 deg down, see perception.grasps.FRONT_GRASP_TILT; fingers
 closing horizontally across the bar), then an arc to 40 deg about the hinge.
 Success: door angle > 30 deg.
 """

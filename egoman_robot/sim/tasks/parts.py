@@ -12,6 +12,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from egoman_robot.perception.grasps import FRONT_GRASP_TILT  # the front grasp's pitch, shared with perception
 from egoman_robot.sim.interface import TaskInfo
 from egoman_robot.sim.scene import quat
 
@@ -85,12 +86,6 @@ def bar_handle(body: mujoco.MjsBody, name: str, center, axis: str, length: float
         post = center + sign * (length / 2 - radius) * along + np.array([standoff / 2, 0.0, 0.0])
         body.add_geom(name=f"{name}_post{int(sign > 0)}", type=mujoco.mjtGeom.mjGEOM_CYLINDER, pos=post,
                       quat=post_quat, size=[0.7 * radius, standoff / 2, 0], rgba=list(rgba))
-
-
-# A bar handle is taken from the front, the gripper pitched this much downwards: pointing
-# level, a Panda needs joint 5 within ~0.15 rad of its limit (little room to turn with a door);
-# 30 deg down it keeps ~0.6 rad on every joint. The fingers still close across the bar.
-FRONT_GRASP_TILT = np.radians(30.0)
 
 
 def front_grasp(bar_axis: str, tilt: float = FRONT_GRASP_TILT) -> tuple[np.ndarray, np.ndarray]:

@@ -18,6 +18,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from egoman_robot.perception.grasps import TOP_GRASP_BELOW_M
 from egoman_robot.robots.model import TABLE
 from egoman_robot.sim.interface import Interaction
 from egoman_robot.sim.mujoco_task import MujocoTask
@@ -30,7 +31,8 @@ RANGES = {
     "body_height": (0.14, 0.16),
     "neck_radius": (0.012, 0.014),
 }
-NECK_LENGTH, CAP_LENGTH, GRASP_BELOW_TOP = 0.05, 0.012, 0.016
+NECK_LENGTH, CAP_LENGTH = 0.05, 0.012
+GRASP_BELOW_TOP = TOP_GRASP_BELOW_M  # the tool point below the cap (the top grasp perception makes too)
 BODY_MASS, NECK_MASS = 0.27, 0.03
 GREEN, CAP = (0.2, 0.55, 0.35, 0.9), (0.9, 0.9, 0.9, 1.0)
 SUCCESS_LIFT, TARGET_LIFT = 0.08, 0.15
