@@ -14,6 +14,7 @@ from PIL import Image
 
 from egoman_robot.cli.options.retarget import (
     anchor_point,
+    depth_inputs,
     ego_image_path,
     plan_path,
     rollout_recording_path,
@@ -22,6 +23,7 @@ from egoman_robot.cli.options.retarget import (
 )
 from egoman_robot.cli.simulation import simulate
 from egoman_robot.compose.config import EpisodeMode
+from egoman_robot.compose.depth_anchoring import depth_header, depth_retarget_config
 from egoman_robot.compose.episodes import EpisodeConfig, plan_for_task
 from egoman_robot.compose.planning import PlanningConfig, plan_prediction
 from egoman_robot.egoman.camera import Pinhole
@@ -30,6 +32,7 @@ from egoman_robot.egoman.types import Prediction
 from egoman_robot.errors import EgomanError
 from egoman_robot.ik.config import IKConfig
 from egoman_robot.output_paths import StagedOutputs
+from egoman_robot.perception.depth_image import DepthImage
 from egoman_robot.plan.config import TimingConfig
 from egoman_robot.plan.plan_file import Plan, write_plan
 from egoman_robot.predictor.sampling import SamplingConfig
@@ -40,6 +43,7 @@ from egoman_robot.robots.model import build_robot_model
 from egoman_robot.robots.registry import DEFAULT_ROBOT, load_robot
 from egoman_robot.scripted.human_demo import scripted_prediction
 from egoman_robot.sim.interface import SimTask
+from egoman_robot.sim.scene import EGO_FOVY_DEG
 from egoman_robot.viz.rerun_log import write_recording
 
 EGO_IMAGE_SIZE = 448  # px, the square ego image saved beside a task plan
@@ -173,18 +177,36 @@ def _plan_without_scene(args: argparse.Namespace, ik: IKConfig):
     prediction = _load_prediction(args, calibration)
     read_s = time.perf_counter() - t0
     anchor = anchor_point(args.anchor)
-    mode = args.mode or "rigid"
+    mode = args.mode or ("depth" if args.depth is not None else "rigid")
     hands = resolve_acting_hands(prediction, args.hand)
-    config = PlanningConfig(
-        retarget=RetargetConfig(mode=mode, anchors={hands[0]: Anchor(anchor)} if anchor is not None else {},
-                                fit_workspace=args.fit_workspace, hand=args.hand,
-                                gripper=GripperSchedule(close_at=args.close_at, open_at=args.open_at)),
-        ik=ik, timing=TimingConfig(mode=args.timing), torque_limits=args.torque_limits,
-    )
+    depth = None
+    if mode == "depth":  # the robot's depth image places the contact (options.retarget.check: --depth given)
+        retarget, depth = _depth_retarget(args, prediction, robot, calibration)
+    else:
+        retarget = RetargetConfig(mode=mode, anchors={hands[0]: Anchor(anchor)} if anchor is not None else {},
+                                  fit_workspace=args.fit_workspace, hand=args.hand,
+                                  gripper=GripperSchedule(close_at=args.close_at, open_at=args.open_at))
+    config = PlanningConfig(retarget=retarget, ik=ik, timing=TimingConfig(mode=args.timing),
+                            torque_limits=args.torque_limits)
     if prediction.meta.get("scripted"):
         print("--source scripted: using the built-in scripted demonstration of this intent", file=sys.stderr)
     ranked = plan_prediction(prediction, robot, calibration, config, selection=args.sample, progress=_progress)
+    if depth is not None:
+        for planned in ranked:
+            planned.plan.header["depth"] = depth
     return prediction, ranked, calibration, robot, read_s
+
+
+def _depth_retarget(args: argparse.Namespace, prediction: Prediction, robot, calibration) -> tuple[RetargetConfig, dict]:
+    """depth mode from files: the --depth image (its --intrinsics, else the simulated ego camera's pinhole for
+    its size) posed by the calibration corrects the predicted contact; the plan header's record of it."""
+    depth, camera = depth_inputs(args)
+    height, width = depth.shape
+    image = DepthImage(depth, camera or Pinhole.from_fovy(EGO_FOVY_DEG, width, height), calibration.T_base_cam_upright)
+    retarget, corrections = depth_retarget_config(prediction, robot, calibration, image, hand=args.hand,
+                                                  open_at=args.open_at)
+    record = depth_header(image, corrections, str(args.depth))
+    return dataclasses.replace(retarget, fit_workspace=args.fit_workspace), record
 
 
 def _write_plans(args: argparse.Namespace, ranked: list, staged: StagedOutputs) -> list[Path]:
@@ -207,6 +229,12 @@ def _print_prediction(prediction: Prediction, ranked: list) -> None:
     for hand, c in ranked[0].plan.header.get("snap", {}).items():
         print(f"snap: the {hand} hand's predicted contact is {100 * c['distance_m']:.1f} cm from {c['site']}'s grasp "
               f"site (nearest of {len(c['distances_m'])})")
+    for hand, c in ranked[0].plan.header.get("depth", {}).get("contacts", {}).items():
+        seen = "outside the image" if c["pixel"] is None else (
+            f"at pixel ({c['pixel'][0]:.0f}, {c['pixel'][1]:.0f}), depth "
+            + ("none" if c["depth_m"] is None else f"{c['depth_m']:.3f} m"))
+        print(f"depth: the {hand} hand's predicted contact, {seen}: {c['fitted']} fitted to {c['points']} points, "
+              f"contact moved {100 * c['shift_m']:.1f} cm")
 
 
 def _stage_times(read_s: float, prediction: Prediction, ranked: list) -> dict[str, float]:

@@ -27,17 +27,7 @@ class DepthImage:
     T_base_cam: np.ndarray  # (4, 4): upright camera frame -> robot base frame
 
     def __post_init__(self) -> None:
-        depth = np.asarray(self.depth_m, dtype=np.float64)
-        if depth.ndim != 2:
-            raise EgomanError(f"a depth image must be 2-D (H, W), got shape {depth.shape}")
-        if depth.shape != (self.camera.height, self.camera.width):
-            raise EgomanError(f"depth image is {depth.shape[1]} x {depth.shape[0]} pixels but its intrinsics are for "
-                              f"{self.camera.width} x {self.camera.height}")
-        if not np.all(np.isfinite(depth)):
-            raise EgomanError(f"depth image has {int((~np.isfinite(depth)).sum())} values that are not finite "
-                              "(0 marks a pixel without a return)")
-        if depth.min() < 0 or depth.max() > MAX_DEPTH_M:
-            raise EgomanError(f"depth values must lie in 0..{MAX_DEPTH_M:g} m, got {depth.min():g}..{depth.max():g}")
+        depth = check_depth(self.depth_m, self.camera)
         T = np.asarray(self.T_base_cam, dtype=np.float64)
         if T.shape != (4, 4) or not np.all(np.isfinite(T)):
             raise EgomanError(f"T_base_cam must be a finite 4x4 matrix, got shape {T.shape}")
@@ -76,18 +66,36 @@ class DepthImage:
         return rows.ravel(), cols.ravel()
 
 
+def check_depth(depth_m: np.ndarray, camera: Pinhole | None = None) -> np.ndarray:
+    """The depth image as float64 (H, W), refused unless 2-D, finite, within 0..MAX_DEPTH_M and,
+    with a camera, of its size."""
+    depth = np.asarray(depth_m, dtype=np.float64)
+    if depth.ndim != 2 or min(depth.shape, default=0) == 0:
+        raise EgomanError(f"a depth image must be a 2-D (H, W) array, got shape {depth.shape}")
+    if camera is not None and depth.shape != (camera.height, camera.width):
+        raise EgomanError(f"depth image is {depth.shape[1]} x {depth.shape[0]} pixels but its intrinsics are for "
+                          f"{camera.width} x {camera.height}")
+    if not np.all(np.isfinite(depth)):
+        raise EgomanError(f"depth image has {int((~np.isfinite(depth)).sum())} values that are not finite "
+                          "(0 marks a pixel without a return)")
+    if depth.min() < 0 or depth.max() > MAX_DEPTH_M:
+        raise EgomanError(f"depth values must lie in 0..{MAX_DEPTH_M:g} m, got {depth.min():g}..{depth.max():g}")
+    return depth
+
+
 def read_depth(path: str | Path) -> np.ndarray:
     """A depth image file: a .npy of (H, W) floats in metres (0: no return), read with the
-    bounded reader (never unpickled; at most MAX_DEPTH_BYTES)."""
+    bounded reader (never unpickled; at most MAX_DEPTH_BYTES) and checked (check_depth)."""
     where = f"depth image {path}"
     try:
         with open(path, "rb") as fh:
             depth = read_npy(fh, where, MAX_DEPTH_BYTES, kinds="f")
     except OSError as e:
         raise EgomanError(f"cannot read {where}: {e.strerror or e}") from None
-    if depth.ndim != 2 or min(depth.shape) == 0:
-        raise EgomanError(f"{where}: must be a 2-D (H, W) array of metres, got shape {depth.shape}")
-    return np.asarray(depth, dtype=np.float64)
+    try:
+        return check_depth(depth)
+    except EgomanError as e:
+        raise EgomanError(f"{where}: {e}") from None
 
 
 def read_pinhole(path: str | Path) -> Pinhole:

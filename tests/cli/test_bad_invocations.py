@@ -75,6 +75,25 @@ CASES: list[list[str]] = [
     ["retarget", "--prediction", "pred.pkl", "--robot", "binary.yaml"],
     ["retarget", "--prediction", "pred.pkl", "--robot", "list.yaml"],
     ["retarget", "--task", "open-drawer", "--checkpoint", "afile"],
+    # -- retarget: depth images
+    ["retarget", "--prediction", "pred.pkl", "--mode", "depth"],
+    ["retarget", "--prediction", "pred.pkl", "--intrinsics", "k.json"],
+    ["retarget", "--task", "open-drawer", "--depth", "depth.npy"],
+    ["retarget", "--prediction", "pred.pkl", "--depth", "depth.npy", "--mode", "rigid"],
+    ["retarget", "--prediction", "pred.pkl", "--depth", "depth.npy", "--anchor", "0.5,0,0.3"],
+    ["retarget", "--prediction", "pred.pkl", "--depth", "missing.npy"],
+    ["retarget", "--prediction", "pred.pkl", "--depth", "adir"],
+    ["retarget", "--prediction", "pred.pkl", "--depth", "afile"],
+    ["retarget", "--prediction", "pred.pkl", "--depth", "evil.pkl"],
+    ["retarget", "--prediction", "pred.pkl", "--depth", "depth_objects.npy"],
+    ["retarget", "--prediction", "pred.pkl", "--depth", "depth_ints.npy"],
+    ["retarget", "--prediction", "pred.pkl", "--depth", "depth_3d.npy"],
+    ["retarget", "--prediction", "pred.pkl", "--depth", "depth_nan.npy"],
+    ["retarget", "--prediction", "pred.pkl", "--depth", "depth_negative.npy"],
+    ["retarget", "--prediction", "pred.pkl", "--depth", "depth_truncated.npy"],
+    ["retarget", "--prediction", "pred.pkl", "--depth", "depth.npy", "--intrinsics", "k_other.json"],
+    ["retarget", "--prediction", "pred.pkl", "--depth", "depth.npy", "--intrinsics", "bad.json"],
+    ["retarget", "--prediction", "pred.pkl", "--depth", "depth.npy", "--intrinsics", "missing.json"],
     # -- predict
     ["predict", "--intent", "open drawer", "--task", "open-drawer", "--samples", "0"],
     ["predict", "--intent", "open drawer", "--task", "open-drawer", "--samples", "1e6"],
@@ -216,6 +235,16 @@ def fixture_folder(tmp_path_factory, egoman_examples_dir) -> Path:
         (root / name).write_bytes(bytes(data))
     small.unlink()
     (root / "bad.json").write_text('{"not": "intrinsics"}')
+    depth = np.full((48, 64), 1.2, dtype=np.float32)  # depth images (metres) and pinhole intrinsics
+    np.save(root / "depth.npy", depth)
+    np.save(root / "depth_3d.npy", np.stack([depth, depth]))
+    np.save(root / "depth_nan.npy", np.where(np.eye(48, 64) > 0, np.nan, depth))
+    np.save(root / "depth_negative.npy", -depth)
+    np.save(root / "depth_ints.npy", (1000 * depth).astype(np.uint16))
+    np.save(root / "depth_objects.npy", np.array([[{"a": 1}]], dtype=object), allow_pickle=True)
+    (root / "depth_truncated.npy").write_bytes((root / "depth.npy").read_bytes()[:500])
+    (root / "k.json").write_text('{"fx": 32, "fy": 32, "cx": 31.5, "cy": 23.5, "width": 64, "height": 48}')
+    (root / "k_other.json").write_text('{"fx": 320, "fy": 320, "cx": 319.5, "cy": 239.5, "width": 640, "height": 480}')
     (root / "evil.pkl").write_bytes(_evil_pickle())
     (root / "binary.yaml").write_bytes(bytes(range(256)) * 4)
     (root / "list.yaml").write_text("- 1\n- 2\n")

@@ -30,7 +30,7 @@ def test_a_pixel_and_its_point_map_onto_each_other():
     (np.ones((120, 161)), "161 x 120 pixels but its intrinsics are for 160 x 120"),
     (np.where(np.eye(120, 160) > 0, np.nan, 1.0), "120 values that are not finite"),
     (-np.ones((120, 160)), "must lie in 0..100 m"),
-    (np.ones(160), "must be 2-D"),
+    (np.ones(160), "must be a 2-D"),
 ])
 def test_bad_depth_images_are_refused_naming_the_problem(depth, message):
     with pytest.raises(EgomanError, match=message):

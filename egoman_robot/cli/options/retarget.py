@@ -9,9 +9,11 @@ import numpy as np
 
 from egoman_robot.cli.args import FLOW_STEPS, INDEX, RATE_HZ, SAMPLES, SEED, require_suffix
 from egoman_robot.compose.config import EPISODE_MODES, RolloutConfig
+from egoman_robot.egoman.camera import Pinhole
 from egoman_robot.errors import EgomanError
 from egoman_robot.ik.config import FLIPS, IKConfig
 from egoman_robot.output_paths import PathKind, check_paths
+from egoman_robot.perception.depth_image import check_depth, read_depth, read_pinhole
 from egoman_robot.plan.config import TIMING_MODES, TimingConfig
 from egoman_robot.predictor.sampling import SamplingConfig
 from egoman_robot.retarget.calibration import DEFAULT_CALIBRATION
@@ -52,9 +54,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     ret = p.add_argument_group("retargeting")
     ret.add_argument("--mode", default=None, choices=EPISODE_MODES,
                      help="default: snap in a task scene (the predicted CONTACT picks the nearest known grasp site, "
-                          "which anchors the plan), rigid otherwise")
+                          "which anchors the plan), depth with --depth (the robot's depth image corrects the "
+                          "predicted CONTACT), rigid otherwise")
     ret.add_argument("--anchor",
                      help="anchored mode: X,Y,Z target in the robot base frame (metres) for the acting hand's CONTACT")
+    ret.add_argument("--depth", type=Path,
+                     help="depth mode without a scene: the robot camera's depth image at the prediction's time (.npy of "
+                          "(H, W) floats, metres, 0 = no return; the upright image of the --calib camera)")
+    ret.add_argument("--intrinsics", type=Path,
+                     help="--depth's pinhole intrinsics: JSON {fx, fy, cx, cy, width, height} (pixels; default: a "
+                          "90 deg vertical field of view, the simulated ego camera's, centred)")
     ret.add_argument("--fit-workspace", action="store_true",
                      help="shift the trajectory into the robot's reachable space if needed")
     ret.add_argument("--close-at", default=GRIPPER.close_at, choices=STAGE_EVENTS, help="stage at which the gripper closes")
@@ -126,12 +135,38 @@ def rollout_recording_path(rerun: Path) -> Path:
     return rerun.with_name(f"{rerun.stem}_rollout.rrd")
 
 
+def _check_depth(args: argparse.Namespace, scene: bool) -> None:
+    """--depth and --intrinsics: their combinations, and the files read and checked."""
+    if args.depth is None:
+        raise EgomanError("--intrinsics describes the --depth image: give --depth D.npy")
+    if scene:
+        raise EgomanError("--depth and a task scene exclude each other: the scene renders its own depth")
+    if args.mode not in (None, "depth"):
+        raise EgomanError(f"--depth corrects the contact in depth mode, not {args.mode}: leave out --mode or --depth")
+    if args.anchor:
+        raise EgomanError("--anchor and --depth exclude each other: the depth image places the contact")
+    depth_inputs(args)
+
+
+def depth_inputs(args: argparse.Namespace) -> tuple[np.ndarray, Pinhole | None]:
+    """The --depth image (H, W) metres and the --intrinsics pinhole (None: the default for its size), read with
+    the bounded readers and checked against each other."""
+    depth = read_depth(args.depth)
+    camera = read_pinhole(args.intrinsics) if args.intrinsics is not None else None
+    check_depth(depth, camera)
+    return depth, camera
+
+
 def check(args: argparse.Namespace) -> None:
     """Option combinations that exclude each other, --anchor's value, and every output writable
     and none an input."""
     scene = uses_scene(args)
     if args.mode == "snap" and not scene:
         raise EgomanError("--mode snap needs a scene's grasp sites: give --task (or --intent alone)")
+    if args.depth is not None or args.intrinsics is not None:
+        _check_depth(args, scene)
+    elif args.mode == "depth" and not scene:
+        raise EgomanError("--mode depth needs a depth image: give --depth D.npy (or --task)")
     if scene and args.anchor:
         raise EgomanError("--anchor and a task scene exclude each other: the scene's grasp site is the anchor")
     if scene and args.calib:
@@ -152,7 +187,8 @@ def check(args: argparse.Namespace) -> None:
             outputs["--rerun's rollout recording"] = (rollout_recording_path(args.rerun), "file")
     if rolls_out(args):
         outputs["--video"] = (require_suffix(video_path(args), ".mp4", "--video", "an .mp4"), "file")
-    inputs = {"--prediction": args.prediction, "--checkpoint": args.checkpoint}
+    inputs = {"--prediction": args.prediction, "--checkpoint": args.checkpoint, "--depth": args.depth,
+              "--intrinsics": args.intrinsics}
     for flag, value in (("--calib", args.calib), ("--robot", args.robot)):
         if value and Path(value).suffix in (".yaml", ".yml"):
             inputs[flag] = Path(value)
