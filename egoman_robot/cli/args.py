@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import NoReturn
 
 from egoman_robot.errors import EgomanError
+from egoman_robot.predictor.sampling import SOLVERS, Solver
 
 NO_CAMERAS = "none"  # --cameras none: no cameras (low-dimensional datasets and policies)
 
@@ -38,6 +39,14 @@ def require_suffix(path: Path, suffix: str, flag: str, kind: str) -> Path:
     if path.suffix != suffix:
         raise EgomanError(f"{flag} must name {kind} file, not {path}")
     return path
+
+
+
+def add_solver_option(group, default: Solver) -> None:
+    """--solver: how the predictor's flow is integrated (predictor.sampling.Solver)."""
+    group.add_argument("--solver", default=default, choices=SOLVERS,
+                       help="the flow's ODE solver: euler (the official sampler, one network evaluation a step), "
+                            "midpoint or heun (two a step), rk4 (four) (default %(default)s)")
 
 
 class OneLineParser(argparse.ArgumentParser):

@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
     t1 = time.perf_counter()
     predictor = Predictor.load(args.checkpoint)
     t2 = time.perf_counter()
-    records = predictor.records([query], args.samples, args.flow_steps, args.seed, args.variant)
+    records = predictor.records([query], args.samples, args.flow_steps, args.seed, args.variant, args.solver)
     t3 = time.perf_counter()
     with StagedOutputs() as staged:  # the pickle and the files beside it appear together
         if args.task:  # the scene's ego image beside the pickle, as official result files have it
@@ -75,6 +75,6 @@ def run(args: argparse.Namespace) -> int:
     print(f"  waypoints: contact step {wp['contact'].step}, end step {wp['end'].step}; {('left', 'right')[hand]} wrist "
           f"at contact {np.round(wp['contact'].pos_cam[hand], 3).tolist()} m (camera frame)")
     print(f"time: input {t1 - t0:.2f} s, load {t2 - t1:.2f} s, predict {t3 - t2:.2f} s "
-          f"({args.samples} x {args.flow_steps} flow steps), write {t4 - t3:.2f} s")
+          f"({args.samples} x {args.flow_steps} {args.solver} flow steps), write {t4 - t3:.2f} s")
     print(f"wrote {args.out}" + (f" and {args.out.with_name(query.image_name)}" if args.task else ""))
     return 0

@@ -75,9 +75,10 @@ def _predict_in_scene(args: argparse.Namespace, task: SimTask, intent: str, stag
 
     torch.set_num_threads(1)  # the small model is fastest on one thread here (two threads: many times slower)
     predictor = Predictor.load(args.checkpoint)
-    made = predict_in_scene(predictor, task, args.seed, intent, SamplingConfig(args.samples, args.flow_steps))
-    print(f"predicted '{made.query.intent}' with {predictor.source}: K={args.samples}, {args.flow_steps} flow steps, "
-          f"{made.seconds:.2f} s", file=sys.stderr)
+    sampling = SamplingConfig(args.samples, args.flow_steps, args.solver)
+    made = predict_in_scene(predictor, task, args.seed, intent, sampling)
+    print(f"predicted '{made.query.intent}' with {predictor.source}: K={args.samples}, "
+          f"{args.flow_steps} {args.solver} flow steps, {made.seconds:.2f} s", file=sys.stderr)
     return _with_ego_image(made.prediction, made.query.image, task.ego_fovy_deg, staged.path(ego_image_path(args)))
 
 

@@ -76,7 +76,7 @@ def predict_in_scene(predictor: Predictor, task: SimTask, seed: int, intent: str
     (the sampling noise seeded by `seed` too). `intent` defaults to the task's first."""
     t0 = time.perf_counter()
     query = scene_input(task, seed, intent or task.info.intents[0])
-    prediction = predictor.predict([query], sampling.samples, sampling.flow_steps, seed)[0]
+    prediction = predictor.predict([query], sampling.samples, sampling.flow_steps, seed, solver=sampling.solver)[0]
     seconds = time.perf_counter() - t0
     prediction = dataclasses.replace(prediction, meta={**prediction.meta, "predict_s": seconds})
     return ScenePrediction(query, prediction, seconds)

@@ -104,7 +104,7 @@ def _predict(settings: ExportSettings, spec: EpisodeSpec) -> Prediction | None:
 
     torch.set_num_threads(1)  # one thread per worker process: many times faster than two here
     predictor = _cached(("predictor", settings.checkpoint), lambda: Predictor.load(settings.checkpoint))
-    sampling = SamplingConfig(samples=settings.samples, flow_steps=settings.flow_steps)
+    sampling = SamplingConfig(samples=settings.samples, flow_steps=settings.flow_steps, solver=settings.solver)
     return predict_in_scene(predictor, _person_task(settings, spec.target), spec.seed, sampling=sampling).prediction
 
 

@@ -12,7 +12,7 @@ from egoman_robot.errors import EgomanError
 from egoman_robot.export.faults import Fault
 from egoman_robot.export.frames import EpisodeFrames
 from egoman_robot.export.journal import TOO_FORCEFUL
-from egoman_robot.predictor.sampling import SamplingConfig
+from egoman_robot.predictor.sampling import SamplingConfig, Solver
 from egoman_robot.sim.interface import CAMERAS, CONTROLLERS, Controller
 
 Source = Literal["model", "scripted", "file"]
@@ -20,7 +20,7 @@ SOURCES: tuple[Source, ...] = ("model", "scripted", "file")
 SELECTIONS = ("first", "best")
 ROBOT_MESHES = ("visual", "collision")
 # Settings added after the first exports, and what a journal without them had: no such check.
-LEGACY_SETTINGS = {"max_contact_n": None, "controller": "stiff"}
+LEGACY_SETTINGS = {"max_contact_n": None, "controller": "stiff", "solver": "euler"}
 
 
 @dataclass(frozen=True)
@@ -61,6 +61,7 @@ class ExportSettings:
     checkpoint: str | None = None  # source "model": default the shipped checkpoint
     samples: int = SamplingConfig.samples  # K
     flow_steps: int = SamplingConfig.flow_steps
+    solver: Solver = SamplingConfig.solver  # the flow's ODE solver (predictor.sampling.Solver)
     mode: EpisodeMode = "snap"  # retargeting (compose.config.EpisodeMode)
     selection: str = "first"  # which sample runs: "first" clean plan, medoid first (fast), or "best" of all K
     fps: int = 20
@@ -80,7 +81,7 @@ class ExportSettings:
             raise EgomanError(f"mode must be one of {', '.join(EPISODE_MODES)}, not {self.mode!r}")
         if self.selection not in SELECTIONS:
             raise EgomanError(f"sample selection must be one of {', '.join(SELECTIONS)}, not {self.selection!r}")
-        SamplingConfig(self.samples, self.flow_steps)  # checks both
+        SamplingConfig(self.samples, self.flow_steps, self.solver)  # checks all three
         if self.controller not in CONTROLLERS:
             raise EgomanError(f"controller must be one of {', '.join(CONTROLLERS)}, not {self.controller!r}")
         if self.max_contact_n is not None and not self.max_contact_n > 0:

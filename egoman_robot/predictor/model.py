@@ -22,7 +22,7 @@ from egoman_robot.predictor.config import VARIANTS, PredictorConfig, default_mot
 from egoman_robot.predictor.layouts import pre_to_fm
 from egoman_robot.predictor.motion_expert import MotionExpert, sample
 from egoman_robot.predictor.reasoning import BackboneModule, ReasoningModule, TrajectoryTokens
-from egoman_robot.predictor.sampling import SamplingConfig
+from egoman_robot.predictor.sampling import SamplingConfig, Solver
 
 WAYPOINT_SLOTS = slice(6, 9)  # the START/CONTACT/END slots of the motion expert's 9-token context
 
@@ -83,8 +83,8 @@ class EgomanModel(nn.Module):
 
     @torch.no_grad()
     def trajectories(self, batch: Mapping[str, Any], variant: str = "full", samples: int = SamplingConfig.samples,
-                     steps: int = SamplingConfig.flow_steps,
-                     generator: torch.Generator | None = None) -> tuple[TrajectoryTokens, Tensor]:
+                     steps: int = SamplingConfig.flow_steps, generator: torch.Generator | None = None,
+                     solver: Solver = SamplingConfig.solver) -> tuple[TrajectoryTokens, Tensor]:
         """(trajectory tokens, (B, K, 50, 18) FM-layout futures) of one variant."""
         if variant not in VARIANTS:
             raise EgomanError(f"unknown predictor variant {variant!r}; known: {', '.join(VARIANTS)}")
@@ -97,5 +97,6 @@ class EgomanModel(nn.Module):
         cond = self.motion_condition(tokens, out.image_feature, past)
         if variant == "fm-base":
             cond["context_valid"] = fm_base_valid(past.shape[0], self.fm_base.cfg.context_len, past.device)
-            return tokens, sample(self.fm_base, num_samples=samples, steps=steps, generator=generator, **cond)
-        return tokens, sample(self.motion, num_samples=samples, steps=steps, generator=generator, **cond)
+            return tokens, sample(self.fm_base, num_samples=samples, steps=steps, generator=generator, solver=solver,
+                                  **cond)
+        return tokens, sample(self.motion, num_samples=samples, steps=steps, generator=generator, solver=solver, **cond)

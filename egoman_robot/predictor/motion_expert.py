@@ -34,7 +34,7 @@ from egoman_robot.predictor.layouts import (  # re-exported for convenience
     pred19_to_fm,
     waypoint_steps_from_tau,
 )
-from egoman_robot.predictor.sampling import SamplingConfig
+from egoman_robot.predictor.sampling import SamplingConfig, Solver
 
 __all__ = [
     "MotionExpert",
@@ -301,11 +301,14 @@ def sample(
     steps: int = SamplingConfig.flow_steps,
     generator: torch.Generator | None = None,
     x0: Tensor | None = None,
+    solver: Solver = SamplingConfig.solver,
 ) -> Tensor:
-    """K trajectories per condition by explicit Euler with midpoint times (§2.2 "Sampling").
+    """K trajectories per condition: the flow's ODE integrated from noise in `steps` steps.
 
-    x ~ N(0, I) of shape (B·K, 50, 18) (or ``x0``, same shape); for i in 0..N-1:
-    x <- x + v(x, (i+0.5)/N)/N. The context is encoded ONCE. Returns (B, K, 50, 18).
+    x ~ N(0, I) of shape (B·K, 50, 18) (or ``x0``, same shape). "euler" is the official sampler,
+    explicit Euler with midpoint times (§2.2 "Sampling"): x <- x + v(x, (i+0.5)/N)/N for i in
+    0..N-1; "midpoint", "heun" and "rk4" are the higher-order Runge-Kutta steps
+    (sampling.Solver). The context is encoded ONCE. Returns (B, K, 50, 18).
     Runs in whatever train/eval mode the model is in (call ``model.eval()`` first).
     """
     if steps < 1 or num_samples < 1:
@@ -329,8 +332,24 @@ def sample(
         if tuple(x0.shape) != shape:
             raise ValueError(f"x0 must be {shape}, got {tuple(x0.shape)}")
         x = x0.to(device=memory.device, dtype=memory.dtype).clone()
+    def v(x: Tensor, t: float) -> Tensor:
+        return model.decode(x, torch.full((BK,), t, device=x.device, dtype=x.dtype), memory, mpad)
+
     dt = 1.0 / steps
     for i in range(steps):
-        t = torch.full((BK,), (i + 0.5) * dt, device=x.device, dtype=x.dtype)
-        x = x + dt * model.decode(x, t, memory, mpad)
+        t = i * dt
+        if solver == "euler":
+            x = x + dt * v(x, t + 0.5 * dt)
+        elif solver == "midpoint":
+            x = x + dt * v(x + 0.5 * dt * v(x, t), t + 0.5 * dt)
+        elif solver == "heun":
+            k1 = v(x, t)
+            x = x + 0.5 * dt * (k1 + v(x + dt * k1, t + dt))
+        elif solver == "rk4":
+            k1 = v(x, t)
+            k2 = v(x + 0.5 * dt * k1, t + 0.5 * dt)
+            k3 = v(x + 0.5 * dt * k2, t + 0.5 * dt)
+            x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + v(x + dt * k3, t + dt))
+        else:
+            raise ValueError(f"unknown flow solver {solver!r}")
     return x.view(BK // K, K, cfg.future_steps, cfg.action_dim)

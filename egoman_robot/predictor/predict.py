@@ -32,7 +32,7 @@ from egoman_robot.errors import EgomanError
 from egoman_robot.predictor.config import VARIANTS
 from egoman_robot.predictor.dataset import image_tensor, past_vector
 from egoman_robot.predictor.model import EgomanModel
-from egoman_robot.predictor.sampling import SamplingConfig
+from egoman_robot.predictor.sampling import SamplingConfig, Solver
 from egoman_robot.predictor.text import TextEncoder
 
 ASSET_CHECKPOINT = Path(__file__).resolve().parents[2] / "assets" / "checkpoints" / "egoman_small.pt"
@@ -119,22 +119,22 @@ class Predictor:
 
     def records(self, inputs: Sequence[PredictorInput], samples: int = SamplingConfig.samples,
                 steps: int = SamplingConfig.flow_steps, seed: int = 0,
-                variant: str = "full") -> list[dict]:
+                variant: str = "full", solver: Solver = SamplingConfig.solver) -> list[dict]:
         if samples < 1 or steps < 1:
             raise EgomanError(f"samples ({samples}) and flow steps ({steps}) must be >= 1")
         if variant not in VARIANTS:
             raise EgomanError(f"unknown variant {variant!r}; known: {', '.join(VARIANTS)}")
         batch = make_batch(inputs, self.image_size, self.text)
         generator = torch.Generator().manual_seed(seed)
-        tokens, futures = self.model.trajectories(batch, variant, samples, steps, generator)
+        tokens, futures = self.model.trajectories(batch, variant, samples, steps, generator, solver)
         return official_records(inputs, batch, tokens.waypoints.numpy(), tokens.action_embedding.numpy(),
                                 futures.numpy())
 
     def predict(self, inputs: Sequence[PredictorInput], samples: int = SamplingConfig.samples,
                 steps: int = SamplingConfig.flow_steps, seed: int = 0,
-                variant: str = "full") -> list[Prediction]:
+                variant: str = "full", solver: Solver = SamplingConfig.solver) -> list[Prediction]:
         preds = []
-        for q, rec in zip(inputs, self.records(inputs, samples, steps, seed, variant)):
+        for q, rec in zip(inputs, self.records(inputs, samples, steps, seed, variant, solver)):
             pred = prediction_from_record(rec, source=f"{self.source or 'predictor'}:{variant}")
             preds.append(replace(pred, past_motion=q.past, meta={**pred.meta, "variant": variant}))
         return preds

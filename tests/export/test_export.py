@@ -198,7 +198,7 @@ def test_resume_refuses_other_settings(tmp_path, exported, capsys):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--task", "no-such-task"], "unknown task"),
+    (["--task", "no-such-task"], "invalid choice: 'no-such-task'"),
     (["--image-size", "big"], "--image-size"),
     (["--fps", "30"], "must divide"),
     (["--cameras", "top"], "--cameras"),

@@ -246,3 +246,39 @@ def test_toy_training_learns_lines():
     # 200 CPU steps bring the loss down ~90 % but not yet to cm accuracy (measured ~0.25 m vs
     # ~1.3 m untrained); the bound checks clear progress, not convergence.
     assert err < 0.35 and err < 0.35 * err0, (err0, err)
+
+
+def _solve(m, b, solver, steps, x0):
+    return sample(m, **cond(b), num_samples=2, steps=steps, x0=x0, solver=solver).double()
+
+
+def test_euler_is_the_official_midpoint_time_sampler():
+    """`euler` is x <- x + v(x, (i + 0.5)/N)/N, written out here step by step."""
+    torch.manual_seed(0)
+    m = MotionExpert(TINY).eval()
+    b = make_batch(TINY, 2)
+    x0 = torch.randn(4, 50, 18, generator=torch.Generator().manual_seed(3))
+    memory, mpad = m.encode(*(torch.repeat_interleave(b[k], 2, dim=0) for k in
+                              ("past", "waypoints", "waypoint_steps", "image_feature", "action_embedding")))
+    x = x0.clone()
+    with torch.no_grad():
+        for i in range(4):
+            x = x + m.decode(x, torch.full((4,), (i + 0.5) / 4), memory, mpad) / 4
+        s = sample(m, **cond(b), num_samples=2, steps=4, x0=x0, solver="euler")
+    torch.testing.assert_close(s.reshape(4, 50, 18), x)
+
+
+def test_higher_order_solvers_converge_faster_per_evaluation():
+    """On the same network and noise, with the same number of velocity evaluations (16), the
+    Runge-Kutta solvers land nearer a fine solution (RK4, 64 steps) than Euler does, RK4 nearest;
+    and every solver approaches the same trajectory as its steps grow."""
+    torch.manual_seed(0)
+    m = MotionExpert(TINY).eval()
+    b = make_batch(TINY, 2)
+    x0 = torch.randn(4, 50, 18, generator=torch.Generator().manual_seed(3))
+    with torch.no_grad():
+        fine = _solve(m, b, "rk4", 64, x0)
+        error = {(s, n): float((_solve(m, b, s, n, x0) - fine).abs().max())
+                 for s, n in (("euler", 16), ("midpoint", 8), ("heun", 8), ("rk4", 4), ("euler", 128))}
+    assert error[("rk4", 4)] < min(error[("midpoint", 8)], error[("heun", 8)]) < error[("euler", 16)]
+    assert error[("euler", 128)] < error[("euler", 16)] / 4  # first order: 8x the steps, ~8x less error

@@ -16,6 +16,7 @@ from egoman_robot.cli.args import (
     SEED,
     TIMEOUT_S,
     WORKERS,
+    add_solver_option,
     camera_list,
     image_size,
 )
@@ -46,7 +47,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     src.add_argument("--predictions", type=Path, help="official prediction pickle; attempt i uses record i mod count")
     src.add_argument("--checkpoint", type=Path, help="predictor checkpoint (default: the shipped one)")
     src.add_argument("--flow-steps", type=FLOW_STEPS, default=SETTINGS.flow_steps,
-                     help=f"Euler steps of the predictor's flow, {FLOW_STEPS} (default {SETTINGS.flow_steps})")
+                     help=f"steps of the predictor's flow, {FLOW_STEPS} (default {SETTINGS.flow_steps})")
+    add_solver_option(src, SETTINGS.solver)
     src.add_argument("--mode", default=SETTINGS.mode, choices=EPISODE_MODES, help=f"retargeting mode (default {SETTINGS.mode})")
     src.add_argument("--selection", default=SETTINGS.selection, choices=SELECTIONS,
                      help="sample executed: the first clean plan, medoid first (default; fast), or the best of all K")
@@ -114,7 +116,7 @@ def settings_from(args: argparse.Namespace) -> ExportSettings:
         task=args.task, first_seed=args.seed, source=args.source,
         predictions=str(args.predictions.resolve()) if args.predictions else None,
         checkpoint=str(args.checkpoint.resolve()) if args.checkpoint else None, samples=args.samples,
-        flow_steps=args.flow_steps, mode=args.mode, selection=args.selection, fps=args.fps, cameras=cameras,
+        flow_steps=args.flow_steps, solver=args.solver, mode=args.mode, selection=args.selection, fps=args.fps, cameras=cameras,
         image_size=image_size(args.image_size, "--image-size", (1024, 1024)), robot_meshes=args.robot_meshes,
         controller=args.controller,
         max_contact_n=contact_limit(args.max_contact_n))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from egoman_robot.cli.args import FLOW_STEPS, SAMPLES, SEED, THREADS
+from egoman_robot.cli.args import FLOW_STEPS, SAMPLES, SEED, THREADS, add_solver_option
 from egoman_robot.compose.config import scene_image_name
 from egoman_robot.egoman.camera import read_intrinsics
 from egoman_robot.errors import EgomanError
@@ -33,7 +33,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--samples", type=SAMPLES, default=SAMPLING.samples,
                    help=f"K trajectories, {SAMPLES} (default {SAMPLING.samples})")
     p.add_argument("--flow-steps", type=FLOW_STEPS, default=SAMPLING.flow_steps,
-                   help=f"Euler steps of the flow, {FLOW_STEPS} (default {SAMPLING.flow_steps}, as the paper)")
+                   help=f"steps of the flow, {FLOW_STEPS} (default {SAMPLING.flow_steps}, as the paper)")
+    add_solver_option(p, SAMPLING.solver)
     p.add_argument("--variant", default="full", choices=VARIANTS, help="full model, FM-base (no waypoints) or static")
     p.add_argument("--checkpoint", type=Path, help="predictor.pt (default: the shipped assets/checkpoints/egoman_small.pt)")
     p.add_argument("--threads", type=THREADS, default=1, help=f"torch CPU threads, {THREADS} (default 1)")

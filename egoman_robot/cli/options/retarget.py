@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from egoman_robot.cli.args import FLOW_STEPS, INDEX, RATE_HZ, SAMPLES, SEED, require_suffix
+from egoman_robot.cli.args import FLOW_STEPS, INDEX, RATE_HZ, SAMPLES, SEED, add_solver_option, require_suffix
 from egoman_robot.compose.config import EPISODE_MODES, RolloutConfig
 from egoman_robot.egoman.camera import Pinhole
 from egoman_robot.errors import EgomanError
@@ -40,7 +40,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     src.add_argument("--samples", type=SAMPLES, default=SAMPLING.samples,
                      help=f"K trajectories predicted / demonstrated, {SAMPLES} (default {SAMPLING.samples})")
     src.add_argument("--flow-steps", type=FLOW_STEPS, default=SAMPLING.flow_steps,
-                     help=f"Euler steps of the predictor's flow, {FLOW_STEPS} (default {SAMPLING.flow_steps})")
+                     help=f"steps of the predictor's flow, {FLOW_STEPS} (default {SAMPLING.flow_steps})")
+    add_solver_option(src, SAMPLING.solver)
     src.add_argument("--seed", type=SEED, default=0, help=f"scene seed; also seeds sampling and IK starts ({SEED})")
     rob = p.add_argument_group("robot and frames")
     rob.add_argument("--robot", default=None,
