@@ -23,7 +23,7 @@ from egoman_robot.cli.options.retarget import (
 )
 from egoman_robot.cli.simulation import simulate
 from egoman_robot.compose.config import EpisodeMode
-from egoman_robot.compose.depth_anchoring import depth_header, depth_retarget_config
+from egoman_robot.compose.depth_anchoring import depth_retarget_config
 from egoman_robot.compose.episodes import EpisodeConfig, plan_for_task
 from egoman_robot.compose.planning import PlanningConfig, plan_prediction
 from egoman_robot.egoman.camera import Pinhole
@@ -204,10 +204,8 @@ def _depth_retarget(args: argparse.Namespace, prediction: Prediction, robot, cal
     depth, camera = depth_inputs(args)
     height, width = depth.shape
     image = DepthImage(depth, camera or Pinhole.from_fovy(EGO_FOVY_DEG, width, height), calibration.T_base_cam_upright)
-    retarget, corrections = depth_retarget_config(prediction, robot, calibration, image, hand=args.hand,
-                                                  open_at=args.open_at)
-    record = depth_header(image, corrections, str(args.depth))
-    return dataclasses.replace(retarget, fit_workspace=args.fit_workspace), record
+    retarget, record = depth_retarget_config(prediction, robot, calibration, image, hand=args.hand, open_at=args.open_at)
+    return dataclasses.replace(retarget, fit_workspace=args.fit_workspace), {"camera": str(args.depth), **record}
 
 
 def _write_plans(args: argparse.Namespace, ranked: list, staged: StagedOutputs) -> list[Path]:

@@ -5,7 +5,9 @@ calibration and the arm's hand-to-tool offset) is projected into the depth image
 the structure seen there (perception.contact.correct_contact: a bar handle, a plate's edge, an
 upright object, else the surface along the ray). The plan is then anchored there, with the grasp
 orientation the fit gives (the predicted one for a push), as `anchored` mode would be. Each
-sample's own CONTACT step is anchored (flow samples keep their own pace), as in `snap`.
+sample's own CONTACT step is anchored (flow samples keep their own pace), as in `snap`; from
+CONTACT to END the tool follows the joint the bar suggests (perception.articulation: a door's
+hinge at the panel's far edge, a drawer's slide), as snap follows the scene's known joint.
 
 Nothing of a simulated scene is read but its depth image, the camera's intrinsics and pose, and
 its TaskInfo (the gripper's schedule, whether the arm returns home): no grasp sites, bodies,
@@ -22,9 +24,11 @@ import numpy as np
 from egoman_robot.compose.planning import PlanningConfig
 from egoman_robot.egoman.types import HANDS, Prediction
 from egoman_robot.errors import EgomanError
+from egoman_robot.perception.articulation import ArticulationConfig, ArticulationGuess, guess_articulation
 from egoman_robot.perception.contact import ContactCorrection, DepthAnchorConfig, correct_contact
 from egoman_robot.perception.depth_image import DepthImage
 from egoman_robot.retarget.calibration import Calibration
+from egoman_robot.retarget.constraint import Articulation
 from egoman_robot.retarget.gripper import GripperSchedule
 from egoman_robot.retarget.retarget import Anchor, RetargetConfig, resolve_acting_hands
 from egoman_robot.retarget.snap import predicted_contact_wrist
@@ -46,6 +50,7 @@ class DepthViewConfig:
     width: int = 640  # px: a 2 cm bar 0.9 m away spans ~7 px at the ego camera's 90 deg
     height: int = 640
     anchor: DepthAnchorConfig = field(default_factory=DepthAnchorConfig)
+    articulation: ArticulationConfig | None = field(default_factory=ArticulationConfig)  # None: the predicted path
     # Whether the approach keeps clear of the depth image's points (Obstacles.from_points): off, as
     # their ~4000 voxels cost a minute of planning a sample on two cores (the table is always kept clear of).
     obstacles: bool = False
@@ -83,17 +88,23 @@ def depth_anchors(prediction: Prediction, robot: RobotSpec, calibration: Calibra
 
 def depth_retarget_config(prediction: Prediction, robot: RobotSpec, calibration: Calibration, image: DepthImage,
                           config: DepthAnchorConfig = DepthAnchorConfig(), hand: str | None = None,
-                          open_at: str = "end") -> tuple[RetargetConfig, dict[str, ContactCorrection]]:
+                          open_at: str = "end", articulation: ArticulationConfig | None = ArticulationConfig()
+                          ) -> tuple[RetargetConfig, dict]:
     """The retargeting a depth frame implies: anchored on the corrected contacts, each sample's own
     CONTACT step, the gripper closing there when every fit is something to grasp (a bar, an
-    upright object; a plate or a surface is pushed) and opening at `open_at`."""
+    upright object; a plate or a surface is pushed) and opening at `open_at`; from CONTACT to END
+    the tool follows the joint a bar's panel suggests (perception.articulation; None: the
+    prediction's own path). Also the header's record of the correction (depth_header)."""
     hands = resolve_acting_hands(prediction, hand)
     anchors, corrections = depth_anchors(prediction, robot, calibration, image, hands, config)
     grip = all(c.grasps for c in corrections.values())
     gripper = GripperSchedule(close_at="contact" if grip else "never", open_at=open_at)
+    guesses = {} if articulation is None else {
+        h: g for h, c in corrections.items() if (g := guess_articulation(image, c, articulation)) is not None}
+    joints = {h: Articulation(g.kind, g.axis, g.point, amount=1.0) for h, g in guesses.items()}  # opens: + (see guess)
     retarget = RetargetConfig(mode="anchored", anchors=anchors, hand="both" if len(hands) > 1 else hands[0],
-                              gripper=gripper, contact_from="sample")
-    return retarget, corrections
+                              gripper=gripper, contact_from="sample", articulations=joints)
+    return retarget, depth_header(image, corrections, guesses)
 
 
 def obstacles_from_depth(image: DepthImage, robot: RobotSpec, stride: int = OBSTACLE_STRIDE) -> Obstacles:
@@ -120,16 +131,18 @@ def depth_task_planning(task: SimTask, robot: RobotSpec, prediction: Prediction,
     """The planning options of `depth` mode in a scene (its current state), and the header record
     of the correction: the image and, per hand, the fit."""
     image = scene_depth_image(task, calibration, view)
-    retarget, corrections = depth_retarget_config(prediction, robot, calibration, image, view.anchor,
-                                                  open_at=task.info.open_gripper_at)
+    retarget, record = depth_retarget_config(prediction, robot, calibration, image, view.anchor,
+                                             open_at=task.info.open_gripper_at, articulation=view.articulation)
     obstacles = obstacles_from_depth(image, robot) if view.obstacles else None
     config = PlanningConfig(retarget=retarget, ik=planning.ik,
                             timing=replace(planning.timing, return_home=task.info.return_home),
                             torque_limits=planning.torque_limits, obstacles=obstacles)
-    return config, depth_header(image, corrections, view.camera)
+    return config, {"camera": view.camera, **record}
 
 
-def depth_header(image: DepthImage, corrections: dict[str, ContactCorrection], camera: str = "") -> dict:
-    """The plan header's record of a depth correction."""
-    return {"camera": camera, "intrinsics": image.camera.to_dict(),
-            "contacts": {hand: c.to_dict() for hand, c in corrections.items()}}
+def depth_header(image: DepthImage, corrections: dict[str, ContactCorrection],
+                 articulations: dict[str, ArticulationGuess]) -> dict:
+    """The plan header's record of a depth correction: the image's intrinsics, per hand the fit
+    (ContactCorrection.to_dict) and the joint followed."""
+    return {"intrinsics": image.camera.to_dict(), "contacts": {hand: c.to_dict() for hand, c in corrections.items()},
+            "articulations": {hand: g.to_dict() for hand, g in articulations.items()}}

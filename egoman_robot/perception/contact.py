@@ -188,6 +188,7 @@ def _bar(panel: Plane, points: np.ndarray, predicted: np.ndarray, config: DepthA
     along = float(np.clip((predicted - centroid) @ axis, lo, hi)) if hi > lo else 0.5 * (t_lo + t_hi)
     point = centroid + h * panel.normal + w * across + along * axis
     return {"point": point, "axis": axis, "radius_m": round(radius, 5), "bar_points": int(len(bar)),
+            "standoff_m": round(float(panel.height(point[None])[0]), 5),
             "seen_length_m": round(float(t_hi - t_lo), 4), "panel_normal": panel.normal}
 
 
@@ -237,7 +238,8 @@ def correct_contact(image: DepthImage, predicted: np.ndarray, motion: np.ndarray
                     config: DepthAnchorConfig = DepthAnchorConfig()) -> ContactCorrection:
     """The corrected contact for a predicted one (3,), base frame. `motion` (3,): the predicted
     tool motion from CONTACT to END (which side of a plate it pushes from); `closing_hint` (3,):
-    the predicted closing direction (the free turn of a grasp from above)."""
+    the predicted closing direction (the free turn of a grasp from above, and which way round a
+    bar is pinched)."""
     predicted = np.asarray(predicted, dtype=np.float64)
     uv, inside = image.project(predicted)
     if not inside:
@@ -268,7 +270,8 @@ def correct_contact(image: DepthImage, predicted: np.ndarray, motion: np.ndarray
     if panel is not None:
         if (bar := _bar(panel, rest, predicted, config)) is not None:
             approach, closing = front_bar_grasp(bar["axis"], -panel.normal, config.grasp_tilt_rad)
-            return result("bar", bar, approach, closing)
+            # Either way round pinches the bar; the predicted one keeps the wrist from turning half a turn.
+            return result("bar", bar, approach, closing if closing @ closing_hint >= 0 else -closing)
         if (edge := _edge(panel, rest, predicted, motion, config)) is not None:
             return result("edge", edge)
     elif (upright := _upright(rest, config)) is not None:

@@ -128,3 +128,29 @@ def test_nothing_near_the_contact_leaves_it_where_it_was():
     assert c.fitted == "none" and c.shift_m == 0.0 and c.detail["why"] == "too few points with a return"
     behind = correct_contact(image, np.array([-1.0, 0.0, 0.3]), np.zeros(3), np.array([0.0, 1.0, 0.0]))
     assert behind.fitted == "none" and behind.pixel is None
+
+
+def test_a_door_handle_turns_about_the_panels_far_edge_and_a_drawer_handle_slides_out():
+    """A door 0.6 m ahead spanning y -0.16..0.2 with its upright bar 4 cm in from the right edge:
+    the hinge is the left edge, 2 cm (the door's assumed thickness) behind the face, and a
+    positive turn about it brings the handle towards the camera. A level bar: a slide outwards."""
+    from egoman_robot.perception.articulation import ArticulationConfig, guess_articulation
+
+    origin, rays = _rays()
+    up = np.array([0.0, 0.0, 1.0])
+    door = _plane_hits(origin, rays, np.array([0.6, 0.0, 0.0]), np.array([-1.0, 0.0, 0.0]),
+                       lambda p: (p[..., 1] > -0.16) & (p[..., 1] < 0.2) & (p[..., 2] > 0.0) & (p[..., 2] < 0.5))
+    centre = np.array([0.55, -0.12, 0.3])
+    image = _image(door, _cylinder_hits(origin, rays, centre, up, 0.01, 0.08))
+    c = correct_contact(image, centre + [-0.01, 0.01, 0.0], np.array([-0.1, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
+    guess = guess_articulation(image, c)
+    assert guess is not None and guess.kind == "arc"
+    thickness = ArticulationConfig().door_thickness_m
+    np.testing.assert_allclose(guess.point[:2], [0.6 + thickness, 0.2], atol=0.01)
+    opening = np.cross(guess.axis, c.corrected - guess.point)  # the handle's motion under a positive turn
+    assert opening @ np.array([-1.0, 0.0, 0.0]) > 0  # towards the camera
+    level = _image(door, _cylinder_hits(origin, rays, centre, np.array([0.0, 1.0, 0.0]), 0.01, 0.08))
+    c = correct_contact(level, centre + [-0.01, 0.0, 0.01], np.array([-0.1, 0.0, 0.0]), np.array([0.0, 0.0, 1.0]))
+    slide = guess_articulation(level, c)
+    assert slide is not None and slide.kind == "line"
+    np.testing.assert_allclose(slide.axis, [-1.0, 0.0, 0.0], atol=0.01)
