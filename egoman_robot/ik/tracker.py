@@ -1,25 +1,32 @@
 """Track tool trajectories with mink differential IK under joint, velocity and collision limits.
 
-Per control step: a FrameTask per arm's tool site, a PostureTask towards home, and the
+Per solved step: a FrameTask per arm's tool site, a PostureTask towards home, and the
 limits ConfigurationLimit, VelocityLimit and CollisionAvoidanceLimit (arm links vs table,
 self and arm-arm pairs from the robot model). The IK path is geometric: timing comes later
-(TOPPRA), so each step may iterate a few solves to converge; the velocity limit still bounds
-every iteration, which keeps the path free of jumps. Every step's position and orientation
-error is recorded; steps beyond tolerance are reported with index and reason.
+(TOPPRA), so each solved step may iterate a few solves to converge; the velocity limit still
+bounds every iteration (by the control steps it covers), which keeps the path free of jumps.
+Every `solve_every`-th control step (and the last) is solved; where such a solve does not
+converge or ends within the collision detection distance of the table, the steps since the
+last solved one are solved one by one instead. The steps between
+are a cubic spline in joint space through the solved ones, and any of them whose forward
+kinematics misses its target by more than the converged tolerances is solved too. Every step's position and
+orientation error is recorded; steps beyond tolerance are reported with index and reason.
 """
 
 from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
+from typing import Any
 
 import mink
 import numpy as np
+from scipy.interpolate import CubicSpline
 
 from egoman_robot.ik.config import IKConfig
 from egoman_robot.ik.interpolate import resample_poses, resample_steps, spanning_grid
 from egoman_robot.retarget.tool_trajectory import ToolTrajectory
-from egoman_robot.robots.model import RobotModel
+from egoman_robot.robots.model import TABLE, RobotModel
 from egoman_robot.robots.spec import axis_vector
 
 
@@ -54,6 +61,29 @@ def rotation_angle_deg(R_a: np.ndarray, R_b: np.ndarray) -> np.ndarray:
     return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
 
 
+# A start seed whose error is above this fraction of its error `start_stall` iterations before
+# has stalled (measured: converging seeds fall by orders of magnitude, stalled ones stay flat).
+STALL_GAIN = 0.9
+
+
+class _TableCulledCollisionLimit(mink.CollisionAvoidanceLimit):
+    """mink's limit with one more exact pre-filter: a pair with the table whose robot geom's
+    bounding sphere lies wholly above the table top plus the detection distance cannot produce a
+    constraint, so its narrow-phase distance is not computed (the constraint is unchanged)."""
+
+    def __init__(self, model, geom_pairs, table_geom: int, table_top: float, **kwargs):
+        super().__init__(model, geom_pairs, **kwargs)
+        pairs = np.array(self.geom_id_pairs, dtype=int).reshape(-1, 2)
+        self._table_pair = (pairs == table_geom).any(axis=1)
+        self._other = np.where(pairs[:, 0] == table_geom, pairs[:, 1], pairs[:, 0])
+        self._clear_z = table_top + self.collision_detection_distance + model.geom_rbound[self._other]
+
+    def _broadphase_survivors(self, data) -> np.ndarray:
+        survivors = super()._broadphase_survivors(data)
+        clear = self._table_pair[survivors] & (data.geom_xpos[self._other[survivors], 2] > self._clear_z[survivors])
+        return survivors[~clear]
+
+
 class _Solver:
     """mink tasks and limits for one robot, reused across steps."""
 
@@ -73,10 +103,13 @@ class _Solver:
         self.limits = [mink.ConfigurationLimit(robot.model, min_distance_from_limits=config.joint_limit_margin_rad),
                        mink.VelocityLimit(robot.model, velocities)]
         if robot.collision_pairs:
-            self.limits.append(mink.CollisionAvoidanceLimit(
-                robot.model, robot.collision_pairs,
-                minimum_distance_from_collisions=config.collision_margin_m,
-                collision_detection_distance=config.collision_detection_m))
+            options: dict[str, Any] = dict(minimum_distance_from_collisions=config.collision_margin_m,
+                                           collision_detection_distance=config.collision_detection_m)
+            if config.prune_collisions:
+                self.limits.append(_TableCulledCollisionLimit(robot.model, robot.collision_pairs, robot.model.geom(TABLE).id,
+                                                              spec.table_height, **options))
+            else:
+                self.limits.append(mink.CollisionAvoidanceLimit(robot.model, robot.collision_pairs, **options))
         self.q_min, self.q_max = spec.stacked("q_min"), spec.stacked("q_max")
         self.step_limit = spec.stacked("qd_max") / config.rate_hz
 
@@ -92,10 +125,19 @@ class _Solver:
         got_pos, got_rot = self.tool_poses()
         return np.linalg.norm(got_pos - pos, axis=-1), rotation_angle_deg(got_rot, rot)
 
-    def solve(self, dt: float, iterations: int, pos: np.ndarray, rot: np.ndarray, velocity_limited: bool = True) -> bool:
-        """Iterate solve+integrate until converged; False if the QP had no solution."""
+    def converged(self, pos: np.ndarray, rot: np.ndarray) -> bool:
+        """Both tool errors below the converged tolerances."""
+        pos_err, rot_err = self.errors(pos, rot)
+        return bool(pos_err.max() < self.config.converged_position_m and rot_err.max() < self.config.converged_rotation_deg)
+
+    def solve(self, dt: float, iterations: int, pos: np.ndarray, rot: np.ndarray, velocity_limited: bool = True,
+              stall: int | None = None) -> bool:
+        """Iterate solve+integrate until converged (each iteration moves each joint by at most
+        qd_max * dt), or, given `stall`, until the error has not fallen by STALL_GAIN over the
+        last `stall` iterations (from iteration 2 * stall on); False if the QP had no solution."""
         limits = self.limits if velocity_limited else [self.limits[0], *self.limits[2:]]
-        for _ in range(iterations):
+        history = []
+        for i in range(iterations):
             try:
                 v = mink.solve_ik(self.configuration, [*self.frame_tasks, self.posture], dt,
                                   self.config.solver, damping=1e-6, limits=limits)
@@ -103,7 +145,11 @@ class _Solver:
                 return False
             self.configuration.integrate_inplace(v, dt)
             pos_err, rot_err = self.errors(pos, rot)
-            if pos_err.max() < self.config.converged_position_m and rot_err.max() < self.config.converged_rotation_deg:
+            error = max(pos_err.max() / self.config.converged_position_m, rot_err.max() / self.config.converged_rotation_deg)
+            if error < 1.0:
+                break
+            history.append(error)
+            if stall and i >= 2 * stall and error > STALL_GAIN * history[-1 - stall]:
                 break
         return True
 
@@ -137,32 +183,66 @@ def _failure_reason(solver: _Solver, q: np.ndarray, q_prev: np.ndarray, arm_inde
     return "local minimum of the IK"
 
 
+def _solved_steps(num_steps: int, every: int) -> np.ndarray:
+    """Every `every`-th control step and the last one."""
+    return np.unique(np.append(np.arange(0, num_steps, every), num_steps - 1))
+
+
 def _track_once(solver: _Solver, times: np.ndarray, pos: np.ndarray, rot: np.ndarray, q_start: np.ndarray,
                 gripper: np.ndarray, flipped: tuple[bool, ...]) -> JointPath:
     cfg = solver.config
     dt = 1.0 / cfg.rate_hz
     num_arms, num_steps = pos.shape[:2]
     solver.configuration.update(q_start)
-    q_out = np.empty((num_steps, len(q_start)))
-    got_pos, got_rot = np.empty_like(pos), np.empty_like(rot)
-    failures = []
-    for k in range(num_steps):
-        q_prev = solver.configuration.q.copy()
+    q_at: dict[int, np.ndarray] = {}  # solved step -> its configuration
+    qp_ok = np.ones(num_steps, dtype=bool)
+
+    def solve_at(k: int, steps: int) -> None:  # the velocity limit per iteration covers `steps` control steps
         solver.set_targets(pos[:, k], rot[:, k])
-        qp_ok = solver.solve(dt, cfg.iterations_per_step, pos[:, k], rot[:, k])
-        q_out[k] = solver.configuration.q
-        p, R = solver.tool_poses()
-        got_pos[:, k], got_rot[:, k] = p, R
-        pos_err = np.linalg.norm(p - pos[:, k], axis=-1)
-        rot_err = rotation_angle_deg(R, rot[:, k])
-        for a in range(num_arms):
-            if pos_err[a] > cfg.position_tolerance_m or rot_err[a] > cfg.rotation_tolerance_deg or not qp_ok:
-                reason = _failure_reason(solver, q_out[k], q_prev, a, pos[a, k], qp_ok)
-                failures.append(StepFailure(k, solver.robot.spec.arms[a].name, reason, float(pos_err[a]), float(rot_err[a])))
+        qp_ok[k] = solver.solve(steps * dt, cfg.iterations_per_step, pos[:, k], rot[:, k])
+        q_at[k] = solver.configuration.q.copy()
+
+    previous = 0
+    for k in _solved_steps(num_steps, cfg.solve_every):
+        q_before = solver.configuration.q.copy()
+        solve_at(k, max(k - previous, 1))
+        if k - previous > 1 and not (solver.converged(pos[:, k], rot[:, k])
+                                     and solver.robot.table_clearance(q_at[k]) > cfg.collision_detection_m):
+            # A hard stretch (limits, reach) or one near the table, where mink's linearised
+            # collision limit needs short steps: step by step instead.
+            solver.configuration.update(q_before)
+            for j in range(previous + 1, k + 1):
+                solve_at(j, 1)
+        previous = k
+    solved = np.array(sorted(q_at))
+    q_solved = np.array([q_at[k] for k in solved])
+    if len(solved) == num_steps:
+        q_out = q_solved
+    else:
+        q_out = np.clip(CubicSpline(solved, q_solved, axis=0)(np.arange(num_steps)), solver.q_min, solver.q_max)
+        q_out[solved] = q_solved
+        for k in np.setdiff1d(np.arange(num_steps), solved):
+            solver.configuration.update(q_out[k])
+            if solver.converged(pos[:, k], rot[:, k]):
+                continue
+            solve_at(k, 1)
+            q_out[k] = q_at[k]
+    got_pos, got_rot = np.empty_like(pos), np.empty_like(rot)
+    for k in range(num_steps):
+        for a, (p, R) in enumerate(solver.robot.fk(q_out[k])):
+            got_pos[a, k], got_rot[a, k] = p, R
+    pos_err = np.linalg.norm(got_pos - pos, axis=-1)
+    rot_err = rotation_angle_deg(got_rot, rot)
+    bad = (pos_err > cfg.position_tolerance_m) | (rot_err > cfg.rotation_tolerance_deg) | ~qp_ok
+    failures = []
+    for k in np.flatnonzero(bad.any(axis=0)):
+        for a in np.flatnonzero(bad[:, k]):
+            reason = _failure_reason(solver, q_out[k], q_out[max(k - 1, 0)], a, pos[a, k], bool(qp_ok[k]))
+            failures.append(StepFailure(int(k), solver.robot.spec.arms[a].name, reason, float(pos_err[a, k]),
+                                        float(rot_err[a, k])))
     return JointPath(
         times_s=times, q=q_out, target_pos=pos, target_rot=rot, achieved_pos=got_pos, achieved_rot=got_rot,
-        position_error_m=np.linalg.norm(got_pos - pos, axis=-1), rotation_error_deg=rotation_angle_deg(got_rot, rot),
-        gripper=gripper, failures=tuple(failures), flipped=flipped,
+        position_error_m=pos_err, rotation_error_deg=rot_err, gripper=gripper, failures=tuple(failures), flipped=flipped,
     )
 
 
@@ -197,7 +277,8 @@ def _start_configuration(solver: _Solver, pos: np.ndarray, rot: np.ndarray) -> t
 
     One arm: the best seed. Several arms: each arm takes its joints from the seed that suits it
     best (their IK is independent but for arm-arm collisions, which tracking still avoids), so
-    a summed score cannot trade one arm's folded branch for the other's accuracy.
+    a summed score cannot trade one arm's folded branch for the other's accuracy. The search
+    stops early once every arm's best score is below `start_good_score`.
     """
     cfg = solver.config
     rng = np.random.default_rng(cfg.seed)
@@ -205,17 +286,29 @@ def _start_configuration(solver: _Solver, pos: np.ndarray, rot: np.ndarray) -> t
     best_q, best_scores = solver.home.copy(), np.full(len(solver.robot.qpos_index), np.inf)
     for seed in _start_seeds(solver, rng):
         solver.configuration.update(seed)
-        solver.solve(0.05, cfg.start_iterations, pos, rot, velocity_limited=False)
+        solver.solve(0.05, cfg.start_iterations, pos, rot, velocity_limited=False, stall=cfg.start_stall)
         q = solver.configuration.q.copy()
         scores = _arm_scores(solver, q, *solver.errors(pos, rot))
         for a, idx in enumerate(solver.robot.qpos_index):
             if scores[a] < best_scores[a]:
                 best_q[idx], best_scores[a] = q[idx], scores[a]
+        if cfg.start_good_score is not None and best_scores.max() < cfg.start_good_score:
+            break
     return best_q, float(best_scores.sum())
 
 
+def _flip_candidates(config: IKConfig, num_arms: int) -> list[tuple[bool, ...]]:
+    """The gripper turns to consider: the one forced, or every combination over the arms (the
+    unturned first)."""
+    if config.flip != "auto":
+        return [(config.flip == "flip",) * num_arms]
+    return list(itertools.product([False, True], repeat=num_arms))
+
+
 def track_tool_path(robot: RobotModel, tool_trajectory: ToolTrajectory, config: IKConfig = IKConfig()) -> JointPath:
-    """IK for every arm of the robot along the tool trajectory, at the control rate."""
+    """IK for every arm of the robot along the tool trajectory, at the control rate. Of the
+    gripper turns considered (the unturned first), flip_test "clean" keeps the first whose path has
+    no failing step (else the best-scoring one); "plan" tracks them all and keeps the best."""
     solver = _Solver(robot, config)
     times = spanning_grid(tool_trajectory.times_s, config.rate_hz)
     resampled = [resample_poses(tool_trajectory.times_s, a.pos_base, a.rot_base, times) for a in tool_trajectory.arms]
@@ -224,9 +317,8 @@ def track_tool_path(robot: RobotModel, tool_trajectory: ToolTrajectory, config: 
     gripper = np.array([resample_steps(tool_trajectory.times_s, a.gripper, times) for a in tool_trajectory.arms])
 
     arms = robot.spec.arms
-    choices = {"none": [False], "flip": [True], "auto": [False, True]}[config.flip]
     best = None
-    for flips in itertools.product(choices, repeat=len(arms)):
+    for flips in _flip_candidates(config, len(arms)):
         flipped_rot = np.array([rot[a] @ _flip_rotation(arm.tool_approach_axis) if f else rot[a]
                                 for a, (arm, f) in enumerate(zip(arms, flips))])
         q_start, _ = _start_configuration(solver, pos[:, 0], flipped_rot[:, 0])
@@ -234,7 +326,9 @@ def track_tool_path(robot: RobotModel, tool_trajectory: ToolTrajectory, config: 
         score = ik_score(path, config)
         if best is None or score < best[0]:
             best = (score, path)
-    assert best is not None  # choices is never empty
+        if config.flip_test == "clean" and not path.failures:
+            break
+    assert best is not None  # there is always a candidate
     return best[1]
 
 

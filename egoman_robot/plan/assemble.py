@@ -51,12 +51,12 @@ class Piece:
 
 
 def _timed(q: np.ndarray, times_s: np.ndarray, limits: JointLimits, mode: str, dt: float,
-           inverse_dynamics) -> tuple[TimedPath, np.ndarray]:
+           inverse_dynamics, grid_points: int | None = None) -> tuple[TimedPath, np.ndarray]:
     """A rest-to-rest timing of q (N, n) and the robot time of each of its samples."""
     if mode == "human":
         timed, pacing = human_paced(q, times_s - times_s[0], limits, dt=dt)
         return timed, np.asarray(pacing.waypoint_times)
-    return time_optimal_with_waypoint_times(q, limits, dt=dt, inverse_dynamics=inverse_dynamics)
+    return time_optimal_with_waypoint_times(q, limits, dt=dt, grid_points=grid_points, inverse_dynamics=inverse_dynamics)
 
 
 def _no_watch(stage: str):
@@ -64,11 +64,14 @@ def _no_watch(stage: str):
 
 
 def _tracked_piece(segment: int, path: JointPath, lo: int, hi: int, gripper: np.ndarray, limits: JointLimits,
-                   mode: str, dt: float, inverse_dynamics, watch=_no_watch, speed: float = 1.0) -> Piece:
-    """IK steps lo..hi timed and tracked by Ruckig within `speed` times the limits."""
+                   mode: str, dt: float, inverse_dynamics, watch=_no_watch, speed: float = 1.0,
+                   grid_points: int | None = None) -> Piece:
+    """IK steps lo..hi timed (TOPP-RA on `grid_points`, default sized to the piece) and tracked by
+    Ruckig within `speed` times the limits."""
     slowed = limits.scaled(speed)
     with watch("toppra"):
-        reference, waypoint_times = _timed(path.q[lo:hi + 1], path.times_s[lo:hi + 1], slowed, mode, dt, inverse_dynamics)
+        reference, waypoint_times = _timed(path.q[lo:hi + 1], path.times_s[lo:hi + 1], slowed, mode, dt, inverse_dynamics,
+                                           grid_points)
     with watch("ruckig"):
         tracked = ruckig_motion.track_reference(reference, slowed, dt=dt)
     index = np.interp(tracked.t, waypoint_times, np.arange(lo, hi + 1, dtype=float))
@@ -103,10 +106,11 @@ def motion_pieces(path: JointPath, limits: JointLimits, config: TimingConfig, dt
         final = _final_approach_start(path, lo, hi) if closing else hi
         if final > lo:
             pieces.append(_tracked_piece(SEGMENT_MOTION, path, lo, final, path.gripper[:, lo], limits, config.mode, dt,
-                                         inverse_dynamics, watch))
+                                         inverse_dynamics, watch, grid_points=config.toppra_grid_points))
         if hi > final:  # the last centimetres before a grasp, slowly: a touch, not a blow
             pieces.append(_tracked_piece(SEGMENT_MOTION, path, final, hi, path.gripper[:, lo], limits, config.mode, dt,
-                                         inverse_dynamics, watch, speed=FINAL_APPROACH_SPEED))
+                                         inverse_dynamics, watch, speed=FINAL_APPROACH_SPEED,
+                                         grid_points=config.toppra_grid_points))
         if hi in changes:  # the command changes here: let the fingers act before moving on
             last = hi == path.gripper.shape[1] - 1  # a change on the final step: the release
             q_here = pieces[-1].path.q[-1] if pieces else path.q[hi]
@@ -126,7 +130,8 @@ def retreat_piece(robot: RobotModel, q_end: np.ndarray, gripper: np.ndarray, con
     rot = np.array([np.repeat(R[None], steps, axis=0) for _, R in poses])
     with watch("ik"):
         retreat = track_from(robot, q_end, s * 0.4, pos, rot, ik)
-    piece = _tracked_piece(SEGMENT_RETREAT, retreat, 0, steps - 1, gripper, limits, "optimal", dt, None, watch)
+    piece = _tracked_piece(SEGMENT_RETREAT, retreat, 0, steps - 1, gripper, limits, "optimal", dt, None, watch,
+                           grid_points=config.toppra_grid_points)
     return piece, retreat
 
 

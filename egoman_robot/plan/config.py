@@ -19,7 +19,11 @@ class TimingConfig:
     gripper_dwell_s: float = 0.4  # hold still after a gripper command changes (Panda fingers: ~0.3 s)
     retreat_m: float = 0.08  # after a release, back off along the tool's approach axis (0: don't)
     return_home: bool = True  # a joint-space move home: it knows the table, not the objects
+    toppra_grid_points: int | None = None  # None: sized to each piece (toppra_timing.sized_grid_points)
 
     def __post_init__(self) -> None:
         if self.mode not in TIMING_MODES:
             raise EgomanError(f"unknown timing mode {self.mode!r} (use one of: {', '.join(TIMING_MODES)})")
+
+
+LEGACY_TIMING = TimingConfig(toppra_grid_points=200)  # before issue 15: 200 grid points on every piece

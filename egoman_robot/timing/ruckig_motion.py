@@ -8,7 +8,7 @@ used anywhere: in the Community version they are sent to a cloud API, which fail
 from __future__ import annotations
 
 import numpy as np
-from ruckig import DurationDiscretization, InputParameter, OutputParameter, Result, Ruckig, RuckigError, Trajectory
+from ruckig import DurationDiscretization, InputParameter, Result, Ruckig, RuckigError, Trajectory
 
 from egoman_robot.timing.errors import TimingError
 from egoman_robot.timing.limits import JointLimits
@@ -84,7 +84,8 @@ _LEADS = (1, 2, 3, 4, 6, 8, 11, 16, 23, 32, 45, 64, 90, 128)
 
 
 def track_reference(reference: TimedPath, limits: JointLimits, dt: float = 0.01, max_settle_s: float = 10.0) -> TimedPath:
-    """Follow `reference` online, one Ruckig update (and pass_to_input) per control cycle.
+    """Follow `reference` online, one Ruckig calculation per control cycle (the output is its
+    trajectory one cycle on, as Ruckig.update would give it, and the next cycle's input state).
 
     Each cycle the target is the reference state (q, qd, qdd) at the next control time,
     reached exactly then (`minimum_duration = dt`): where the reference is jerk-feasible the
@@ -117,49 +118,55 @@ def track_reference(reference: TimedPath, limits: JointLimits, dt: float = 0.01,
     ref_qd, ref_qdd = _feasible_targets(ref_qd, ref_qdd, limits)
     q_end, zeros = reference.q[-1], [0.0] * n  # settle at rest (toppra ends with qdd != 0)
 
-    otg, inp, out, trial = Ruckig(n, dt), _input(limits), OutputParameter(n), Trajectory(n)
+    otg, inp, trial = Ruckig(n, dt), _input(limits), Trajectory(n)
     q0, qd0, qdd0 = reference.state_at(reference.t[0])
     qd0, qdd0 = _feasible_targets(qd0, qdd0, limits)
     inp.current_position, inp.current_velocity, inp.current_acceleration = q0.tolist(), qd0.tolist(), qdd0.tolist()
     qs, qds, qdds = [q0], [qd0], [qdd0]
     max_cycles = len(ref_times) + int(np.ceil(max_settle_s / dt))
     for cycle in range(max_cycles):
-        if not _aim_at_reference(otg, inp, trial, cycle, ref_q, ref_qd, ref_qdd, dt):
+        aimed = _aim_at_reference(otg, inp, trial, cycle, ref_q, ref_qd, ref_qdd, dt)
+        if aimed is None:
             inp.target_position, inp.target_velocity, inp.target_acceleration = q_end.tolist(), zeros, zeros
             inp.minimum_duration = None
-        try:
-            result = otg.update(inp, out)
-        except RuckigError as exc:
-            raise TimingError(f"Ruckig failed at t={(cycle + 1) * dt:.3f} s: {exc}") from exc
-        if result not in _OK:
-            raise TimingError(f"Ruckig failed at t={(cycle + 1) * dt:.3f} s: {result}")
-        qs.append(np.array(out.new_position))
-        qds.append(np.array(out.new_velocity))
-        qdds.append(np.array(out.new_acceleration))
-        out.pass_to_input(inp)
+        if not aimed:  # `trial` does not hold this input's trajectory yet
+            try:
+                result = otg.calculate(inp, trial)
+            except RuckigError as exc:
+                raise TimingError(f"Ruckig failed at t={(cycle + 1) * dt:.3f} s: {exc}") from exc
+            if result not in _OK:
+                raise TimingError(f"Ruckig failed at t={(cycle + 1) * dt:.3f} s: {result}")
+        # One cycle along the calculated trajectory: what Ruckig.update would output, without
+        # calculating it a second time.
+        q, qd, qdd = (np.array(x) for x in trial.at_time(dt))
+        qs.append(q)
+        qds.append(qd)
+        qdds.append(qdd)
+        inp.current_position, inp.current_velocity, inp.current_acceleration = q.tolist(), qd.tolist(), qdd.tolist()
         if (
             cycle >= len(ref_times)
             and np.max(np.abs(qs[-1] - q_end)) <= SETTLE_TOL_RAD
             and np.max(np.abs(qds[-1])) <= REST_TOL
             and np.max(np.abs(qdds[-1])) <= REST_TOL
         ):
-            if result == Result.Finished:  # target reached: drop the ~1e-16 residue, end at rest
+            if trial.duration <= dt * (1.0 + 1e-9):  # target reached: drop the ~1e-16 residue, end at rest
                 qs[-1], qds[-1], qdds[-1] = q_end.copy(), np.zeros(n), np.zeros(n)
             return TimedPath(np.arange(len(qs)) * dt, np.array(qs), np.array(qds), np.array(qdds))
     raise TimingError(f"Ruckig tracking did not settle within {max_settle_s} s after the reference ended")
 
 
 def _aim_at_reference(otg: Ruckig, inp: InputParameter, trial: Trajectory, cycle: int,
-                      ref_q: np.ndarray, ref_qd: np.ndarray, ref_qdd: np.ndarray, dt: float) -> bool:
-    """Set inp's target to the nearest reference state Ruckig can meet exactly on time.
-    False when none lies before the reference's end (then: go to the end, at rest). If no
-    lead works although the reference goes on, aim at the next state (never skip ahead)."""
+                      ref_q: np.ndarray, ref_qd: np.ndarray, ref_qdd: np.ndarray, dt: float) -> bool | None:
+    """Set inp's target to the nearest reference state Ruckig can meet exactly on time; True
+    when `trial` then holds the trajectory to it. None when no such state lies before the
+    reference's end (then: go to the end, at rest). If no lead works although the reference
+    goes on, aim at the next state (never skip ahead) and return False (not yet calculated)."""
     if cycle >= len(ref_q):
-        return False
+        return None
     for lead in _LEADS:
         index = cycle + lead - 1  # ref_* row of control time (cycle + lead) * dt
         if index >= len(ref_q):
-            return False
+            return None
         inp.target_position = ref_q[index].tolist()
         inp.target_velocity = ref_qd[index].tolist()
         inp.target_acceleration = ref_qdd[index].tolist()
@@ -174,4 +181,4 @@ def _aim_at_reference(otg: Ruckig, inp: InputParameter, trial: Trajectory, cycle
     inp.target_velocity = ref_qd[cycle].tolist()
     inp.target_acceleration = ref_qdd[cycle].tolist()
     inp.minimum_duration = dt
-    return True
+    return False

@@ -52,7 +52,9 @@ InverseDynamics = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
 DUPLICATE_RAD = 1e-6  # consecutive samples closer than this (Euclidean, rad) are one waypoint
 TINY_PATH_RAD = 1e-3  # below this arc length a straight Ruckig move is an acceptable fallback
-DEFAULT_GRID_POINTS = 200  # at least this many TOPP-RA grid points (knot-aligned)
+DEFAULT_GRID_POINTS = 200  # at most this many grid points by default (knot-aligned), fewer on short paths:
+GRID_POINTS_PER_WAYPOINT = 4  # ... this many per kept waypoint (measured: the same durations within 2%
+MIN_GRID_POINTS = 20  # on 4-40-waypoint IK pieces, at a half to a third of the cost), but at least this many
 MAX_GRID_POINTS = 2000  # above this many waypoints the grid uses a subset of them
 LIMIT_TOL = 1e-6  # relative tolerance of the after-sampling check
 
@@ -106,6 +108,11 @@ def _duration_is_sane(duration: float, prep: _Prepared, limits: JointLimits, mar
     lower = float(np.max(steps.sum(axis=0) / limits.qd_max))
     upper = float(np.sum(np.max(_rest_to_rest_time(steps, margin * limits.qd_max, margin * limits.qdd_max), axis=1)))
     return 0.5 * lower <= duration <= 2.0 * upper + 0.05
+
+
+def sized_grid_points(waypoints: int) -> int:
+    """The default TOPP-RA grid size of a path of this many kept waypoints."""
+    return int(np.clip(GRID_POINTS_PER_WAYPOINT * waypoints, MIN_GRID_POINTS, DEFAULT_GRID_POINTS))
 
 
 def _gridpoints(s: np.ndarray, min_points: int) -> np.ndarray:
@@ -227,7 +234,7 @@ def time_optimal_with_waypoint_times(
     if len(prep.q) < 2:  # nothing to move: a one-cycle hold, toppra would fail on it
         return TimedPath.hold(q_path[0], dt, dt), np.zeros(len(q_path))
 
-    min_points = grid_points or DEFAULT_GRID_POINTS
+    min_points = grid_points or sized_grid_points(len(prep.q))
     best: _Toppra | None = None
     k = 1.0
     for attempt in range(2):  # second attempt: twice the grid, only if the first overshot
@@ -270,8 +277,9 @@ def time_optimal(
 ) -> TimedPath:
     """Fastest rest-to-rest timing of q_path (N, n) within `margin` x the limits.
 
-    grid_points: at least this many TOPP-RA grid points (default 200), aligned with the
-        waypoints. inverse_dynamics(q, qd, qdd) -> tau adds |tau| <= margin * limits.tau_max.
+    grid_points: at least this many TOPP-RA grid points, aligned with the waypoints (default:
+        sized_grid_points, 4 per waypoint within 20..200).
+        inverse_dynamics(q, qd, qdd) -> tau adds |tau| <= margin * limits.tau_max.
     Returns samples every `dt` s, the final time included (duration rounded up to whole
     cycles), all within the true limits. A path with no motion (all samples within 1e-6 rad)
     returns a one-cycle hold. A path shorter than 1e-3 rad that toppra cannot time becomes a

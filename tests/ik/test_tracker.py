@@ -85,3 +85,29 @@ def test_bimanual_tracks_both_tools(tmp_path):
     path = track_tool_path(robot, retarget(prediction, 0, robot.spec, calib))
     assert path.q.shape[1] == 14 and path.position_error_m.shape[0] == 2
     assert np.median(path.position_error_m, axis=1).max() < 0.01
+
+
+def test_table_culling_leaves_the_collision_constraint_unchanged(panda):
+    from egoman_robot.ik.tracker import _Solver
+    culled, plain = _Solver(panda, IKConfig()), _Solver(panda, IKConfig(prune_collisions=False))
+    rng = np.random.default_rng(0)
+    for _ in range(100):
+        q = np.clip(culled.home + rng.normal(0.0, 0.5, culled.home.shape), culled.q_min, culled.q_max)
+        culled.configuration.update(q)
+        plain.configuration.update(q)
+        a = culled.limits[-1].compute_qp_inequalities(culled.configuration, 0.01)
+        b = plain.limits[-1].compute_qp_inequalities(plain.configuration, 0.01)
+        np.testing.assert_array_equal(a.G, b.G)
+        np.testing.assert_array_equal(a.h, b.h)
+
+
+def test_interpolated_steps_are_as_accurate_as_solving_every_step(panda):
+    from egoman_robot.ik.config import LEGACY_IK
+    calib = load_calibration()
+    tool = retarget(scripted_prediction("open cabinet", calib, samples=1), 0, panda.spec, calib)
+    new, old = track_tool_path(panda, tool, IKConfig()), track_tool_path(panda, tool, LEGACY_IK)
+    assert new.flipped == old.flipped
+    for path in (new, old):
+        assert ((path.position_error_m < 0.01) & (path.rotation_error_deg < 5.0)).mean() == 1.0
+    # Every step of the new path is within the converged tolerance or solved: no worse than 1 mm.
+    assert new.position_error_m.max() <= max(old.position_error_m.max(), 1e-3)
