@@ -52,7 +52,8 @@ class DepthViewConfig:
     anchor: DepthAnchorConfig = field(default_factory=DepthAnchorConfig)
     articulation: ArticulationConfig | None = field(default_factory=ArticulationConfig)  # None: the predicted path
     # Whether the approach keeps clear of the depth image's points (Obstacles.from_points): off, as
-    # their ~4000 voxels cost a minute of planning a sample on two cores (the table is always kept clear of).
+    # their voxels made planning open-cabinet seeds 7000-7001 take 60-107 s instead of 4-7 s on two
+    # cores, for the same outcome (the table is always kept clear of).
     obstacles: bool = False
 
 
