@@ -1,22 +1,28 @@
-"""Cost of one K=10 prediction on this CPU: the reasoning pass, the flow sampling at N Euler
-steps, for the shipped small model and a paper-sized motion expert (768 wide, 6+6 layers,
-random weights; sampling cost does not depend on the weights), plus the static baseline.
+"""Cost of one K=10 prediction on this CPU: the reasoning pass, the flow sampling with the
+default solver and steps beside the official sampler (150 Euler steps) measured in the same run,
+for the shipped small model and a paper-sized motion expert (768 wide, 6+6 layers, random
+weights; sampling cost does not depend on the weights), plus the static baseline. Writes the
+figures as JSON.
 
-    python sim_eval/benchmarks/bench_predictor.py [--checkpoint PATH] [--steps 150] [--repeats 3] [--threads 1]
+    python sim_eval/benchmarks/bench_predictor.py [--checkpoint PATH] [--steps N] [--solver S] [--repeats 3]
+        [--threads 1] [--out sim_eval/results/bench_predictor.json]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
 
-from egoman_robot.predictor.sampling import SamplingConfig
-from egoman_robot.predictor.motion_expert import MotionExpert, sample
+from egoman_robot.atomic_write import atomic_write
 from egoman_robot.predictor.config import MotionExpertConfig
+from egoman_robot.predictor.motion_expert import MotionExpert, sample
 from egoman_robot.predictor.predict import Predictor, PredictorInput, make_batch
+from egoman_robot.predictor.sampling import EVALUATIONS_PER_STEP, SOLVERS, SamplingConfig
 
 
 def _best(fn, repeats: int) -> float:
@@ -35,7 +41,10 @@ def main() -> None:
     p.add_argument("--samples", type=int, default=SamplingConfig.samples)
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--solver", default=SamplingConfig.solver, choices=SOLVERS)
+    p.add_argument("--out", type=Path, default=Path("sim_eval/results/bench_predictor.json"))
     args = p.parse_args()
+    official = ("euler", 150)  # the paper's sampler: the baseline
     torch.set_num_threads(args.threads)
     predictor = Predictor.load(args.checkpoint)
     rgb = np.random.default_rng(0).integers(0, 255, (224, 224, 3), dtype=np.uint8)
@@ -49,21 +58,34 @@ def main() -> None:
     rows = {"reasoning pass (small backbone)": reason_s}
     for variant in ("static", "fm-base", "full"):
         rows[f"{variant}: whole prediction"] = _best(
-            lambda: m.trajectories(batch, variant, args.samples, args.steps), args.repeats)
-    small_s = _best(lambda: sample(m.motion, num_samples=args.samples, steps=args.steps, **cond), args.repeats)
+            lambda v=variant: m.trajectories(batch, v, args.samples, args.steps, solver=args.solver), args.repeats)
+    rows[f"full: whole prediction, the official {official[1]} {official[0]} steps (baseline)"] = _best(
+        lambda: m.trajectories(batch, "full", args.samples, official[1], solver=official[0]), args.repeats)
+    small_s = _best(lambda: sample(m.motion, num_samples=args.samples, steps=args.steps, solver=args.solver, **cond),
+                    args.repeats)
     rows[f"small motion expert: sampling ({sum(p.numel() for p in m.motion.parameters()) / 1e6:.2f} M params)"] = small_s
     paper = MotionExpert(MotionExpertConfig.paper(image_dim=out.image_feature.shape[1], act_emb_dim=384)).eval()
     paper_steps = max(1, args.steps // 10)
     with torch.no_grad():
         t = _best(lambda: sample(paper, num_samples=args.samples, steps=paper_steps, **cond), 1)
-    paper_s = t * args.steps / paper_steps
+    evaluations = args.steps * EVALUATIONS_PER_STEP[args.solver]
+    paper_s = t * evaluations / paper_steps
     rows[f"paper motion expert: sampling ({sum(p.numel() for p in paper.parameters()) / 1e6:.1f} M params, "
          f"extrapolated from {paper_steps} steps)"] = paper_s
-    print(f"K={args.samples}, N={args.steps} Euler steps, {args.threads} thread(s), best of {args.repeats}:")
+    print(f"K={args.samples}, {args.steps} {args.solver} steps ({evaluations} network evaluations), "
+          f"{args.threads} thread(s), best of {args.repeats}:")
     for name, s in rows.items():
         print(f"  {name:80s} {s * 1000:9.1f} ms")
-    print(f"  paper / small sampling cost: {paper_s / small_s:.1f}x;  per Euler step (small): "
-          f"{1000 * small_s / args.steps:.2f} ms for {args.samples} trajectories")
+    baseline = rows[f"full: whole prediction, the official {official[1]} {official[0]} steps (baseline)"]
+    speedup = baseline / rows["full: whole prediction"]
+    print(f"  the official sampler / this one: {speedup:.1f}x;  paper / small sampling cost: {paper_s / small_s:.1f}x;  "
+          f"per network evaluation (small): {1000 * small_s / evaluations:.2f} ms for {args.samples} trajectories")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_write(args.out) as fh:
+        fh.write((json.dumps({"samples": args.samples, "solver": args.solver, "steps": args.steps,
+                              "threads": args.threads, "seconds": rows, "speedup_over_official": speedup},
+                             indent=1) + "\n").encode())
+    print(f"wrote {args.out}")
 
 
 if __name__ == "__main__":
