@@ -219,7 +219,9 @@ def _track_once(solver: _Solver, times: np.ndarray, pos: np.ndarray, rot: np.nda
     if len(solved) == num_steps:
         q_out = q_solved
     else:
-        q_out = np.clip(CubicSpline(solved, q_solved, axis=0)(np.arange(num_steps)), solver.q_min, solver.q_max)
+        margin = cfg.joint_limit_margin_rad  # as far inside the limits as the solves keep
+        q_out = np.clip(CubicSpline(solved, q_solved, axis=0)(np.arange(num_steps)), solver.q_min + margin,
+                        solver.q_max - margin)
         q_out[solved] = q_solved
         for k in np.setdiff1d(np.arange(num_steps), solved):
             solver.configuration.update(q_out[k])
