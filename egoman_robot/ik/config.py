@@ -25,8 +25,9 @@ class IKConfig:
     solver: str = "daqp"
     iterations_per_step: int = 5  # solves per solved step at most, until converged
     # IK solves every this many control steps (the 10 Hz targets are smooth between), step by step
-    # where such a solve does not converge; the steps between are a cubic in joint space, each
-    # checked by FK and solved itself where it misses by more than the converged tolerances.
+    # where such a solve does not converge or ends near the table; the steps between are a cubic in
+    # joint space, each checked by FK and solved itself where it misses by more than the converged
+    # tolerances.
     solve_every: int = 4
     converged_position_m: float = 5e-4
     converged_rotation_deg: float = 0.5
@@ -38,9 +39,6 @@ class IKConfig:
     start_seeds: int = 4  # start configurations tried for the first target (home + random)
     start_iterations: int = 30  # solves per start seed at most: a seed converges within ~20 or stalls
     start_stall: int | None = 4  # a start seed stops once stalled over this many solves (tracker.STALL_GAIN)
-    # The start search stops at the first seed whose score (tracker._arm_scores, per arm) is below
-    # this. None: every seed is tried (a converged seed can still start a branch that fails later).
-    start_good_score: float | None = None
     flip: Flip = "auto"  # gripper turned 180 deg about its approach axis: auto | none | flip
     flip_test: FlipTest = "clean"
     prune_collisions: bool = True  # skip robot-table pairs whose bounding sphere is clear above the table

@@ -279,8 +279,7 @@ def _start_configuration(solver: _Solver, pos: np.ndarray, rot: np.ndarray) -> t
 
     One arm: the best seed. Several arms: each arm takes its joints from the seed that suits it
     best (their IK is independent but for arm-arm collisions, which tracking still avoids), so
-    a summed score cannot trade one arm's folded branch for the other's accuracy. The search
-    stops early once every arm's best score is below `start_good_score`.
+    a summed score cannot trade one arm's folded branch for the other's accuracy.
     """
     cfg = solver.config
     rng = np.random.default_rng(cfg.seed)
@@ -294,8 +293,6 @@ def _start_configuration(solver: _Solver, pos: np.ndarray, rot: np.ndarray) -> t
         for a, idx in enumerate(solver.robot.qpos_index):
             if scores[a] < best_scores[a]:
                 best_q[idx], best_scores[a] = q[idx], scores[a]
-        if cfg.start_good_score is not None and best_scores.max() < cfg.start_good_score:
-            break
     return best_q, float(best_scores.sum())
 
 
