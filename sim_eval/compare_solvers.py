@@ -32,7 +32,7 @@ from egoman_robot.predictor.sampling import EVALUATIONS_PER_STEP, SOLVERS, Sampl
 
 DEFAULT_CONFIGS = ("euler:150,euler:50,euler:20,euler:10,midpoint:5,midpoint:10,midpoint:20,heun:5,heun:10,heun:20,"
                    "rk4:3,rk4:5,rk4:8")
-TOLERANCE = 0.02  # the bar: ADE@10 and FDE@10 within 2% of the reference
+TOLERANCE = 0.02  # the bar: ADE@10 and FDE@10 at most 2% worse than the reference (lower is better)
 
 
 def _configs(text: str) -> list[tuple[Solver, int]]:
@@ -117,12 +117,13 @@ def main() -> None:
             fh.write((json.dumps(results, indent=1) + "\n").encode())
     reference = results["rows"][f"{configs[0][0]}:{configs[0][1]}"]
     print(f"\nagainst {configs[0][0]}:{configs[0][1]} (held-out split, {results['records']} records, K = 10):")
-    print(f"{'config':12s} {'evals':>5s} {'ADE@10':>8s} {'FDE@10':>8s} {'dADE':>7s} {'dFDE':>7s} {'K=10 s':>7s} within 2%")
+    print(f"{'config':12s} {'evals':>5s} {'ADE@10':>8s} {'FDE@10':>8s} {'dADE':>7s} {'dFDE':>7s} {'K=10 s':>7s} "
+          "at most 2% worse")
     for name, row in results["rows"].items():
         m, r = row["metrics"]["10"], reference["metrics"]["10"]
         d_ade, d_fde = m["ADE"] / r["ADE"] - 1, m["FDE"] / r["FDE"] - 1
         print(f"{name:12s} {row['evaluations']:5d} {m['ADE']:8.4f} {m['FDE']:8.4f} {100 * d_ade:+6.1f}% {100 * d_fde:+6.1f}% "
-              f"{row['k10_prediction_s']:7.2f} {'yes' if abs(d_ade) <= TOLERANCE and abs(d_fde) <= TOLERANCE else 'no'}")
+              f"{row['k10_prediction_s']:7.2f} {'yes' if d_ade <= TOLERANCE and d_fde <= TOLERANCE else 'no'}")
 
 
 if __name__ == "__main__":
