@@ -27,8 +27,9 @@ class IKConfig:
     # IK solves every this many control steps (the 10 Hz targets are smooth between), step by step
     # where such a solve does not converge or ends near the table; the steps between are a cubic in
     # joint space, each checked by FK and solved itself where it misses by more than the converged
-    # tolerances.
-    solve_every: int = 4
+    # tolerances. 1 (every step solved) by default: at 4, the scripted robosuite-door plan no longer
+    # opens the door (tests/cli/test_every_task.py), which the benchmark's figures at 4 do not show.
+    solve_every: int = 1
     converged_position_m: float = 5e-4
     converged_rotation_deg: float = 0.5
     position_tolerance_m: float = 0.01  # a step beyond this (or the rotation one) is reported
