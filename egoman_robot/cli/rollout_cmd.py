@@ -31,8 +31,6 @@ def run(args: argparse.Namespace) -> int:
         if args.rerun:
             cameras = tuple(task.camera_names)
         if args.video:
-            if args.video_camera not in task.camera_names:
-                raise EgomanError(f"--video-camera must be one of {', '.join(task.camera_names)}")
             size = video_size(args)
             cameras = tuple(dict.fromkeys(cameras + (args.video_camera,)))
         load_s = time.perf_counter() - t0
