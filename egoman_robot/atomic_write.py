@@ -6,7 +6,6 @@ Readers never see half a file, and a failed write leaves what was there before.
 from __future__ import annotations
 
 import os
-import signal
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -30,20 +29,6 @@ def settle(tmp: str | Path) -> None:
     umask = os.umask(0)
     os.umask(umask)
     os.chmod(tmp, 0o666 & ~umask)
-
-
-STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}  # what a user or a scheduler stops a run with
-
-
-@contextmanager
-def signals_deferred() -> Iterator[None]:
-    """Hold Ctrl-C and SIGTERM until the block ends: a step and the bookkeeping of it (a swap into
-    place and the record that it happened) finish together, and the stop lands after both."""
-    held = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, held)
 
 
 @contextmanager

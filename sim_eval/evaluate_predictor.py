@@ -86,8 +86,8 @@ def table(predictor: Predictor, records_dir: Path, samples: int, flow_steps: int
 
 def kitchen(predictor: Predictor, seeds: list[int], samples: int, flow_steps: int, log=print) -> dict:
     from egoman_robot.compose.episodes import arm_for_hand
-    from egoman_robot.predictor.predict import with_hand
     from egoman_robot.compose.scene_prediction import person_view_task, scene_input
+    from egoman_robot.predictor.predict import with_hand
     from egoman_robot.retarget.snap import predicted_contact_point, predicted_contact_wrist, snap_to_site
     from egoman_robot.robots.registry import load_robot
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from egoman_robot.egoman.readers import read_predictions
 from egoman_robot.compose.planning import PlanningConfig, plan_prediction
+from egoman_robot.egoman.readers import read_predictions
 from egoman_robot.plan.plan_file import SEGMENT_MOTION, read_plan, write_plan
 from egoman_robot.retarget.calibration import load_calibration
 from egoman_robot.robots.registry import load_robot

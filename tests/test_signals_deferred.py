@@ -3,7 +3,7 @@ import signal
 
 import pytest
 
-from egoman_robot.atomic_write import signals_deferred
+from egoman_robot.stop_signals import signals_deferred
 
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])

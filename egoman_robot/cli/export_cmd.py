@@ -5,19 +5,15 @@ Its options and their checks: cli/options/export.py."""
 from __future__ import annotations
 
 import argparse
-import signal
 
 from egoman_robot.cli.options.export import run_config, settings_from
 from egoman_robot.export.runner import export
-
-
-def _stop(signum, frame) -> None:
-    raise KeyboardInterrupt  # a scheduler's SIGTERM stops the export as Ctrl-C does: what is done is kept
+from egoman_robot.stop_signals import stopping
 
 
 def run(args: argparse.Namespace) -> int:
-    signal.signal(signal.SIGTERM, _stop)
-    report = export(settings_from(args), run_config(args), args.out, resume=args.resume)
+    with stopping():  # a scheduler's SIGTERM stops the export as Ctrl-C does: what is done is kept
+        report = export(settings_from(args), run_config(args), args.out, resume=args.resume)
     for line in report.lines():
         print(line)
     if report.interrupted:

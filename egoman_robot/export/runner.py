@@ -32,6 +32,7 @@ from egoman_robot.export.settings import EpisodeResult, EpisodeSpec, ExportSetti
 from egoman_robot.export.writer import DatasetWriter
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.sim.registry import TASKS
+from egoman_robot.stop_signals import stop_requested
 
 STAGES = ("predict", "plan", "simulate", "render")  # measured in the workers; "encode" in the writer
 
@@ -232,11 +233,15 @@ def _run_attempts(executor, writer: DatasetWriter, settings: ExportSettings, run
             return
         for result in executor.wait():
             in_flight.discard(result.attempt)
+            if stop_requested() and not result.success:
+                continue  # it may have failed of the swallowed stop: not recorded, --resume runs it again
             done[result.attempt] = result
             tally.add(result)
             known += int(result.success)
             bar.update(int(result.success))
             bar.set_postfix_str(f"attempts {tally.attempts}, failed {len(tally.failures)}")
+        if stop_requested():
+            raise KeyboardInterrupt  # the stop arrived but was swallowed on its way (a library's handler)
         _drain(done, writer)
         if any(r.success for r in writer.pending) and time.monotonic() - writer.last_commit >= run.commit_every_s:
             writer.commit()

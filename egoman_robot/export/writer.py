@@ -23,12 +23,13 @@ from pathlib import Path
 
 import numpy as np
 
-from egoman_robot.atomic_write import fsync_path, signals_deferred
+from egoman_robot.atomic_write import fsync_path
 from egoman_robot.errors import EgomanError, ResumableError
 from egoman_robot.export.info import BOOKKEEPING, read_info
 from egoman_robot.export.journal import JOURNAL_FORMAT, read_journal, write_journal
 from egoman_robot.export.keys import ACTION, CONTACT_FORCE, ENVIRONMENT_STATE, IMAGE_PREFIX, PROVENANCE, STATE
 from egoman_robot.export.settings import LEGACY_SETTINGS, EpisodeResult, ExportSettings
+from egoman_robot.stop_signals import signals_deferred
 
 LINKED = ("data", "videos", str(Path("meta") / "episodes"))  # files lerobot only ever adds to
 ENCODER_QUEUE_FRAMES = 1_000_000  # more than any episode has: lerobot's encoder never drops one

@@ -12,12 +12,11 @@ it as JSON.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import sys
 import tempfile
 from pathlib import Path
-
-import importlib.util
 
 import numpy as np
 

@@ -21,9 +21,8 @@ from pathlib import Path
 
 import torch
 
-from egoman_robot.export.settings import ExportSettings
 from egoman_robot.export.runner import export
-from egoman_robot.export.settings import RunConfig
+from egoman_robot.export.settings import ExportSettings, RunConfig
 
 MIMICGEN_PER_HOUR_PER_PROCESS = 100.0
 

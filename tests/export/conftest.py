@@ -6,9 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from egoman_robot.export.settings import ExportSettings
 from egoman_robot.export.runner import export
-from egoman_robot.export.settings import RunConfig
+from egoman_robot.export.settings import ExportSettings, RunConfig
 
 SETTINGS = ExportSettings(task="close-laptop", first_seed=3, samples=4, flow_steps=20, image_size=(64, 64),
                           robot_meshes="collision")

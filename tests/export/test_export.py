@@ -1,7 +1,6 @@
 """The export end to end: what lerobot reads back, interruptions, kills, resumes, Ray faults."""
 
 import json
-import os
 import shutil
 import signal
 import socket
@@ -17,14 +16,13 @@ import pytest
 from egoman_robot.cli.main import main
 from egoman_robot.errors import EgomanError
 from egoman_robot.export import generate, runner
-from egoman_robot.export.keys import ACTION, CONTACT_FORCE, ENVIRONMENT_STATE, IMAGE_PREFIX, STATE
-from egoman_robot.export.generate import generate_episode
-from egoman_robot.export.settings import DEFAULT_MAX_CONTACT_N, EpisodeSpec, ExportSettings
-from egoman_robot.export.runner import check_reachable, export
-from egoman_robot.export.settings import RunConfig
-from egoman_robot.export.journal import JOURNAL, TOO_FORCEFUL, failure_category, read_journal
-from egoman_robot.export.writer import DatasetWriter
 from egoman_robot.export.frames import dataset_features
+from egoman_robot.export.generate import generate_episode
+from egoman_robot.export.journal import JOURNAL, TOO_FORCEFUL, failure_category, read_journal
+from egoman_robot.export.keys import ACTION, CONTACT_FORCE, ENVIRONMENT_STATE, IMAGE_PREFIX, STATE
+from egoman_robot.export.runner import check_reachable, export
+from egoman_robot.export.settings import DEFAULT_MAX_CONTACT_N, EpisodeSpec, ExportSettings, RunConfig
+from egoman_robot.export.writer import DatasetWriter
 from egoman_robot.robots.registry import load_robot
 
 SCRIPTED = ExportSettings(task="close-laptop", source="scripted", samples=3, image_size=(32, 32), cameras=("front",),
@@ -189,6 +187,20 @@ def test_ctrl_c_or_sigterm_saves_what_is_done_and_says_how_to_resume(tmp_path, s
     assert f"{dataset.num_episodes} episodes are saved" in stdout and "--resume" in stdout
 
 
+def test_a_stop_that_a_library_swallows_still_stops_the_export(tmp_path):
+    """Ctrl-C inside code that catches the KeyboardInterrupt and fails instead: the export stops
+    after that attempt, and the failure (an artefact of the stop) is not journaled."""
+    from egoman_robot.stop_signals import stopping
+
+    out = tmp_path / "ds"
+    with stopping():
+        report = export(SCRIPTED, RunConfig(episodes=3, workers=0, commit_every_s=0.0,
+                                            inject_faults={1: "swallowed-stop"}), out, progress=False)
+    assert report.interrupted and report.episodes == 1
+    assert [a["attempt"] for a in read_journal(out)["attempts"]] == [0]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the handlers are back
+
+
 def test_resume_refuses_other_settings(tmp_path, exported, capsys):
     root, _ = exported
     code = main(["export", "--task", "close-laptop", "--episodes", "3", "--out", str(root), "--resume", "--fps", "10"])
@@ -301,8 +313,8 @@ def test_a_too_forceful_attempt_is_not_kept_and_the_journal_says_why(forceful):
 
 
 def test_the_contact_force_limit_is_on_by_default_and_off_switches_it_off(tmp_path):
-    from egoman_robot.cli.options.export import settings_from
     from egoman_robot.cli.main import build_parser
+    from egoman_robot.cli.options.export import settings_from
 
     base = ["export", "--task", "close-laptop", "--episodes", "1", "--out", str(tmp_path / "ds")]
     assert ExportSettings(task="close-laptop").max_contact_n == DEFAULT_MAX_CONTACT_N == 150.0

@@ -3,10 +3,9 @@
 import torch
 
 from egoman_robot.predictor.backbones.small import SmallBackbone
-from egoman_robot.predictor.config import SmallBackboneConfig
+from egoman_robot.predictor.config import PredictorConfig, SmallBackboneConfig
 from egoman_robot.predictor.layouts import pre_to_fm
 from egoman_robot.predictor.model import EgomanModel, fm_base_valid, waypoint_tokens
-from egoman_robot.predictor.config import PredictorConfig
 from egoman_robot.predictor.motion_expert import sample
 
 TINY = PredictorConfig(backbone=SmallBackboneConfig(image_size=32, channels=(16, 16), hidden_dim=32, layers=1),

@@ -3,12 +3,11 @@ four trajectory tokens' outputs come out, and the motion expert samples from the
 
 import pytest
 import torch
-
-from egoman_robot.predictor.model import EgomanModel
-from egoman_robot.predictor.config import PredictorConfig
-from egoman_robot.predictor.train import train
-from egoman_robot.predictor.config import TrainConfig
 from tiny_qwen import tiny_qwen_vl  # loaded by path in tests/predictor/conftest.py
+
+from egoman_robot.predictor.config import PredictorConfig, TrainConfig
+from egoman_robot.predictor.model import EgomanModel
+from egoman_robot.predictor.train import train
 
 
 @pytest.mark.parametrize("kind", ["qwen2_5_vl", "qwen3_vl"])

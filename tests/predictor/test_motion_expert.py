@@ -6,8 +6,16 @@ import numpy as np
 import pytest
 import torch
 
-from egoman_robot.predictor.motion_expert import MotionExpert, flow_matching_loss, fm_to_positions_rotations, fm_to_pre, pre_to_fm, sample, waypoint_steps_from_tau
 from egoman_robot.predictor.config import MotionExpertConfig
+from egoman_robot.predictor.motion_expert import (
+    MotionExpert,
+    flow_matching_loss,
+    fm_to_positions_rotations,
+    fm_to_pre,
+    pre_to_fm,
+    sample,
+    waypoint_steps_from_tau,
+)
 
 TINY = MotionExpertConfig.small(
     cond_dim=16, image_dim=8, act_emb_dim=8, hidden_dim=32, ffn_dim=64,

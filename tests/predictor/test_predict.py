@@ -6,13 +6,12 @@ import numpy as np
 import pytest
 import torch
 
+from egoman_robot.compose.scene_prediction import task_for_intent
 from egoman_robot.egoman.readers import read_predictions
 from egoman_robot.errors import EgomanError
-from egoman_robot.predictor.config import SmallBackboneConfig
+from egoman_robot.predictor.config import PredictorConfig, SmallBackboneConfig
 from egoman_robot.predictor.model import EgomanModel
-from egoman_robot.predictor.config import PredictorConfig
 from egoman_robot.predictor.predict import Predictor, PredictorInput, with_hand
-from egoman_robot.compose.scene_prediction import task_for_intent
 from egoman_robot.sim.registry import MUJOCO_TASKS
 
 TINY = PredictorConfig(backbone=SmallBackboneConfig(image_size=32, channels=(16, 16), hidden_dim=32, layers=1),

@@ -4,8 +4,10 @@ import json
 
 import pytest
 import torch
+from tiny_qwen import tiny_qwen_vl, tiny_tokenizer  # loaded by path in tests/predictor/conftest.py
 
-from egoman_robot.egoman.format import ANSWER, MISSING, TRAJECTORY_TOKENS as TOKENS, question_for
+from egoman_robot.egoman.format import ANSWER, MISSING, question_for
+from egoman_robot.egoman.format import TRAJECTORY_TOKENS as TOKENS
 from egoman_robot.errors import EgomanError
 from egoman_robot.predictor.backbones.qwen_vl import (
     IM_END,
@@ -18,7 +20,6 @@ from egoman_robot.predictor.reasoning import (
     ReasoningModule,
     reasoning_loss,
 )
-from tiny_qwen import tiny_qwen_vl, tiny_tokenizer  # loaded by path in tests/predictor/conftest.py
 
 torch.set_num_threads(1)
 

@@ -7,13 +7,17 @@ import pytest
 import torch
 from scipy.spatial.transform import Rotation
 
-from egoman_robot.egoman.rotations import matrix_to_rot6d_rows
 from egoman_robot.egoman.format import MISSING
-from egoman_robot.predictor.reasoning import (
-    ReasoningModule, action_loss, geodesic_angle, reasoning_loss, waypoint_loss,
-)
+from egoman_robot.egoman.rotations import matrix_to_rot6d_rows
 from egoman_robot.predictor.backbones.small import SmallBackbone
 from egoman_robot.predictor.config import SmallBackboneConfig
+from egoman_robot.predictor.reasoning import (
+    ReasoningModule,
+    action_loss,
+    geodesic_angle,
+    reasoning_loss,
+    waypoint_loss,
+)
 
 
 def _rows(n=4, seed=0):

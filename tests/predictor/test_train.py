@@ -7,11 +7,9 @@ import pytest
 import torch
 
 from egoman_robot.errors import EgomanError
-from egoman_robot.predictor.config import SmallBackboneConfig
 from egoman_robot.predictor.checkpoint import load_predictor
-from egoman_robot.predictor.config import PredictorConfig
+from egoman_robot.predictor.config import PredictorConfig, SmallBackboneConfig, TrainConfig
 from egoman_robot.predictor.train import new_model, train
-from egoman_robot.predictor.config import TrainConfig
 
 CONFIG = PredictorConfig(backbone=SmallBackboneConfig(image_size=32, channels=(16, 32), hidden_dim=64, layers=2),
                          head_hidden=64)

@@ -4,8 +4,15 @@ import pytest
 from egoman_robot.errors import EgomanError
 from egoman_robot.retarget.calibration import load_calibration
 from egoman_robot.retarget.gripper import GripperSchedule
-from egoman_robot.retarget.retarget import (Anchor, RetargetConfig, anchor_tool_path, minimum_jerk_weight,
-                                            resolve_acting_hands, retarget, wrist_poses_in_base)
+from egoman_robot.retarget.retarget import (
+    Anchor,
+    RetargetConfig,
+    anchor_tool_path,
+    minimum_jerk_weight,
+    resolve_acting_hands,
+    retarget,
+    wrist_poses_in_base,
+)
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.scripted.human_demo import scripted_prediction
 

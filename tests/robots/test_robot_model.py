@@ -6,9 +6,8 @@ import numpy as np
 import pytest
 
 from egoman_robot.errors import EgomanError
-from egoman_robot.robots.model import arm_mjcf_path, build_robot_model, gripper_mjcf_path
+from egoman_robot.robots.model import GRIPPER_PREFIX, arm_mjcf_path, build_robot_model, gripper_mjcf_path, load_mjcf
 from egoman_robot.robots.registry import load_robot
-from egoman_robot.robots.model import GRIPPER_PREFIX, load_mjcf
 from egoman_robot.robots.spec import axis_vector
 
 ROBOTS = {"panda": 7, "ur5e": 6, "panda_bimanual": 14}

@@ -7,10 +7,8 @@ import pytest
 import yaml
 
 from egoman_robot.errors import EgomanError
-from egoman_robot.robots.registry import list_robots, load_robot
-from egoman_robot.robots.spec import HAND_TO_TOOL_PRESETS, HandToTool
-from egoman_robot.robots.registry import ROBOTS_DIR
-from egoman_robot.robots.spec import axis_vector
+from egoman_robot.robots.registry import ROBOTS_DIR, list_robots, load_robot
+from egoman_robot.robots.spec import HAND_TO_TOOL_PRESETS, HandToTool, axis_vector
 
 ROBOTS = {"panda": 7, "ur5e": 6, "panda_bimanual": 14}
 

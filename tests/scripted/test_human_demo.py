@@ -5,15 +5,21 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from egoman_robot.egoman.format import LAST_TRUSTED_STEP
 from egoman_robot.egoman.readers import read_predictions, write_predictions
 from egoman_robot.errors import EgomanError
 from egoman_robot.retarget.calibration import load_calibration
 from egoman_robot.retarget.retarget import retarget
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.robots.spec import HAND_TO_TOOL_PRESETS, axis_vector
-from egoman_robot.egoman.format import LAST_TRUSTED_STEP
-from egoman_robot.scripted.human_demo import (SCRIPTED_INTERACTIONS, DemoConfig, cut_at_end, demonstrate,
-                                             demonstrate_bimanual, scripted_prediction)
+from egoman_robot.scripted.human_demo import (
+    SCRIPTED_INTERACTIONS,
+    DemoConfig,
+    cut_at_end,
+    demonstrate,
+    demonstrate_bimanual,
+    scripted_prediction,
+)
 from egoman_robot.scripted.profiles import MINIMUM_JERK, bell, peak_rate
 from egoman_robot.sim.interface import Interaction
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
 
-from egoman_robot.egoman.camera import Pinhole
 from egoman_robot.compose.episodes import EpisodeConfig, task_planning_config
+from egoman_robot.egoman.camera import Pinhole
 from egoman_robot.errors import EgomanError
 from egoman_robot.robots.model import TABLE_HALF_WIDTH, TABLE_X
 from egoman_robot.robots.registry import load_robot

@@ -3,8 +3,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from egoman_robot.timing.dynamics import ArmDynamics
-from egoman_robot.timing.dynamics import robosuite_robots_dir
+from egoman_robot.timing.dynamics import ArmDynamics, robosuite_robots_dir
 
 
 @pytest.mark.parametrize("robot, nq", [("panda", 7), ("ur5e", 6), ("iiwa", 7)])

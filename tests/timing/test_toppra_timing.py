@@ -1,11 +1,11 @@
 import numpy as np
 import pytest
 
+from egoman_robot.timing import toppra_timing
 from egoman_robot.timing.dynamics import ArmDynamics
 from egoman_robot.timing.errors import TimingError
 from egoman_robot.timing.limits import JointLimits
 from egoman_robot.timing.toppra_timing import time_optimal, time_optimal_with_waypoint_times
-from egoman_robot.timing import toppra_timing
 
 
 @pytest.fixture(scope="module")
