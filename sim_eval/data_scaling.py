@@ -53,8 +53,15 @@ def export_stage(task: str, folder: Path, episodes: int, source: str, mode: str)
     from egoman_robot.export.runner import export
     from egoman_robot.export.settings import RunConfig
 
+    from egoman_robot.export.journal import read_journal
+
     data = folder / "data"
     settings = ExportSettings(task=task, first_seed=EXPORT_SEED, source=source, mode=mode, cameras=())
+    if data.exists():  # grown with the settings it began with (defaults change between versions)
+        begun = ExportSettings.from_json(read_journal(data)["settings"])
+        if (begun.task, begun.first_seed, begun.source, begun.mode) != (task, EXPORT_SEED, source, mode):
+            raise SystemExit(f"{data} was exported with other settings: {begun}")
+        settings = begun
     report = export(settings, RunConfig(episodes=episodes, workers=0, max_attempts=4 * episodes + 20), data,
                     resume=data.exists(), progress=True, log=_say)
     _say(f"{task}: export holds {report.episodes} episodes ({report.attempts} attempts this run)")

@@ -13,12 +13,11 @@ from egoman_robot.export.faults import Fault
 from egoman_robot.export.frames import EpisodeFrames
 from egoman_robot.export.journal import TOO_FORCEFUL
 from egoman_robot.predictor.sampling import SamplingConfig, Solver
-from egoman_robot.sim.interface import CAMERAS, CONTROLLERS, Controller
+from egoman_robot.sim.interface import CAMERAS, CONTROLLERS, DEFAULT_ROBOT_MESHES, Controller, RobotMeshes
 
 Source = Literal["model", "scripted", "file"]
 SOURCES: tuple[Source, ...] = ("model", "scripted", "file")
 SELECTIONS = ("first", "best")
-ROBOT_MESHES = ("visual", "collision")
 # Settings added after the first exports, and what a journal without them had: no such check.
 LEGACY_SETTINGS = {"max_contact_n": None, "controller": "stiff", "solver": "euler"}
 
@@ -67,7 +66,7 @@ class ExportSettings:
     fps: int = 20
     cameras: tuple[str, ...] = CAMERAS
     image_size: tuple[int, int] = (128, 128)  # (height, width)
-    robot_meshes: str = "visual"  # render the robot's "visual" or (faster) "collision" meshes
+    robot_meshes: RobotMeshes = DEFAULT_ROBOT_MESHES  # how the robot is drawn (sim.interface.RobotMeshes)
     settle_s: float = 1.0
     max_contact_n: float | None = DEFAULT_MAX_CONTACT_N  # N, the largest peak contact force kept; None: no limit
     controller: Controller = "compliant"  # how the robot follows the plan (sim.interface.Controller)

@@ -24,6 +24,11 @@ if TYPE_CHECKING:  # annotations only: the interface imports nothing heavy
 # space and yield on contact (see each task's set_controller).
 Controller = Literal["stiff", "compliant"]
 CONTROLLERS: tuple[Controller, ...] = ("stiff", "compliant")
+# How the robot is drawn: robosuite's detailed visual meshes, the same decimated for small cameras
+# (sim/simplified_meshes.py), or its plain grey collision meshes (cheapest).
+RobotMeshes = Literal["visual", "simplified", "collision"]
+ROBOT_MESHES: tuple[RobotMeshes, ...] = ("visual", "simplified", "collision")
+DEFAULT_ROBOT_MESHES: RobotMeshes = "simplified"  # looks like "visual" at 128x128, 5x cheaper to draw
 CAMERAS = ("ego", "front", "wrist")  # every task has these: the person's head view, a front view, the wrist
 
 

@@ -60,6 +60,7 @@ class MujocoTask:
         self.robot = load_robot(self.info.robot)
         self.calibration = calibration if isinstance(calibration, Calibration) else load_calibration(calibration)
         self._renderer = SceneRenderer(render_options)
+        self._robot_meshes = render_options.robot_meshes
         self._controller: Controller = "stiff"
         self.reset(seed)
 
@@ -106,7 +107,7 @@ class MujocoTask:
         return {self.info.name: self.site_pose(self.grasp_site)[0]}
 
     def reset(self, seed: int | None = None) -> None:
-        world = build_scene(self.robot, self.calibration)
+        world = build_scene(self.robot, self.calibration, self._robot_meshes)
         self.build_objects(world, np.random.default_rng(seed))
         self.model = world.compile()
         self.data = mujoco.MjData(self.model)

@@ -23,9 +23,9 @@ import mujoco
 import numpy as np
 
 from egoman_robot.errors import EgomanError
+from egoman_robot.sim.interface import DEFAULT_ROBOT_MESHES, ROBOT_MESHES, RobotMeshes
 from egoman_robot.sim.scene import COLLISION_GROUP
-
-ROBOT_VISUAL_GROUP = 1  # robosuite puts the arm's and gripper's visual meshes in group 1
+from egoman_robot.sim.simplified_meshes import VISUAL_GROUP
 
 
 @dataclass(frozen=True)
@@ -36,12 +36,13 @@ class RenderOptions:
     # for what the person would see: the arm at home hides much of the table from behind.
     hide_robot_in: tuple[str, ...] = ()
     # "visual": robosuite's detailed meshes (135k triangles, ~13 ms a 128x128 frame in software);
+    # "simplified": the same decimated to 17k (sim/simplified_meshes.py);
     # "collision": the robot's collision meshes (15k triangles, plain grey, ~2.5 ms).
-    robot_meshes: str = "visual"
+    robot_meshes: RobotMeshes = DEFAULT_ROBOT_MESHES
 
     def __post_init__(self) -> None:
-        if self.robot_meshes not in ("visual", "collision"):
-            raise EgomanError(f"robot_meshes must be 'visual' or 'collision', not {self.robot_meshes!r}")
+        if self.robot_meshes not in ROBOT_MESHES:
+            raise EgomanError(f"robot_meshes must be one of {', '.join(ROBOT_MESHES)}, not {self.robot_meshes!r}")
 
 
 # What the person sees: the ego camera without the robot (the arm at home hides the table from
@@ -72,10 +73,10 @@ class SceneRenderer:
         self._option = mujoco.MjvOption()
         self._option.sitegroup[:] = 0  # sites are markers for code (robosuite's include a 20 m line)
         if options.robot_meshes == "collision":
-            self._option.geomgroup[ROBOT_VISUAL_GROUP], self._option.geomgroup[COLLISION_GROUP] = 0, 1
+            self._option.geomgroup[VISUAL_GROUP], self._option.geomgroup[COLLISION_GROUP] = 0, 1
         self._option_no_robot = mujoco.MjvOption()
         self._option_no_robot.sitegroup[:] = 0
-        self._option_no_robot.geomgroup[ROBOT_VISUAL_GROUP] = 0
+        self._option_no_robot.geomgroup[VISUAL_GROUP] = 0
         self._assets: str | None = None  # _render_assets of the model the render context was made for
         self._gl_resources: list = []  # [GL context, MuJoCo render context], freed in that order's reverse
         weakref.finalize(self, _free, self._gl_resources).atexit = False  # at exit: _close_all

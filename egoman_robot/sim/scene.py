@@ -40,6 +40,8 @@ from egoman_robot.robots.model import (
     load_mjcf,
 )
 from egoman_robot.robots.spec import ArmSpec, RobotSpec
+from egoman_robot.sim.interface import DEFAULT_ROBOT_MESHES, RobotMeshes
+from egoman_robot.sim.simplified_meshes import use_simplified_meshes
 
 TIMESTEP = 0.002  # s, physics step
 CONTROL_DT = 0.01  # s, one SimTask.step: 5 physics steps
@@ -69,8 +71,9 @@ PAD_GEOMS = ("finger1_pad_collision", "finger2_pad_collision")
 FRONT_CAMERA = ((0.3, -0.95, 0.8), (0.55, 0.05, 0.22))  # (position, look-at point) in the base frame
 
 
-def build_scene(robot: RobotSpec, calibration: Calibration) -> mujoco.MjSpec:
-    """A world with physics options, table, floor, lights, cameras and the (one-armed) robot."""
+def build_scene(robot: RobotSpec, calibration: Calibration, robot_meshes: RobotMeshes = DEFAULT_ROBOT_MESHES) -> mujoco.MjSpec:
+    """A world with physics options, table, floor, lights, cameras and the (one-armed) robot,
+    drawn with `robot_meshes` ("simplified": the decimated visual meshes in place of the files)."""
     if robot.is_bimanual:
         raise EgomanError(f"robot {robot.name}: the MuJoCo scene holds one arm (names are not prefixed)")
     world = mujoco.MjSpec()
@@ -86,7 +89,7 @@ def build_scene(robot: RobotSpec, calibration: Calibration) -> mujoco.MjSpec:
     _add_cameras(world, calibration)
     arm = robot.arms[0]
     frame = world.worldbody.add_frame(pos=arm.base_pos, quat=arm.base_quat)
-    frame.attach_body(_arm_spec(arm).body("base"), "", "")
+    frame.attach_body(_arm_spec(arm, simplified=robot_meshes == "simplified").body("base"), "", "")
     return world
 
 
@@ -137,9 +140,13 @@ def _add_cameras(world: mujoco.MjSpec, calibration: Calibration) -> None:
     world.worldbody.add_camera(name="front", pos=pos, quat=quat(look_at(pos, target)), fovy=45.0)
 
 
-def _arm_spec(arm: ArmSpec) -> mujoco.MjSpec:
-    """robosuite's arm with its gripper, position servos on the arm joints, gravity compensated."""
+def _arm_spec(arm: ArmSpec, simplified: bool = False) -> mujoco.MjSpec:
+    """robosuite's arm with its gripper, position servos on the arm joints, gravity compensated;
+    `simplified`: its visual meshes decimated."""
     robot, gripper = load_mjcf(arm_mjcf_path(arm)), load_mjcf(gripper_mjcf_path(arm))
+    if simplified:
+        for part in (robot, gripper):
+            use_simplified_meshes(part, arm.robosuite_robot)
     for motor in list(robot.actuators):
         robot.delete(motor)
     for sensor in list(gripper.sensors):  # the flange force sensor is unused

@@ -22,9 +22,9 @@ from egoman_robot.cli.args import (
 )
 from egoman_robot.compose.config import EPISODE_MODES
 from egoman_robot.errors import EgomanError
-from egoman_robot.export.settings import ROBOT_MESHES, SELECTIONS, SOURCES, ExportSettings, RunConfig
+from egoman_robot.export.settings import SELECTIONS, SOURCES, ExportSettings, RunConfig
 from egoman_robot.output_paths import check_paths
-from egoman_robot.sim.interface import CAMERAS, CONTROLLERS
+from egoman_robot.sim.interface import CAMERAS, CONTROLLERS, ROBOT_MESHES
 from egoman_robot.sim.task_names import TASK_NAMES
 
 SETTINGS = ExportSettings(task="")  # the defaults

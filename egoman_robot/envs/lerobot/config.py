@@ -16,6 +16,7 @@ from egoman_robot.envs.lerobot.env import LEROBOT_ENV_IDS, NAMESPACE
 from egoman_robot.errors import EgomanError
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.sim.environment_state import ENVIRONMENT_STATE_NAMES
+from egoman_robot.sim.interface import DEFAULT_ROBOT_MESHES, RobotMeshes
 from egoman_robot.sim.registry import TASKS
 
 
@@ -29,7 +30,7 @@ class EgomanEnvConfig(EnvConfig):
     image_height: int = 128
     image_width: int = 128
     controller: str = "compliant"  # as the export's rollouts
-    robot_meshes: str = "visual"
+    robot_meshes: RobotMeshes = DEFAULT_ROBOT_MESHES
     max_contact_n: float = DEFAULT_MAX_CONTACT_N  # N; is_success also needs the peak within it; 0: the task rule alone
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)

@@ -19,6 +19,7 @@ from egoman_robot.compose.recording import DEFAULT_MAX_CONTACT_N, stride_for
 from egoman_robot.envs.task_env import EgomanTaskEnv
 from egoman_robot.errors import EgomanError
 from egoman_robot.sim.environment_state import ENVIRONMENT_STATE_NAMES
+from egoman_robot.sim.interface import DEFAULT_ROBOT_MESHES, RobotMeshes
 from egoman_robot.sim.registry import TASKS, make_task
 from egoman_robot.sim.render import RenderOptions
 
@@ -30,7 +31,7 @@ class LeRobotTaskEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
 
     def __init__(self, task: str, fps: int = 20, cameras: tuple[str, ...] = (), image_size: tuple[int, int] = (128, 128),
-                 controller: str = "compliant", robot_meshes: str = "visual", max_episode_s: float = 12.0,
+                 controller: str = "compliant", robot_meshes: RobotMeshes = DEFAULT_ROBOT_MESHES, max_episode_s: float = 12.0,
                  max_contact_n: float | None = DEFAULT_MAX_CONTACT_N, render_mode: str | None = "rgb_array"):
         if task not in TASKS:
             raise EgomanError(f"unknown task {task!r}; known tasks: {', '.join(TASKS)}")
