@@ -40,10 +40,7 @@ lint: setup
 	@printf 'mypy: ' && $(PY) -m mypy
 
 bench: setup
-	$(PY) sim_eval/benchmarks/bench_retarget.py
-	$(PY) sim_eval/benchmarks/bench_predictor.py
-	$(PY) sim_eval/benchmarks/bench_export.py
-	$(PY) sim_eval/benchmarks/bench_cli.py
+	$(PY) sim_eval/benchmarks/bench_all.py
 
 clean:
 	rm -rf $(OUT) .pytest_cache .mypy_cache .ruff_cache
