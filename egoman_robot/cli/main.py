@@ -25,6 +25,8 @@ COMMANDS = {
                "train the EgoMAN predictor (reasoning, motion, joint, FM-base stages) on annotation records"),
     "export": ("export",
                 "export successful rollouts (scene -> prediction -> plan -> rollout) as a LeRobot v3.0 dataset"),
+    "merge": ("merge",
+               "merge exports of one task (e.g. a few demonstrations and many predicted episodes) into one dataset"),
     "rollout": ("rollout",
                  "execute a plan in a simulated task (success, tracking error, contact forces, video)"),
     "robots": ("robots",

@@ -108,6 +108,9 @@ class DatasetWriter:
             if not resume:
                 raise ResumableError(f"{self.root} exists: resuming continues that export; or choose another folder")
             self.journal = read_journal(self.root)
+            if "parts" in self.journal:
+                raise EgomanError(f"{self.root} is a merge of {len(self.journal['parts'])} exports: it cannot be "
+                                  "resumed; export more into a new folder and merge again")
             _check_features(self.root, features)
             old = {**LEGACY_SETTINGS, **self.journal["settings"]}  # a setting added since: its legacy value
             if old != settings.to_json():

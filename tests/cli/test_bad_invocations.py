@@ -182,6 +182,17 @@ CASES: list[list[str]] = [
     ["dataset-info", "ds", "--frames", "1000"],
     ["dataset-info", "ds"],  # its info.json says fps 0
     ["dataset-info", "bad_journal"],
+    # -- merge
+    ["merge", "ds", "--out", "m"],
+    ["merge", "ds", "ds", "--out", "m"],
+    ["merge", "ds", "bad_journal", "--out", "m"],
+    ["merge", "missing", "ds", "--out", "m"],
+    ["merge", "afile", "ds", "--out", "m"],
+    ["merge", "ds", "bad_journal"],
+    ["merge", "ds", "bad_journal", "--out", "afile"],
+    ["merge", "ds", "bad_journal", "--out", "adir"],
+    ["merge", "ds", "bad_journal", "--out", "/proc/x/m"],
+    ["merge", "ds", "bad_journal", "--out", "ds/m"],
 ]
 
 
