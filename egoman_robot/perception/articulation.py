@@ -18,6 +18,9 @@ from egoman_robot.perception.depth_image import DepthImage
 from egoman_robot.perception.grasps import UP
 
 
+LINE_SAMPLES = 33  # points along the panel's line that set the pixel window
+
+
 @dataclass(frozen=True)
 class ArticulationConfig:
     """How a handle's joint is guessed (metres, degrees)."""
@@ -53,32 +56,52 @@ def _panel_extent(image: DepthImage, grasp: np.ndarray, normal: np.ndarray, side
     uv, inside = image.project(grasp)
     if not inside:
         return None
-    z = image.to_camera(grasp)[2]
-    half_rows = int(np.ceil(image.camera.fy * config.band_m / z)) + 1
-    half_cols = int(np.ceil(image.camera.fx * config.reach_m / z)) + 1
-    v, u = int(round(uv[1])), int(round(uv[0]))
-    rows, cols = np.mgrid[max(0, v - half_rows):min(image.camera.height, v + half_rows + 1),
-                          max(0, u - half_cols):min(image.camera.width, u + half_cols + 1)]
+    # The pixels around the panel's line at the grasp's height: seen at a slant and from above,
+    # that line crosses the image rows, so the window spans the rows its projection covers.
+    line = grasp + np.linspace(-config.reach_m, config.reach_m, LINE_SAMPLES)[:, None] * side
+    cam = image.to_camera(line)
+    ahead = cam[:, 2] > 1e-3
+    u = image.camera.fx * cam[ahead, 0] / cam[ahead, 2] + image.camera.cx
+    v = image.camera.fy * cam[ahead, 1] / cam[ahead, 2] + image.camera.cy
+    margin = int(np.ceil(image.camera.fy * config.band_m / image.to_camera(grasp)[2])) + 1
+    r0, r1 = int(np.floor(v.min())) - margin, int(np.ceil(v.max())) + margin
+    c0, c1 = int(np.floor(u.min())), int(np.ceil(u.max()))
+    rows, cols = np.mgrid[max(0, r0):min(image.camera.height, r1 + 1), max(0, c0):min(image.camera.width, c1 + 1)]
     points, valid = image.points(rows.ravel(), cols.ravel())
-    return _runs(points[valid] - grasp, normal, side, config)
+    return _runs(points[valid], image.camera_position, grasp, normal, side, config)
 
 
-def _runs(rel: np.ndarray, normal: np.ndarray, side: np.ndarray, config: ArticulationConfig
-          ) -> tuple[float, float] | None:
-    """The extent along `side` of the points on the panel's face (rel: points minus the grasp's
-    projection onto the face) around 0, allowing gaps narrower than gap_m."""
-    on_face = (np.abs(rel @ normal) < config.face_m) & (np.abs(rel[:, 2]) < config.band_m)
-    s = np.sort(rel[on_face] @ side)
-    s = s[np.abs(s) < config.reach_m]
-    if len(s) < 2:
+def _runs(points: np.ndarray, camera: np.ndarray, face: np.ndarray, normal: np.ndarray, side: np.ndarray,
+          config: ArticulationConfig) -> tuple[float, float] | None:
+    """The extent along `side` of the panel through `face` (normal `normal`, towards the camera)
+    around the bar, allowing gaps narrower than gap_m. Each pixel counts where its ray meets the
+    panel's plane: a point on the plane is the panel; a point in front of it (another object,
+    the bar) hides the panel without ending it, so the gaps it fills are bridged; a point behind
+    the plane, or none, is beyond the panel. Only the panel's own points set the extent."""
+    ray = points - camera
+    along = ray @ normal
+    usable = np.abs(along) > 1e-9
+    t = np.where(usable, ((face - camera) @ normal) / np.where(usable, along, 1.0), -1.0)
+    hit = camera + t[:, None] * ray  # where each pixel's ray meets the panel's plane
+    rel = hit - face
+    in_band = usable & (t > 0) & (np.abs(rel[:, 2]) < config.band_m) & (np.abs(rel @ side) < config.reach_m)
+    offset = (points - hit) @ normal  # > 0: nearer the camera than the plane
+    on_face = in_band & (np.abs(offset) < config.face_m)
+    if on_face.sum() < 2:
         return None
+    s = np.sort(rel[on_face | (in_band & (offset >= config.face_m))] @ side)  # the panel and what hides it
     breaks = np.flatnonzero(np.diff(s) > config.gap_m)
     starts, ends = np.r_[s[0], s[breaks + 1]], np.r_[s[breaks], s[-1]]
     near = np.abs(np.clip(0.0, starts, ends))  # each run's distance to the bar
     chosen = near < config.gap_m
     if not chosen.any():
         return None
-    return float(starts[chosen].min()), float(ends[chosen].max())
+    lo, hi = starts[chosen].min(), ends[chosen].max()
+    panel = rel[on_face] @ side
+    panel = panel[(panel >= lo) & (panel <= hi)]  # the run ends where the panel's own points do
+    if len(panel) < 2:
+        return None
+    return float(panel.min()), float(panel.max())
 
 
 def guess_articulation(image: DepthImage, correction: ContactCorrection,

@@ -154,3 +154,29 @@ def test_a_door_handle_turns_about_the_panels_far_edge_and_a_drawer_handle_slide
     slide = guess_articulation(level, c)
     assert slide is not None and slide.kind == "line"
     np.testing.assert_allclose(slide.axis, [-1.0, 0.0, 0.0], atol=0.01)
+
+
+def test_a_wide_door_seen_at_a_slant_and_from_above_is_found_to_its_far_edge():
+    """A 32 cm door turned 50 deg towards the side, below the camera: its line at the bar's height
+    crosses many image rows, and its hinge (the far edge) is still found, within 1.5 cm."""
+    from egoman_robot.perception.articulation import ArticulationConfig, guess_articulation
+
+    origin, rays = _rays()
+    up = np.array([0.0, 0.0, 1.0])
+    a = np.radians(50.0)
+    towards = np.array([-np.cos(a), -np.sin(a), 0.0])  # the door's face looks back towards the robot, to the side
+    side = np.cross(up, towards)
+    bar = np.array([0.55, 0.3, 0.25])
+    face = bar - 0.05 * towards  # the bar stands 5 cm proud of the face
+
+    def on_door(p):
+        s = (p - face) @ side
+        return (s > -0.28) & (s < 0.04) & (p[..., 2] > 0.0) & (p[..., 2] < 0.5)
+
+    door = _plane_hits(origin, rays, face, towards, on_door)
+    image = _image(door, _cylinder_hits(origin, rays, bar, up, 0.01, 0.08))
+    c = correct_contact(image, bar + 0.02 * towards + [0.0, 0.0, 0.01], -0.1 * towards, side)
+    guess = guess_articulation(image, c)
+    assert guess is not None and guess.kind == "arc", c
+    hinge = face - 0.28 * side - ArticulationConfig().door_thickness_m * towards
+    assert np.linalg.norm(guess.point[:2] - hinge[:2]) < 0.015, (guess.to_dict(), hinge)
