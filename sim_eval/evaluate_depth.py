@@ -5,7 +5,7 @@ seeds, with the built-in predictor.
         [--modes rigid,depth,snap] [--selection first] [--out sim_eval/results/depth_anchoring.json]
 
 For every task (`kitchen`: each of its five objects in turn) and seed: predict once from the
-scene's ego image and the person's past motion (K = 10, 150 flow steps), then plan and roll out
+scene's ego image and the person's past motion (K = 10; the report's rows so far: 150 flow steps), then plan and roll out
 that one prediction in each mode (the stiff controller, the default of rollouts). `rigid`: the
 prediction alone places the contact; `depth`: one depth frame of the robot's ego camera corrects
 it (compose/depth_anchoring.py; no grasp sites, bodies or segmentation read); `snap`: the known
@@ -158,6 +158,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--modes", default=",".join(MODES))
     p.add_argument("--selection", default="first", help="plan selection (compose.planning.select_samples)")
     p.add_argument("--checkpoint", type=Path, help="predictor.pt (default: the shipped checkpoint)")
+    p.add_argument("--flow-steps", type=int, help="the predictor's flow steps (default: those --out's rows were made "
+                   "with, else the predictor's default): every row of a report is predicted alike")
     p.add_argument("--out", type=Path, default=DEFAULT_OUT)
     p.add_argument("--report", action="store_true", help="only print the table and save the plot of --out's rows")
     args = p.parse_args(argv)
@@ -174,8 +176,13 @@ def main(argv: list[str] | None = None) -> int:
     predictor = Predictor.load(args.checkpoint)
     with _locked(args.out) as report:
         done = {(r["key"], r["seed"], r["mode"]) for r in report.get("rows", [])}
+        made_with = report.get("sampling", {}).get("flow_steps") if report.get("rows") else None
+        steps = args.flow_steps or made_with or SamplingConfig.flow_steps
+        if made_with and steps != made_with:
+            raise SystemExit(f"{args.out}'s rows were predicted with {made_with} flow steps, not {steps}: use another --out")
+        sampling = SamplingConfig(flow_steps=steps)
         report.update(checkpoint=predictor.source, seeds=[seeds[0], seeds[-1]], selection=args.selection,
-                      sampling={"samples": SamplingConfig.samples, "flow_steps": SamplingConfig.flow_steps})
+                      sampling={"samples": sampling.samples, "flow_steps": sampling.flow_steps})
     t_start = time.perf_counter()
     for entry in [t for t in args.tasks.split(",") if t]:
         name, _, only = entry.partition(":")  # "kitchen:open-drawer": that object of the kitchen only
@@ -191,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
                     todo = [m for m in modes if (key, seed, m) not in done]
                     if not todo:
                         continue
-                    prediction = predict_in_scene(predictor, task, seed).prediction
+                    prediction = predict_in_scene(predictor, task, seed, sampling=sampling).prediction
                     for mode in todo:
                         row = {"key": key, **episode_row(task, seed, mode, prediction, args.selection)}
                         with _locked(args.out) as report:

@@ -92,7 +92,7 @@ class Ranged:
 # What the program can do on a normal machine; anything beyond is refused, not attempted.
 SEED = Ranged(int, 0, 2**31 - 1)
 SAMPLES = Ranged(int, 1, 256)  # K trajectories per prediction
-FLOW_STEPS = Ranged(int, 1, 1000)  # Euler steps of the flow (the paper: 10)
+FLOW_STEPS = Ranged(int, 1, 1000)  # steps of the flow
 RATE_HZ = Ranged(float, 10, 1000)  # a plan's control rate
 THREADS = Ranged(int, 1, 256)
 WORKERS = Ranged(int, 0, 4096)

@@ -15,12 +15,15 @@ from egoman_robot.errors import EgomanError
 Solver = Literal["euler", "midpoint", "heun", "rk4"]
 SOLVERS: tuple[Solver, ...] = ("euler", "midpoint", "heun", "rk4")
 EVALUATIONS_PER_STEP: dict[Solver, int] = {"euler": 1, "midpoint": 2, "heun": 2, "rk4": 4}
+OFFICIAL_FLOW_STEPS = 150  # the paper's sampler: 150 Euler steps (the benchmarks' baseline)
 
 
 @dataclass(frozen=True)
 class SamplingConfig:
     samples: int = 10  # K trajectories per query (the paper's K = 10)
-    flow_steps: int = 150  # steps of the flow from noise to trajectory (the paper's 150 Euler steps)
+    # Steps of the flow from noise to trajectory. 30 Euler steps: 12-13% lower ADE/FDE@10 than the
+    # paper's 150 on the held-out split at a fifth of the cost (sim_eval/results/solvers.json).
+    flow_steps: int = 30
     solver: Solver = "euler"
 
     def __post_init__(self) -> None:

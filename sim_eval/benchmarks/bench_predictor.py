@@ -22,7 +22,7 @@ from egoman_robot.atomic_write import atomic_write
 from egoman_robot.predictor.config import MotionExpertConfig
 from egoman_robot.predictor.motion_expert import MotionExpert, sample
 from egoman_robot.predictor.predict import Predictor, PredictorInput, make_batch
-from egoman_robot.predictor.sampling import EVALUATIONS_PER_STEP, SOLVERS, SamplingConfig
+from egoman_robot.predictor.sampling import EVALUATIONS_PER_STEP, OFFICIAL_FLOW_STEPS, SOLVERS, SamplingConfig
 
 
 def _best(fn, repeats: int) -> float:
@@ -44,7 +44,7 @@ def main() -> None:
     p.add_argument("--solver", default=SamplingConfig.solver, choices=SOLVERS)
     p.add_argument("--out", type=Path, default=Path("sim_eval/results/bench_predictor.json"))
     args = p.parse_args()
-    official = ("euler", 150)  # the paper's sampler: the baseline
+    official = ("euler", OFFICIAL_FLOW_STEPS)  # the paper's sampler: the baseline
     torch.set_num_threads(args.threads)
     predictor = Predictor.load(args.checkpoint)
     rgb = np.random.default_rng(0).integers(0, 255, (224, 224, 3), dtype=np.uint8)

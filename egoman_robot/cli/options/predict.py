@@ -11,7 +11,7 @@ from egoman_robot.egoman.camera import read_intrinsics
 from egoman_robot.errors import EgomanError
 from egoman_robot.output_paths import PathKind, check_paths
 from egoman_robot.predictor.config import VARIANTS
-from egoman_robot.predictor.sampling import SamplingConfig
+from egoman_robot.predictor.sampling import OFFICIAL_FLOW_STEPS, SamplingConfig
 from egoman_robot.sim.task_names import TASK_NAMES
 
 SAMPLING = SamplingConfig()  # the defaults
@@ -33,7 +33,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--samples", type=SAMPLES, default=SAMPLING.samples,
                    help=f"K trajectories, {SAMPLES} (default {SAMPLING.samples})")
     p.add_argument("--flow-steps", type=FLOW_STEPS, default=SAMPLING.flow_steps,
-                   help=f"steps of the flow, {FLOW_STEPS} (default {SAMPLING.flow_steps}, as the paper)")
+                   help=f"steps of the flow, {FLOW_STEPS} (default {SAMPLING.flow_steps}; the paper: {OFFICIAL_FLOW_STEPS})")
     add_solver_option(p, SAMPLING.solver)
     p.add_argument("--variant", default="full", choices=VARIANTS, help="full model, FM-base (no waypoints) or static")
     p.add_argument("--checkpoint", type=Path, help="predictor.pt (default: the shipped assets/checkpoints/egoman_small.pt)")
