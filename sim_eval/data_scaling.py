@@ -49,17 +49,18 @@ def _say(message: str) -> None:
     print(f"[{time.strftime('%H:%M:%S')}] {message}", flush=True)
 
 
-def export_stage(task: str, folder: Path, episodes: int, source: str, mode: str) -> Path:
+def export_stage(task: str, folder: Path, episodes: int, source: str, mode: str, first_seed: int = EXPORT_SEED,
+                 name: str = "data") -> Path:
+    """FOLDER/NAME grown to `episodes` successful camera-less episodes (resumed if it exists)."""
+    from egoman_robot.export.journal import read_journal
     from egoman_robot.export.runner import export
     from egoman_robot.export.settings import RunConfig
 
-    from egoman_robot.export.journal import read_journal
-
-    data = folder / "data"
-    settings = ExportSettings(task=task, first_seed=EXPORT_SEED, source=source, mode=mode, cameras=())
+    data = folder / name
+    settings = ExportSettings(task=task, first_seed=first_seed, source=source, mode=mode, cameras=())
     if data.exists():  # grown with the settings it began with (defaults change between versions)
         begun = ExportSettings.from_json(read_journal(data)["settings"])
-        if (begun.task, begun.first_seed, begun.source, begun.mode) != (task, EXPORT_SEED, source, mode):
+        if (begun.task, begun.first_seed, begun.source, begun.mode) != (task, first_seed, source, mode):
             raise SystemExit(f"{data} was exported with other settings: {begun}")
         settings = begun
     report = export(settings, RunConfig(episodes=episodes, workers=0, max_attempts=4 * episodes + 20), data,

@@ -2,8 +2,8 @@
 made from predictions, or the exports of several machines.
 
 The parts must agree on everything that makes an episode what it is (the task, the rate, the
-cameras and their size, the robot's meshes, the settle time, the contact force limit, the
-controller) and may differ in how their episodes were made (the source, the seeds, the
+cameras and, where there are any, their size and the robot's meshes, the settle time, the contact
+force limit, the controller) and may differ in how their episodes were made (the source, the seeds, the
 predictor's settings, the retargeting mode, the sample selection). lerobot's
 `aggregate_datasets` copies the data and videos; the merged journal keeps every part's attempts
 in order, each with the part it came from, and its `parts` list says how each part was made.
@@ -24,6 +24,7 @@ from egoman_robot.export.settings import LEGACY_SETTINGS, ExportSettings
 # How a part's episodes were made: the fields parts may differ in.
 PROVENANCE_FIELDS = ("source", "first_seed", "predictions", "checkpoint", "samples", "flow_steps", "solver", "mode",
                      "selection")
+RENDERING_FIELDS = ("image_size", "robot_meshes")  # matter only where a camera is recorded
 MIN_PARTS = 2
 
 
@@ -69,8 +70,9 @@ def check_parts(roots: list[Path]) -> tuple[list[dict], dict]:
     first = {**LEGACY_SETTINGS, **_settings(roots[0], journals[0])}
     for root, journal in zip(roots[1:], journals[1:]):
         other = {**LEGACY_SETTINGS, **_settings(root, journal)}
+        ignored = PROVENANCE_FIELDS + (RENDERING_FIELDS if not first["cameras"] and not other["cameras"] else ())
         for key in first:
-            if key not in PROVENANCE_FIELDS and first[key] != other[key]:
+            if key not in ignored and first[key] != other[key]:
                 raise EgomanError(f"{root} differs from {roots[0]} in {key} ({other[key]!r}, not {first[key]!r}): "
                                   "its episodes are not the same kind")
     return journals, first

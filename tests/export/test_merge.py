@@ -90,3 +90,22 @@ def test_parts_of_another_kind_or_a_bad_output_are_refused_before_anything_is_wr
         assert code == 2 and len(err) == 1 and message in err[0], (parts, err)
         assert out == existing or not out.exists()
     assert not list(tmp_path.glob(".*merging"))
+
+
+def test_how_the_robot_is_drawn_matters_only_where_a_camera_records_it(scripted, tmp_path):
+    from egoman_robot.errors import EgomanError
+    from egoman_robot.export.merge import check_parts
+
+    def edited(name, **settings):
+        root = tmp_path / name
+        (root / "meta").mkdir(parents=True)
+        journal = json.loads((scripted / JOURNAL).read_text())
+        journal["settings"].update(settings)
+        (root / JOURNAL).write_text(json.dumps(journal))
+        return root
+
+    blind = [edited("a", cameras=[], robot_meshes="visual"), edited("b", cameras=[], robot_meshes="collision")]
+    assert check_parts(blind)[1]["cameras"] == []
+    seen = [edited("c", robot_meshes="visual"), edited("d", robot_meshes="collision")]
+    with pytest.raises(EgomanError, match="robot_meshes"):
+        check_parts(seen)

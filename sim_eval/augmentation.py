@@ -1,0 +1,130 @@
+"""Augmentation over a few source demonstrations: does adding episodes exported from predictions
+on new scenes lift a policy trained on a handful of demonstrations?
+
+    python sim_eval/augmentation.py [--tasks open-drawer,...] [--sources 10] [--added 200] [--steps 3000]
+        [--policy act|diffusion] [--out out/augmentation] [--scaling out/data_scaling]
+
+Per task: SOURCES scripted human demonstrations (the stand-in for the few a lab collects; scenes
+from SOURCE_SEED on, which no export, training or evaluation uses) as their own export; the
+predicted-snap export of data_scaling.py (scenes from its EXPORT_SEED on; grown here to ADDED
+episodes, shared with the data-scaling runs); `egoman-robot merge` of the two (the demonstrations
+first). Two low-dimensional policies, the same configuration and steps: one on the demonstrations
+only, one on the merge's first SOURCES + ADDED episodes. Both, and the plan-following baseline,
+on data_scaling.py's held-out evaluation seeds. Every stage is written as it ends and skipped on a
+rerun (resume): OUT/TASK/{source, merged, POLICY/{source,augmented}/{policy,eval.json}, results.json},
+then OUT/POLICY/results.json and OUT/POLICY/augmentation.png (success per task, both policies and
+the baseline). Runs on disjoint --tasks may share OUT (one per core).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+import time
+from pathlib import Path
+
+if __package__ in (None, ""):  # run as a script: make `policies` and data_scaling importable
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from data_scaling import EVAL_EPISODES, EVAL_SEED, TASKS, _say, baseline_stage, export_stage, policy_stage
+
+from egoman_robot.atomic_write import atomic_path
+from egoman_robot.export.settings import DEFAULT_MAX_CONTACT_N
+
+SOURCE_SEED = 20000
+SOURCES = 10
+ADDED = 200
+
+
+def merged_stage(task: str, folder: Path, source: Path, predicted: Path, sources: int, added: int) -> Path:
+    """FOLDER/merged: the demonstrations then the predicted episodes (remade when a part grew)."""
+    from egoman_robot.export.journal import read_journal
+    from egoman_robot.export.merge import merge_exports
+
+    out = folder / "merged"
+    if out.exists():
+        counts = [p["episodes"] for p in read_journal(out)["parts"]]
+        if counts[0] >= sources and counts[1] >= added:
+            return out
+        shutil.rmtree(out)
+    report = merge_exports([source, predicted], out)
+    for line in report.lines():
+        _say(f"{task}: {line.strip()}")
+    return out
+
+
+def plot(results: dict, path: Path) -> None:
+    import numpy as np
+    from matplotlib.figure import Figure
+
+    tasks = list(results["tasks"])
+    fig = Figure(figsize=(1.6 * len(tasks) + 2, 3.4))
+    ax = fig.add_subplot(1, 1, 1)
+    x = np.arange(len(tasks))
+    for i, (key, label) in enumerate((("source", f"{results['sources']} demonstrations"),
+                                      ("augmented", f"+ {results['added']} predicted"), ("baseline", "plan following"))):
+        values = [results["tasks"][t][key]["successes"] / max(results["tasks"][t][key]["episodes"], 1) for t in tasks]
+        ax.bar(x + (i - 1) * 0.27, values, 0.27, label=label)
+    ax.set_xticks(x, tasks, fontsize=8)
+    ax.set_ylim(0, 1.05)
+    ax.set_ylabel("force-limited success, held-out seeds")
+    ax.legend(fontsize=7)
+    ax.set_title(f"low-dimensional {results['policy']} policies, {results['steps']} steps", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--tasks", default=",".join(TASKS))
+    p.add_argument("--sources", type=int, default=SOURCES)
+    p.add_argument("--added", type=int, default=ADDED)
+    p.add_argument("--steps", type=int, default=3000)
+    p.add_argument("--policy", default="act", choices=("diffusion", "act"))
+    p.add_argument("--eval-episodes", type=int, default=EVAL_EPISODES)
+    p.add_argument("--max-contact-n", type=float, default=DEFAULT_MAX_CONTACT_N)
+    p.add_argument("--out", type=Path, default=Path("out/augmentation"))
+    p.add_argument("--scaling", type=Path, default=Path("out/data_scaling"), help="data_scaling.py's --out")
+    args = p.parse_args(argv)
+    import torch
+
+    torch.set_num_threads(1)
+    seeds = list(range(EVAL_SEED, EVAL_SEED + args.eval_episodes))
+    start = time.perf_counter()
+    for task in [t for t in args.tasks.split(",") if t]:
+        folder = args.out / task
+        folder.mkdir(parents=True, exist_ok=True)
+        source = export_stage(task, folder, args.sources, "scripted", "snap", first_seed=SOURCE_SEED, name="source")
+        predicted = export_stage(task, args.scaling / "predicted-snap" / task, args.added, "model", "snap")
+        merged = merged_stage(task, folder, source, predicted, args.sources, args.added)
+        row = {"baseline": baseline_stage(task, args.scaling / "predicted-snap" / task, predicted, seeds,
+                                          args.max_contact_n)}
+        run = folder / args.policy
+        row["source"] = policy_stage(task, run / "source", source, args.sources, args.steps, seeds, args.max_contact_n,
+                                     args.policy)
+        row["augmented"] = policy_stage(task, run / "augmented", merged, args.sources + args.added, args.steps, seeds,
+                                        args.max_contact_n, args.policy)
+        _say(f"{task}: {args.sources} demonstrations {row['source']['successes']}/{row['source']['episodes']}, "
+             f"+ {args.added} predicted {row['augmented']['successes']}/{row['augmented']['episodes']} (force-limited); "
+             f"baseline {row['baseline']['successes']}; {time.perf_counter() - start:.0f} s")
+        with atomic_path(run / "results.json") as tmp:
+            tmp.write_text(json.dumps(row, indent=1))
+        rows = {t: json.loads((args.out / t / args.policy / "results.json").read_text())
+                for t in TASKS if (args.out / t / args.policy / "results.json").exists()}
+        results = {"policy": args.policy, "steps": args.steps, "sources": args.sources, "added": args.added,
+                   "source_first_seed": SOURCE_SEED, "eval_seeds": seeds, "max_contact_n": args.max_contact_n,
+                   "tasks": rows}
+        (args.out / args.policy).mkdir(parents=True, exist_ok=True)
+        with atomic_path(args.out / args.policy / "results.json") as tmp:
+            tmp.write_text(json.dumps(results, indent=1))
+        with atomic_path(args.out / args.policy / "augmentation.png") as tmp:
+            plot(results, tmp)
+    print(f"wrote {args.out / args.policy}/results.json and augmentation.png; {time.perf_counter() - start:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
