@@ -17,7 +17,6 @@ from egoman_robot.perception.contact import ContactCorrection
 from egoman_robot.perception.depth_image import DepthImage
 from egoman_robot.perception.grasps import UP
 
-
 LINE_SAMPLES = 33  # points along the panel's line that set the pixel window
 
 
