@@ -54,6 +54,6 @@ class IKConfig:
             raise EgomanError(f"solve_every must be at least 1, not {self.solve_every}")
 
 
-# The settings before issue 15 (every step solved, both turns planned, 150-solve start seeds run to
+# The earlier settings (every step solved, both turns planned, 150-solve start seeds run to
 # the end, every collision pair evaluated): the baseline sim_eval/benchmarks/bench_retarget.py compares against.
 LEGACY_IK = IKConfig(solve_every=1, start_iterations=150, start_stall=None, flip_test="plan", prune_collisions=False)

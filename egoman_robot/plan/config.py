@@ -26,4 +26,4 @@ class TimingConfig:
             raise EgomanError(f"unknown timing mode {self.mode!r} (use one of: {', '.join(TIMING_MODES)})")
 
 
-LEGACY_TIMING = TimingConfig(toppra_grid_points=200)  # before issue 15: 200 grid points on every piece
+LEGACY_TIMING = TimingConfig(toppra_grid_points=200)  # the earlier timing: 200 grid points on every piece (bench_retarget's baseline)
