@@ -26,4 +26,5 @@ class TimingConfig:
             raise EgomanError(f"unknown timing mode {self.mode!r} (use one of: {', '.join(TIMING_MODES)})")
 
 
-LEGACY_TIMING = TimingConfig(toppra_grid_points=200)  # the earlier timing: 200 grid points on every piece (bench_retarget's baseline)
+# The earlier timing, bench_retarget's baseline: 200 TOPP-RA grid points on every piece.
+LEGACY_TIMING = TimingConfig(toppra_grid_points=200)
