@@ -9,6 +9,7 @@ between steps.
 from __future__ import annotations
 
 import signal
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 
@@ -48,9 +49,24 @@ def stopping() -> Iterator[None]:
 @contextmanager
 def signals_deferred() -> Iterator[None]:
     """Hold Ctrl-C and SIGTERM until the block ends: a step and the bookkeeping of it (a swap into
-    place and the record that it happened) finish together, and the stop lands after both."""
-    held = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+    place and the record that it happened) finish together, and the stop lands after both.
+
+    Inside the block a handler of its own records the signal; after it the previous handlers
+    come back and the signal is raised again. (Blocking the signals would not hold them: with
+    other threads in the process the kernel hands the signal to one of those, and Python runs
+    the handler in the main thread at once.) Outside the main thread nothing is held: only the
+    main thread may set handlers, and only it runs them."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    arrived: list[int] = []
+    previous = {s: signal.getsignal(s) for s in STOP_SIGNALS}
+    for s in STOP_SIGNALS:
+        signal.signal(s, lambda signum, frame: arrived.append(signum))
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, held)
+        for s, handler in previous.items():
+            signal.signal(s, handler if handler is not None else signal.SIG_DFL)
+        for signum in dict.fromkeys(arrived):
+            signal.raise_signal(signum)

@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[1] / PACKAGE
 # Lowest first. Packages in one layer are peers: they may not import each other.
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("__init__", "errors"),  # the error tree: no project imports
-    ("atomic_write", "file_limits"),  # files written whole; bounded readers of untrusted files
+    ("atomic_write", "file_limits", "stop_signals"),  # files written whole; bounded readers; Ctrl-C and SIGTERM
     ("output_paths",),  # output paths checked before the work; a run's files renamed into place together
     ("egoman",),  # EgoMAN's formats, frames, readers, records
     ("robots", "perception"),  # robot specs and kinematic models; depth images and local geometric fits

@@ -193,12 +193,13 @@ def test_a_stop_that_a_library_swallows_still_stops_the_export(tmp_path):
     from egoman_robot.stop_signals import stopping
 
     out = tmp_path / "ds"
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}  # pytest's, Ray's, ...
     with stopping():
         report = export(SCRIPTED, RunConfig(episodes=3, workers=0, commit_every_s=0.0,
                                             inject_faults={1: "swallowed-stop"}), out, progress=False)
     assert report.interrupted and report.episodes == 1
     assert [a["attempt"] for a in read_journal(out)["attempts"]] == [0]
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the handlers are back
+    assert {s: signal.getsignal(s) for s in before} == before  # the handlers are back
 
 
 def test_resume_refuses_other_settings(tmp_path, exported, capsys):
