@@ -1,14 +1,15 @@
 """Ctrl-C and SIGTERM, the two ways a user or a scheduler stops a run.
 
-A stop is remembered as well as raised: `stopping()` turns both signals into a KeyboardInterrupt
-and a flag, so a library that swallows the exception (in a destructor, a callback, a solver's own
-handler) cannot make a run go on as if nothing had been asked. Loops check `stop_requested()`
-between steps.
+Inside `stopping()` a stop is first a request: the flag `stop_requested()` is set and the run's
+loop ends at its next step boundary (an export after the attempts under way), so no exception is
+raised inside library code, where one can be swallowed (a destructor, a callback, a solver's own
+handler) or printed as a traceback. A second stop raises KeyboardInterrupt at once.
 """
 
 from __future__ import annotations
 
 import signal
+import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -25,14 +26,17 @@ def stop_requested() -> bool:
 
 def _stop(signum, frame) -> None:
     global _requested
+    if _requested:
+        raise KeyboardInterrupt
     _requested = True
-    raise KeyboardInterrupt
+    print(f"{signal.Signals(signum).name}: stopping after the step under way ({signal.Signals(signum).name} again "
+          "stops at once)", file=sys.stderr, flush=True)
 
 
 @contextmanager
 def stopping() -> Iterator[None]:
-    """Inside the block Ctrl-C and SIGTERM raise KeyboardInterrupt and set `stop_requested()`;
-    the previous handlers come back after it."""
+    """Inside the block a first Ctrl-C or SIGTERM sets `stop_requested()`, a second raises
+    KeyboardInterrupt; the previous handlers come back after it."""
     global _requested
     previous = {s: signal.getsignal(s) for s in STOP_SIGNALS}
     _requested = False

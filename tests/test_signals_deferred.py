@@ -37,3 +37,21 @@ def test_a_stop_inside_the_block_lands_after_it(signum, other_thread):
     finally:
         done.set()
         signal.signal(signum, previous)
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_a_first_stop_is_a_request_and_a_second_stops_at_once(signum, capsys):
+    from egoman_robot.stop_signals import stop_requested, stopping
+
+    before = signal.getsignal(signum)
+    with stopping():
+        os.kill(os.getpid(), signum)
+        for _ in range(1000):  # bytecode boundaries: the handler runs, and raises nothing
+            pass
+        assert stop_requested()
+        with pytest.raises(KeyboardInterrupt):
+            os.kill(os.getpid(), signum)
+            for _ in range(1000):
+                pass
+    assert not stop_requested() and signal.getsignal(signum) is before
+    assert "again stops at once" in capsys.readouterr().err
