@@ -19,7 +19,7 @@ from pathlib import Path
 
 from egoman_robot.errors import EgomanError
 from egoman_robot.export.journal import JOURNAL_FORMAT, read_journal, write_journal
-from egoman_robot.export.settings import LEGACY_SETTINGS, ExportSettings
+from egoman_robot.export.settings import ExportSettings
 
 # How a part's episodes were made: the fields parts may differ in.
 PROVENANCE_FIELDS = ("source", "first_seed", "predictions", "checkpoint", "samples", "flow_steps", "solver", "mode",
@@ -54,8 +54,9 @@ def _settings(root: Path, journal: dict) -> dict:
         raise EgomanError(f"{root}: the journal's settings are not an export's ({exc})") from None
 
 
-def check_parts(roots: list[Path]) -> tuple[list[dict], dict]:
-    """The parts' journals and the settings they share; EgomanError naming the first disagreement."""
+def check_parts(roots: list[Path]) -> tuple[list[dict], list[dict]]:
+    """The parts' journals and their settings (legacy values filled in); EgomanError naming the
+    first disagreement."""
     if len(roots) < MIN_PARTS:
         raise EgomanError(f"a merge needs at least {MIN_PARTS} exports, not {len(roots)}")
     resolved = [Path(r).resolve() for r in roots]
@@ -67,15 +68,15 @@ def check_parts(roots: list[Path]) -> tuple[list[dict], dict]:
             continue  # a merge may be merged again: its settings are its first part's
         if not any(a["success"] for a in journal["attempts"]):
             raise EgomanError(f"{root} holds no episode")
-    first = {**LEGACY_SETTINGS, **_settings(roots[0], journals[0])}
-    for root, journal in zip(roots[1:], journals[1:]):
-        other = {**LEGACY_SETTINGS, **_settings(root, journal)}
+    settings = [_settings(root, journal) for root, journal in zip(roots, journals)]  # from_json fills legacy values
+    first = settings[0]
+    for root, other in zip(roots[1:], settings[1:]):
         ignored = PROVENANCE_FIELDS + (RENDERING_FIELDS if not first["cameras"] and not other["cameras"] else ())
         for key in first:
             if key not in ignored and first[key] != other[key]:
                 raise EgomanError(f"{root} differs from {roots[0]} in {key} ({other[key]!r}, not {first[key]!r}): "
                                   "its episodes are not the same kind")
-    return journals, first
+    return journals, settings
 
 
 def merge_exports(roots: list[Path], out: Path, repo_id: str | None = None) -> MergeReport:
@@ -89,7 +90,7 @@ def merge_exports(roots: list[Path], out: Path, repo_id: str | None = None) -> M
     if out.exists():
         raise EgomanError(f"{out} exists: a merge writes a new folder")
     journals, settings = check_parts(roots)
-    repo_id = repo_id or f"egoman/{settings['task']}-merged"
+    repo_id = repo_id or f"egoman/{settings[0]['task']}-merged"
     staging = out.with_name(f".{out.name}.merging")
     shutil.rmtree(staging, ignore_errors=True)
     try:
@@ -102,7 +103,7 @@ def merge_exports(roots: list[Path], out: Path, repo_id: str | None = None) -> M
         attempts: list[dict] = []
         parts: list[dict] = []
         offset = 0
-        for index, (root, journal) in enumerate(zip(roots, journals)):
+        for index, (root, journal, part_settings) in enumerate(zip(roots, journals, settings)):
             kept = 0
             for attempt in journal["attempts"]:
                 record = {**attempt, "attempt": len(attempts), "part": index}
@@ -110,11 +111,10 @@ def merge_exports(roots: list[Path], out: Path, repo_id: str | None = None) -> M
                     record["episode_index"] = offset + kept
                     kept += 1
                 attempts.append(record)
-            part_settings = ExportSettings.from_json(journal["settings"]).to_json()
             parts.append({"root": str(root.resolve()), "repo_id": journal["repo_id"], "episodes": kept,
                           "settings": part_settings})
             offset += kept
-        write_journal(staging, {"format": JOURNAL_FORMAT, "repo_id": repo_id, "fps": settings["fps"],
+        write_journal(staging, {"format": JOURNAL_FORMAT, "repo_id": repo_id, "fps": settings[0]["fps"],
                                 "settings": parts[0]["settings"],
                                 "attempts": attempts, "parts": parts})
         staging.rename(out)

@@ -105,7 +105,7 @@ def test_how_the_robot_is_drawn_matters_only_where_a_camera_records_it(scripted,
         return root
 
     blind = [edited("a", cameras=[], robot_meshes="visual"), edited("b", cameras=[], robot_meshes="collision")]
-    assert check_parts(blind)[1]["cameras"] == []
+    assert [s["cameras"] for s in check_parts(blind)[1]] == [[], []]
     seen = [edited("c", robot_meshes="visual"), edited("d", robot_meshes="collision")]
     with pytest.raises(EgomanError, match="robot_meshes"):
         check_parts(seen)
