@@ -144,3 +144,28 @@ def test_first_selection_stops_at_the_first_clean_plan_medoid_first(demo, monkey
     assert not any(clean[s] for s in tried[:-1])
     assert clean[tried[-1]] or len(tried) == 3
     assert clean[tried[0]] == (len(tried) == 1)
+
+
+def test_a_plan_timed_to_its_acceleration_limit_is_clean(monkeypatch):
+    """The timing drives some joint exactly to its acceleration limit: the peak fraction comes
+    out as 1.0 or 1.0000000000000002, and "first" must accept that plan instead of planning on."""
+    import egoman_robot.compose.planning as pipeline
+    from egoman_robot.plan.feasibility import within_limits
+
+    calib = load_calibration()
+    prediction = scripted_prediction("open cabinet", calib, samples=3, seed=0)
+    tried = []
+    real = pipeline.plan_sample
+
+    def recording(pred, sample, *args, **kwargs):
+        tried.append(sample)
+        return real(pred, sample, *args, **kwargs)
+
+    monkeypatch.setattr(pipeline, "plan_sample", recording)
+    ranked = plan_prediction(prediction, load_robot("panda"), calib, PlanningConfig(), selection="first")
+    f = ranked[0].plan.feasibility
+    assert abs(f["peak_acceleration_fraction"] - 1.0) < 1e-9  # at the limit, up to rounding
+    assert f["ik_failing_steps"] == 0 and f["collision_samples"] == 0
+    assert pipeline.is_clean(ranked[0].plan) and len(tried) == 1
+    over = {**f, "peak_acceleration_fraction": 1.001}
+    assert not within_limits(over) and within_limits({**f, "peak_acceleration_fraction": 1.0 + 1e-12})

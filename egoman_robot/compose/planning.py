@@ -15,7 +15,7 @@ from egoman_robot.ik.config import IKConfig
 from egoman_robot.ik.tracker import JointPath, track_tool_path
 from egoman_robot.plan.assemble import Piece, plan_pieces, stitch
 from egoman_robot.plan.config import TimingConfig
-from egoman_robot.plan.feasibility import feasibility_score, summarize
+from egoman_robot.plan.feasibility import feasibility_score, summarize, within_limits
 from egoman_robot.plan.plan_file import SEGMENT_MOTION, SEGMENT_RETREAT, Plan
 from egoman_robot.retarget.calibration import Calibration
 from egoman_robot.retarget.retarget import RetargetConfig, resolve_acting_hands, retarget
@@ -76,8 +76,7 @@ def medoid_sample(prediction: Prediction, hands: tuple[str, ...]) -> int:
 def is_clean(plan: Plan) -> bool:
     """Every step tracked within tolerance, no collision, inside every limit."""
     f = plan.feasibility
-    return (f["ik_failing_steps"] == 0 and f["collision_samples"] == 0
-            and max(f["peak_velocity_fraction"], f["peak_acceleration_fraction"], f["peak_jerk_fraction"]) <= 1.0)
+    return f["ik_failing_steps"] == 0 and f["collision_samples"] == 0 and within_limits(f)
 
 
 def _inverse_dynamics(robot: RobotSpec):

@@ -9,6 +9,11 @@ from egoman_robot.robots.spec import RobotSpec
 # Ranking weights: 1 unit = one tolerance of IK error, one 10% of limit overshoot, ...
 TOLERANCE_POSITION_M = 0.01
 TOLERANCE_ROTATION_DEG = 5.0
+# A peak this far above its limit (as a fraction) is floating-point rounding, not an overshoot:
+# the timing stages drive some joint exactly to its acceleration limit, and the ratio then comes
+# out as 1.0000000000000002.
+LIMIT_ROUNDING = 1e-6
+PEAK_FRACTIONS = ("peak_velocity_fraction", "peak_acceleration_fraction", "peak_jerk_fraction")
 
 
 def summarize(t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, robot: RobotSpec,
@@ -40,10 +45,15 @@ def summarize(t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, rob
     }
 
 
+def within_limits(summary: dict) -> bool:
+    """Every peak velocity, acceleration and jerk at or below its limit (up to rounding)."""
+    return max(summary[k] for k in PEAK_FRACTIONS) <= 1.0 + LIMIT_ROUNDING
+
+
 def feasibility_score(summary: dict) -> float:
     """Lower is better. IK accuracy dominates; limit overshoot, collisions, thin joint margins,
     jerkiness and slowness add. A plan with no failures inside all limits scores near 0-3."""
-    over = sum(max(0.0, summary[k] - 1.0) for k in ("peak_velocity_fraction", "peak_acceleration_fraction", "peak_jerk_fraction"))
+    over = sum(max(0.0, summary[k] - 1.0 - LIMIT_ROUNDING) for k in PEAK_FRACTIONS)
     return float(
         summary["ik_position_error_mean_m"] / TOLERANCE_POSITION_M
         + summary["ik_rotation_error_mean_deg"] / TOLERANCE_ROTATION_DEG
