@@ -12,7 +12,6 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from scipy.interpolate import BPoly
 
 from egoman_robot.timing.limits import JointLimits
 
@@ -97,24 +96,33 @@ class TimedPath:
 
     # ---- interpolation ----------------------------------------------------------------
     @cached_property
-    def _hermite(self) -> BPoly | None:
+    def _hermite(self) -> np.ndarray | None:
         # Quintic Hermite through (q, qd, qdd) at every sample: exact at the samples and
-        # consistent between value and derivatives. (cached_property works on frozen
+        # consistent between value and derivatives. Per interval, the coefficients of
+        # q(t0 + s h) = sum_k c_k s^k, s in [0, 1]: (M-1, 6, n). (cached_property works on frozen
         # dataclasses: it writes the instance __dict__ directly.)
         if self.num_samples < 2:
             return None
-        return BPoly.from_derivatives(self.t, np.stack([self.q, self.qd, self.qdd], axis=1))
+        return _quintic_coefficients(np.diff(self.t)[:, None], self.q[:-1], self.qd[:-1], self.qdd[:-1],
+                                     self.q[1:], self.qd[1:], self.qdd[1:])
 
     def states_at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q, qd, qdd), each (len(times), n), at `times`, clamped to [t[0], t[-1]]: before
         and after the path it holds its first and last states."""
         times = np.atleast_1d(np.asarray(times, dtype=float))
-        if self._hermite is None:
+        coefficients = self._hermite
+        if coefficients is None:
             m = times.size
             return np.repeat(self.q, m, 0), np.repeat(self.qd, m, 0), np.repeat(self.qdd, m, 0)
         inside = np.clip(times, self.t[0], self.t[-1])
-        p = self._hermite
-        q, qd, qdd = p(inside), p(inside, nu=1), p(inside, nu=2)
+        piece = np.clip(np.searchsorted(self.t, inside, side="right") - 1, 0, len(self.t) - 2)
+        h = (self.t[piece + 1] - self.t[piece])[:, None]
+        s = ((inside - self.t[piece])[:, None]) / h
+        c = coefficients[piece]  # (m, 6, n)
+        powers = s[:, :, None] ** np.arange(6)[None, None, :]  # (m, 1, 6): s^0 .. s^5
+        q = np.einsum("mik,mkn->mn", powers, c)
+        qd = np.einsum("mik,mkn->mn", powers[:, :, :5] * np.arange(1, 6), c[:, 1:]) / h
+        qdd = np.einsum("mik,mkn->mn", powers[:, :, :4] * np.array([2.0, 6.0, 12.0, 20.0]), c[:, 2:]) / h**2
         for mask, row in ((times <= self.t[0], 0), (times >= self.t[-1], -1)):
             # Exact sample values at and beyond the ends (no interpolation round-off).
             q[mask], qd[mask], qdd[mask] = self.q[row], self.qd[row], self.qdd[row]
@@ -164,3 +172,13 @@ class TimedPath:
 
 
 concatenate = TimedPath.concatenate
+
+
+def _quintic_coefficients(h, q0, v0, a0, q1, v1, a1) -> np.ndarray:
+    """(M-1, 6, n) coefficients in s = (t - t0) / h of the quintic meeting (q, qd, qdd) at both
+    ends of each interval of length h (M-1, 1)."""
+    dq, hv0, hv1, ha0, ha1 = q1 - q0, h * v0, h * v1, h * h * a0, h * h * a1
+    return np.stack([q0, hv0, 0.5 * ha0,
+                     10 * dq - 6 * hv0 - 4 * hv1 - 1.5 * ha0 + 0.5 * ha1,
+                     -15 * dq + 8 * hv0 + 7 * hv1 + 1.5 * ha0 - ha1,
+                     6 * dq - 3 * hv0 - 3 * hv1 - 0.5 * ha0 + 0.5 * ha1], axis=1)

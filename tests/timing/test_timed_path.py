@@ -46,6 +46,23 @@ def test_sample_and_state_at_are_exact_for_a_cubic():
     assert np.array_equal(q_after, path.q[-1]) and np.array_equal(qd_after, path.qd[-1])
 
 
+def test_states_at_is_the_quintic_hermite_of_scipy():
+    """Uneven intervals, random states: the same interpolant as scipy's BPoly.from_derivatives
+    (the reference), at random times, at the samples and beyond both ends."""
+    from scipy.interpolate import BPoly
+
+    rng = np.random.default_rng(3)
+    t = np.cumsum(rng.uniform(0.005, 0.05, 60))
+    q, qd, qdd = rng.normal(size=(3, 60, 4))
+    path = TimedPath(t, q, qd, qdd)
+    times = np.concatenate([rng.uniform(t[0], t[-1], 300), t[1:-1]])
+    reference = BPoly.from_derivatives(t, np.stack([q, qd, qdd], axis=1))
+    for nu, ours in enumerate(path.states_at(times)):
+        assert np.allclose(ours, reference(times, nu), rtol=1e-10, atol=1e-9)
+    before, after = path.state_at(t[0] - 1.0), path.state_at(t[-1] + 1.0)
+    assert np.array_equal(before[2], qdd[0]) and np.array_equal(after[0], q[-1])
+
+
 def test_concatenate_continues_time_and_checks_the_join():
     a = cubic_path()
     hold = TimedPath.hold(a.q[-1], 0.5, 0.01)
