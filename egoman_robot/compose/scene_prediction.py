@@ -17,7 +17,7 @@ from egoman_robot.predictor.sampling import SamplingConfig
 from egoman_robot.scripted.human_demo import demo_config_for, demonstrate
 from egoman_robot.sim.intents import best_intent_match
 from egoman_robot.sim.interface import MultiTarget, SimTask
-from egoman_robot.sim.registry import MUJOCO_TASKS, TaskClass, make_task
+from egoman_robot.sim.registry import MUJOCO_TASKS, TASKS, TaskClass, make_task
 from egoman_robot.sim.render import PERSON_VIEW
 
 EGO = "ego"
@@ -29,6 +29,13 @@ class ScenePrediction:
     query: PredictorInput  # what the predictor saw
     prediction: Prediction  # its meta holds "predict_s"
     seconds: float  # input rendering and prediction
+
+
+def task_intent_texts() -> list[str]:
+    """Every built-in task's intents as the predictor receives them (naming the hand, for any
+    hand choice): the texts of the shipped embedding table (tools/embed_intents.py)."""
+    return sorted({with_hand(intent, hand) for task in TASKS.values() for intent in task.info.intents
+                   for hand in (None, "left", "right", "both")})
 
 
 def task_for_intent(intent: str, tasks: Mapping[str, TaskClass]) -> str:
