@@ -19,6 +19,21 @@ def demo():
     return scripted_prediction("open cabinet", calib, samples=3, seed=2), calib
 
 
+def record_tried_samples(monkeypatch) -> list[int]:
+    """The samples plan_prediction plans, in order (plan_sample wrapped to note each)."""
+    import egoman_robot.compose.planning as pipeline
+
+    tried: list[int] = []
+    real = pipeline.plan_sample
+
+    def recording(pred, sample, *args, **kwargs):
+        tried.append(sample)
+        return real(pred, sample, *args, **kwargs)
+
+    monkeypatch.setattr(pipeline, "plan_sample", recording)
+    return tried
+
+
 def _within_limits(plan, robot):
     assert np.all(np.abs(plan.qd) <= robot.stacked("qd_max") + 1e-6)
     assert np.all(np.abs(plan.qdd) <= robot.stacked("qdd_max") + 1e-6)
@@ -128,14 +143,7 @@ def test_first_selection_stops_at_the_first_clean_plan_medoid_first(demo, monkey
     prediction, calib = demo
     order = pipeline.samples_by_centrality(prediction, ("right",))
     assert order[0] == medoid_sample(prediction, ("right",)) and sorted(order) == [0, 1, 2]
-    tried = []
-    real = pipeline.plan_sample
-
-    def recording(pred, sample, *args, **kwargs):
-        tried.append(sample)
-        return real(pred, sample, *args, **kwargs)
-
-    monkeypatch.setattr(pipeline, "plan_sample", recording)
+    tried = record_tried_samples(monkeypatch)
     ranked = plan_prediction(prediction, load_robot("panda"), calib, PlanningConfig(), selection="first")
     clean = {p.sample: pipeline.is_clean(p.plan) for p in ranked}
     # Planned in centrality order: every sample tried before the last was not clean, and the
@@ -154,14 +162,7 @@ def test_a_plan_timed_to_its_acceleration_limit_is_clean(monkeypatch):
 
     calib = load_calibration()
     prediction = scripted_prediction("open cabinet", calib, samples=3, seed=0)
-    tried = []
-    real = pipeline.plan_sample
-
-    def recording(pred, sample, *args, **kwargs):
-        tried.append(sample)
-        return real(pred, sample, *args, **kwargs)
-
-    monkeypatch.setattr(pipeline, "plan_sample", recording)
+    tried = record_tried_samples(monkeypatch)
     ranked = plan_prediction(prediction, load_robot("panda"), calib, PlanningConfig(), selection="first")
     f = ranked[0].plan.feasibility
     assert abs(f["peak_acceleration_fraction"] - 1.0) < 1e-9  # at the limit, up to rounding
