@@ -66,6 +66,10 @@ COMPLIANT_TORQUE = (25.0, 25.0, 20.0, 20.0, 8.0, 6.0, 4.0)  # N m, the servo's s
 ARMATURE = 0.1  # kg m^2, rotor inertia reflected at each joint (MuJoCo Menagerie's Panda value)
 COLLISION_GROUP = 3  # geom group of the robot's collision geoms; renderers show groups 0-2
 FINGER_OPEN = 0.04  # m, finger joint travel when open (finger 2 moves the mirrored way)
+# m/s, the fastest a finger's target moves (the Franka Hand's fingers move at about 0.1 m/s):
+# a target that jumps makes the 20 N servo throw the light finger at a handle, and a physics
+# step then measures a 150-200 N impact on a grasp that holds with 5 N.
+FINGER_SPEED = 0.1
 # The finger pads and the handles both use condim 4 (torsional friction): grasps do not spin.
 PAD_GEOMS = ("finger1_pad_collision", "finger2_pad_collision")
 FRONT_CAMERA = ((0.3, -0.95, 0.8), (0.55, 0.05, 0.22))  # (position, look-at point) in the base frame

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from egoman_robot.sim.registry import make_task
+from egoman_robot.sim.scene import FINGER_OPEN, FINGER_SPEED
 from egoman_robot.sim.tasks.close_laptop import TIP_LOW
 
 # task -> (joint, a state that completes it, one that does not: half way)
@@ -136,9 +137,21 @@ def test_the_bottle_stands_still_and_the_gripper_closes_on_nothing():
     bottle = task.model.body("bottle").id
     start = task.data.xpos[bottle].copy()
     home = task.robot.stacked("home_q")
-    for _ in range(50):
-        task.step(home, np.array([1.0]))  # close: fingers meet in 0.5 s
+    for _ in range(round((FINGER_OPEN / FINGER_SPEED + 0.3) / task.control_dt)):
+        task.step(home, np.array([1.0]))  # close: the target moves at FINGER_SPEED, the servo follows
     np.testing.assert_allclose(task.data.xpos[bottle], start, atol=1e-3)
     assert task.data.xmat[bottle].reshape(3, 3)[2, 2] > 0.999  # upright
     assert task.gripper_state()[0] > 0.95
     task.close()
+
+
+def test_the_fingers_close_on_a_handle_without_an_impact():
+    """The finger targets move at FINGER_SPEED: on held-out drawer seed 5007 (the shipped
+    predictor's plan) the pads close on the handle with a few newtons, where a target that
+    jumped to closed measured 194 N for one control step (and the export refused the episode)."""
+    from egoman_robot.export.generate import generate_episode
+    from egoman_robot.export.settings import EpisodeSpec, ExportSettings
+
+    result = generate_episode(ExportSettings(task="open-drawer", cameras=()), EpisodeSpec(attempt=0, seed=5007))
+    assert result.success, result.reason
+    assert result.peak_contact_force_n < 30.0
