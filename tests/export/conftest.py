@@ -13,10 +13,10 @@ SETTINGS = ExportSettings(task="close-laptop", first_seed=3, samples=4, flow_ste
                           robot_meshes="collision")
 EPISODES = 2
 
-# Scripted close-laptop peaks, measured with no limit: seed 26 about 20.7 N, seed 27 about 19.3 N.
-# With a limit of 20.0 N attempt 0 (seed 26) presses too hard and attempt 1 is kept.
+# Scripted close-laptop peaks, measured with no limit: seed 3 about 22.5 N, seed 4 about 19.5 N.
+# With a limit of 20.0 N attempt 0 (seed 3) presses too hard and attempt 1 is kept.
 FORCEFUL = ExportSettings(task="close-laptop", source="scripted", samples=3, image_size=(32, 32), cameras=("front",),
-                          robot_meshes="collision", first_seed=26, max_contact_n=20.0, controller="stiff")
+                          robot_meshes="collision", first_seed=3, max_contact_n=20.0, controller="stiff")
 
 
 @pytest.fixture(scope="session")
