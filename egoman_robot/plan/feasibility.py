@@ -5,14 +5,11 @@ from __future__ import annotations
 import numpy as np
 
 from egoman_robot.robots.spec import RobotSpec
+from egoman_robot.timing.timed_path import LIMIT_ROUNDING, LimitUsage
 
 # Ranking weights: 1 unit = one tolerance of IK error, one 10% of limit overshoot, ...
 TOLERANCE_POSITION_M = 0.01
 TOLERANCE_ROTATION_DEG = 5.0
-# A peak this far above its limit (as a fraction) is floating-point rounding, not an overshoot:
-# the timing stages drive some joint exactly to its acceleration limit, and the ratio then comes
-# out as 1.0000000000000002.
-LIMIT_ROUNDING = 1e-6
 PEAK_FRACTIONS = ("peak_velocity_fraction", "peak_acceleration_fraction", "peak_jerk_fraction")
 
 
@@ -47,7 +44,7 @@ def summarize(t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, rob
 
 def within_limits(summary: dict) -> bool:
     """Every peak velocity, acceleration and jerk at or below its limit (up to rounding)."""
-    return max(summary[k] for k in PEAK_FRACTIONS) <= 1.0 + LIMIT_ROUNDING
+    return LimitUsage(*(summary[k] for k in PEAK_FRACTIONS)).within(jerk=True)
 
 
 def feasibility_score(summary: dict) -> float:

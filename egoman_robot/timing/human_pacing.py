@@ -141,7 +141,7 @@ def human_paced(
     knots[-1] = times[-1]
     spline = CubicSpline(knots, q, bc_type="clamped")
     path = TimedPath(times, spline(times), spline(times, 1), spline(times, 2))
-    if not path.limit_usage(limits).within(1e-6):  # cannot happen: the bounds above are exact
+    if not path.limit_usage(limits).within():  # cannot happen: the bounds above are exact
         raise TimingError("human pacing left the limits after sampling (internal error)")
     return path, _report("human", path, human, knots, iterations)
 

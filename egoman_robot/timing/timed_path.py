@@ -15,6 +15,11 @@ import numpy as np
 
 from egoman_robot.timing.limits import JointLimits
 
+# A peak this far above its limit (as a fraction of it) is floating-point rounding, not an
+# overshoot: timing drives some joint exactly to its limit, and the ratio can come out as
+# 1.0000000000000002.
+LIMIT_ROUNDING = 1e-6
+
 
 def covering_grid(duration: float, dt: float) -> np.ndarray:
     """0, dt, 2 dt, ..., K dt with K dt >= duration (K >= 1): the control-rate grid."""
@@ -33,7 +38,7 @@ class LimitUsage:
     acceleration: float
     jerk: float  # from the finite difference of qdd, see TimedPath.jerk()
 
-    def within(self, tol: float = 1e-6, jerk: bool = False) -> bool:
+    def within(self, tol: float = LIMIT_ROUNDING, jerk: bool = False) -> bool:
         peaks = (self.velocity, self.acceleration) + ((self.jerk,) if jerk else ())
         return max(peaks) <= 1.0 + tol
 
