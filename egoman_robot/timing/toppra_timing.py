@@ -56,7 +56,6 @@ DEFAULT_GRID_POINTS = 200  # at most this many grid points by default (knot-alig
 GRID_POINTS_PER_WAYPOINT = 4  # ... this many per kept waypoint (measured: the same durations within 2%
 MIN_GRID_POINTS = 20  # on 4-40-waypoint IK pieces, at a half to a third of the cost), but at least this many
 MAX_GRID_POINTS = 2000  # above this many waypoints the grid uses a subset of them
-LIMIT_TOL = 1e-6  # relative tolerance of the after-sampling check
 
 _log = logging.getLogger(__name__)
 
