@@ -127,7 +127,6 @@ class MujocoTask:
         self.data.qpos[self._fingers] = FINGER_OPEN * np.array([1.0, -1.0])
         self.data.ctrl[self._servos] = home
         self.data.ctrl[self._finger_servos] = FINGER_OPEN * np.array([1.0, -1.0])
-        self._finger_target = FINGER_OPEN
         self.set_initial_state()
         mujoco.mj_forward(m, self.data)
         self._peak_force = self._step_force = 0.0
@@ -168,8 +167,9 @@ class MujocoTask:
         self.data.ctrl[self._servos] = self._feed_forward(targets) if self._controller == "compliant" else targets
         opening = FINGER_OPEN * (1.0 - np.clip(command[0], 0.0, 1.0))  # 1 = closed -> fingers at 0
         reach = FINGER_SPEED * self.control_dt
-        self._finger_target += float(np.clip(opening - self._finger_target, -reach, reach))
-        self.data.ctrl[self._finger_servos] = self._finger_target * np.array([1.0, -1.0])
+        target = float(self.data.ctrl[self._finger_servos[0]])  # finger 1's last target: + opening
+        target += float(np.clip(opening - target, -reach, reach))
+        self.data.ctrl[self._finger_servos] = target * np.array([1.0, -1.0])
         self._step_force = 0.0
         for _ in range(round(self.control_dt / self.model.opt.timestep)):
             mujoco.mj_step(self.model, self.data)
