@@ -25,6 +25,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", type=Path, default=EMBEDDING_TABLE)
     args = parser.parse_args()
+    if not args.out.parent.is_dir():  # before the model loads (seconds)
+        parser.error(f"--out {args.out}: its folder does not exist")
     count = write_embedding_table(args.out, task_intent_texts())
     print(f"wrote {count} intent embeddings to {args.out}")
 

@@ -117,6 +117,8 @@ def main() -> None:
     p.add_argument("--size", type=int, default=128)
     p.add_argument("--out", type=Path, default=Path("sim_eval/results/bench_writer.json"))
     args = p.parse_args()
+    if args.frames < 2 or args.size < 8:
+        p.error("--frames must be at least 2 and --size at least 8")
     os.environ.setdefault("SVT_LOG", "1")
     images, render_ms = render_frames(args.task, args.frames, args.size, "simplified")
     _, collision_ms = render_frames(args.task, args.frames, args.size, "collision")
