@@ -213,7 +213,7 @@ class MujocoTask:
     def environment_state(self) -> np.ndarray:
         body = self.model.body(self.object_body).id
         return environment_state(self.data.xpos[body], self.data.xmat[body].reshape(3, 3), self.progress(),
-                                 self.interaction().grasp_pos)
+                                 self.interaction().grasp_pos, *self.tool_poses()[0])
 
     def obstacles(self) -> Obstacles:
         """The scene's objects (every collision geom off the robot above the table) as boxes."""

@@ -415,7 +415,9 @@ class _RobosuiteTask:
     def environment_state(self) -> np.ndarray:
         body = self.env.sim.data._data.body(self._object_body())
         R = self._T_base_world[:3, :3] @ body.xmat.reshape(3, 3)
-        return environment_state(self._point(body.xpos), R, self.progress(), self.interaction().grasp_pos)
+        # interaction() is the right hand's job: robot 0's tool
+        return environment_state(self._point(body.xpos), R, self.progress(), self.interaction().grasp_pos,
+                                 *self.tool_poses()[0])
 
     def grasp_sites(self) -> dict[str, np.ndarray]:
         """Every named grasp point (base frame): "right_grasp_pos", and "left_grasp_pos" for two arms."""

@@ -122,7 +122,8 @@ class _WallTask:
         return self.q
 
     def environment_state(self):
-        return environment_state(np.array([self.WALL, 0.0, 0.0]), np.eye(3), self.progress(), np.zeros(3))
+        return environment_state(np.array([self.WALL, 0.0, 0.0]), np.eye(3), self.progress(), np.zeros(3),
+                                 np.array([self.q, 0.0, 0.0]), np.eye(3))
 
 
 def _ramp_plan(to: float, seconds: float = 1.0) -> Plan:

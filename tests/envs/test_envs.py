@@ -53,7 +53,7 @@ def test_plan_following_policy_succeeds_and_terminates():
     assert terminated and info["success"] and reward == 1.0
     # The object state follows the door: its angle is the progress, the handle has swung round.
     assert obs["environment_state"][7] == pytest.approx(info["progress"]) and start_state[7] == pytest.approx(0.0, abs=1e-3)
-    assert np.linalg.norm(obs["environment_state"][8:] - start_state[8:]) > 0.05
+    assert np.linalg.norm(obs["environment_state"][8:11] - start_state[8:11]) > 0.05
     np.testing.assert_allclose(obs["environment_state"][:7], start_state[:7], atol=1e-9)  # the cabinet stands still
     assert steps * env.unwrapped.task.control_dt <= plan_duration + 1.0  # terminates on success, not at the time limit
     env.close()

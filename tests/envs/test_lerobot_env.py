@@ -7,6 +7,7 @@ from gymnasium.utils.env_checker import check_env
 
 from egoman_robot.envs.lerobot import LEROBOT_ENV_IDS, EgomanEnvConfig, LeRobotTaskEnv
 from egoman_robot.errors import EgomanError
+from egoman_robot.sim.environment_state import ENVIRONMENT_STATE_NAMES
 
 
 def test_the_env_steps_one_dataset_frame_per_action_and_passes_gymnasiums_checks():
@@ -15,7 +16,7 @@ def test_the_env_steps_one_dataset_frame_per_action_and_passes_gymnasiums_checks
         check_env(env, skip_render_check=True)
         obs, info = env.reset(seed=3)
         assert obs["pixels"]["front"].shape == (32, 40, 3) and obs["agent_pos"].shape == (8,)
-        assert obs["environment_state"].shape == (11,) and info["is_success"] is False
+        assert obs["environment_state"].shape == (len(ENVIRONMENT_STATE_NAMES),) and info["is_success"] is False
         t0 = env.inner.task.sim_time
         target = obs["agent_pos"].copy()
         target[0] += 0.05
@@ -31,7 +32,7 @@ def test_the_config_maps_our_keys_to_the_policys():
     assert cfg.features_map["agent_pos"] == "observation.state"
     assert cfg.features_map["environment_state"] == "observation.environment_state"
     assert cfg.features_map["pixels/wrist"] == "observation.images.wrist"
-    assert cfg.features["environment_state"].shape == (11,) and cfg.features["pixels/front"].shape == (96, 96, 3)
+    assert cfg.features["environment_state"].shape == (len(ENVIRONMENT_STATE_NAMES),) and cfg.features["pixels/front"].shape == (96, 96, 3)
     assert cfg.gym_id == LEROBOT_ENV_IDS["open-drawer"] and cfg.gym_id in gym.registry
     assert cfg.gym_kwargs["max_episode_steps"] == 240 and cfg.gym_kwargs["max_contact_n"] == 150.0
     with pytest.raises(EgomanError, match="unknown task"):

@@ -103,6 +103,8 @@ def test_export_reloads_with_lerobot_and_matches_the_rollout(exported, monkeypat
 def _environment_state_is_the_simulators(dataset, run, stride, settings, seed) -> None:
     """The object state of episode 0, with its names, as the simulator reports it at each frame:
     the rollout's targets replayed in a fresh scene of the same seed, read there independently."""
+    import mujoco
+
     from egoman_robot.sim.environment_state import ENVIRONMENT_STATE_NAMES
     from egoman_robot.sim.registry import make_task
 
@@ -123,8 +125,18 @@ def _environment_state_is_the_simulators(dataset, run, stride, settings, seed) -
                 np.testing.assert_allclose(row[:3], task.data.xpos[body], atol=1e-5)
                 np.testing.assert_allclose(np.abs(row[3:7] @ task.data.xquat[body]), 1.0, atol=1e-5)
                 assert row[7] == pytest.approx(task.data.qpos[lid], abs=1e-5)
-                np.testing.assert_allclose(row[8:], task.data.site_xpos[task.model.site(task.grasp_site).id], atol=1e-5)
+                grasp = task.data.site_xpos[task.model.site(task.grasp_site).id]
+                np.testing.assert_allclose(row[8:11], grasp, atol=1e-5)
+                tool = task.model.site(task.robot.arms[0].tool_site).id
+                tool_pos, tool_rot = task.data.site_xpos[tool], task.data.site_xmat[tool].reshape(3, 3)
+                np.testing.assert_allclose(row[11:14], tool_pos, atol=1e-5)
+                tool_quat = np.empty(4)
+                mujoco.mju_mat2Quat(tool_quat, task.data.site_xmat[tool])
+                np.testing.assert_allclose(np.abs(row[14:18] @ tool_quat), 1.0, atol=1e-5)
+                np.testing.assert_allclose(row[18:21], tool_rot.T @ (grasp - tool_pos), atol=1e-5)
         assert stored[-1, 7] < stored[0, 7] - 0.5  # the lid came down over the episode
+        # the fingers reached the grasp site: it ends within 2 cm of the tool centre point
+        assert np.linalg.norm(stored[0, 18:21]) > 0.1 and np.linalg.norm(stored[:, 18:21], axis=1).min() < 0.02
     finally:
         task.close()
 

@@ -11,6 +11,7 @@ from egoman_robot.compose.episodes import EpisodeConfig, plan_for_task
 from egoman_robot.compose.execution import rollout
 from egoman_robot.plan.plan_file import ARRAY_FIELDS, SEGMENT_MOTION
 from egoman_robot.robots.registry import load_robot
+from egoman_robot.sim.environment_state import ENVIRONMENT_STATE_NAMES
 from egoman_robot.sim.registry import make_task
 from egoman_robot.timing.limits import JointLimits
 
@@ -54,5 +55,5 @@ def test_rollout_records_cameras_on_request(cabinet):
     assert set(result.images) == {"ego", "wrist"}
     assert result.images["ego"].shape[1:] == (48, 64, 3) and result.images["ego"].dtype == np.uint8
     assert len(result.frame_steps) == len(result.images["ego"]) == int(np.ceil(len(result.t) / 10))
-    assert result.environment_state.shape == (len(result.frame_steps), 11)  # the object state on the same grid
+    assert result.environment_state.shape == (len(result.frame_steps), len(ENVIRONMENT_STATE_NAMES))  # the object state on the same grid
     assert (result.segment == SEGMENT_MOTION).sum() == 0  # the first 40 steps are the move from home
