@@ -111,10 +111,10 @@ class DatasetWriter:
             if "parts" in self.journal:
                 raise EgomanError(f"{self.root} is a merge of {len(self.journal['parts'])} exports: it cannot be "
                                   "resumed; export more into a new folder and merge again")
-            _check_features(self.root, features)
             old = {**LEGACY_SETTINGS, **self.journal["settings"]}  # a setting added since: its legacy value
             if old != settings.to_json():
                 raise EgomanError(f"{self.root} was exported with other settings: {_diff(old, settings.to_json())}")
+            _check_features(self.root, features)  # the settings' features, as this version writes them
         else:
             _check_creatable(self.root)  # now, not at the first commit after the first episode's work
             self.journal = {"format": JOURNAL_FORMAT, "repo_id": repo_id or f"egoman/{settings.task}",
@@ -251,11 +251,18 @@ class DatasetWriter:
 
 def _check_features(root: Path, features: dict) -> None:
     """An export continues only a dataset with the features it writes (older versions wrote fewer)."""
-    held = {k for k in read_info(root)["features"] if k not in BOOKKEEPING}
-    missing, extra = [k for k in features if k not in held], sorted(held - set(features))
-    if missing or extra:
+    held = {k: v for k, v in read_info(root)["features"].items() if k not in BOOKKEEPING}
+    missing, extra = [k for k in features if k not in held], sorted(set(held) - set(features))
+    # same key, another layout (an older version's environment state had fewer values)
+    reshaped = [f"{k} {tuple(held[k].get('shape', ()))} (now {tuple(features[k]['shape'])})" for k in features
+                if k in held and tuple(held[k].get("shape", ())) != tuple(features[k]["shape"])]
+    renamed = [k for k in features if k in held and k not in reshaped and "names" in features[k]
+               and held[k].get("names") != features[k]["names"]]
+    if missing or extra or reshaped or renamed:
         what = "; ".join(part for part in (f"it lacks {', '.join(missing)}" if missing else "",
-                                           f"it has {', '.join(extra)} besides" if extra else "") if part)
+                                           f"it has {', '.join(extra)} besides" if extra else "",
+                                           f"shapes {', '.join(reshaped)}" if reshaped else "",
+                                           f"other names in {', '.join(renamed)}" if renamed else "") if part)
         raise EgomanError(f"{root} cannot be continued: its features differ from this export's ({what})")
 
 

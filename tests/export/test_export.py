@@ -24,6 +24,7 @@ from egoman_robot.export.runner import check_reachable, export
 from egoman_robot.export.settings import DEFAULT_MAX_CONTACT_N, EpisodeSpec, ExportSettings, RunConfig
 from egoman_robot.export.writer import DatasetWriter
 from egoman_robot.robots.registry import load_robot
+from egoman_robot.sim.environment_state import ENVIRONMENT_STATE_NAMES
 
 SCRIPTED = ExportSettings(task="close-laptop", source="scripted", samples=3, image_size=(32, 32), cameras=("front",),
                           robot_meshes="collision", first_seed=20)
@@ -367,6 +368,27 @@ def test_resume_refuses_a_dataset_from_before_the_contact_force(exported, tmp_pa
     del info["features"][CONTACT_FORCE]
     info_path.write_text(json.dumps(info))
     with pytest.raises(EgomanError, match=f"cannot be continued.*lacks {CONTACT_FORCE}"):
+        DatasetWriter(root, settings, features, "panda", resume=True)
+
+
+def test_resume_refuses_a_dataset_whose_environment_state_has_another_layout(exported, tmp_path):
+    """An export of an older version with fewer object-state values: refused before any episode."""
+    root = tmp_path / "old"
+    shutil.copytree(exported[0], root)
+    settings = ExportSettings.from_json(read_journal(root)["settings"])
+    features = dataset_features(load_robot("panda"), settings.cameras, settings.image_size)
+    info_path = root / "meta" / "info.json"
+    info = json.loads(info_path.read_text())
+    info["features"][ENVIRONMENT_STATE] = {**info["features"][ENVIRONMENT_STATE], "shape": [11],
+                                           "names": info["features"][ENVIRONMENT_STATE]["names"][:11]}
+    info_path.write_text(json.dumps(info))
+    n = len(ENVIRONMENT_STATE_NAMES)
+    with pytest.raises(EgomanError, match=rf"cannot be continued.*shapes {ENVIRONMENT_STATE} \(11,\) \(now \({n},\)\)"):
+        DatasetWriter(root, settings, features, "panda", resume=True)
+    info["features"][ENVIRONMENT_STATE] = {**info["features"][ENVIRONMENT_STATE], "shape": [n],
+                                           "names": [f"v{i}" for i in range(n)]}
+    info_path.write_text(json.dumps(info))
+    with pytest.raises(EgomanError, match=f"other names in {ENVIRONMENT_STATE}"):
         DatasetWriter(root, settings, features, "panda", resume=True)
 
 
