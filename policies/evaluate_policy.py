@@ -19,6 +19,7 @@ import argparse
 import json
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -87,8 +88,10 @@ def policy_cameras(policy) -> tuple[str, ...]:
 
 
 def run_policy_episode(env, policy, preprocessor, postprocessor, cameras: tuple[str, ...], seed: int, stride: int,
-                       target: str | None = None, max_steps: int | None = None, frames: list | None = None) -> dict:
-    """One episode; the policy acts every `stride` control steps, targets interpolated in between."""
+                       target: str | None = None, max_steps: int | None = None, frames: list | None = None,
+                       on_step: Callable[[dict, dict], None] | None = None) -> dict:
+    """One episode; the policy acts every `stride` control steps, targets interpolated in between.
+    on_step(observation, info) is called after every control step (diagnostics)."""
     task = env.unwrapped.task
     if target is not None:
         task.set_target(target)
@@ -119,6 +122,8 @@ def run_policy_episode(env, policy, preprocessor, postprocessor, cameras: tuple[
         for i in range(1, stride + 1):
             obs, _, terminated, truncated, info = env.step(previous + (action - previous) * (i / stride))
             steps += 1
+            if on_step is not None:
+                on_step(obs, info)
             if terminated or truncated or steps >= limit:
                 break
         previous = action

@@ -4,6 +4,7 @@ an episode end to end, and the training loss goes down on a fixed batch."""
 
 import json
 
+import mujoco
 import numpy as np
 import pytest
 import torch
@@ -14,9 +15,12 @@ from policies.evaluate_policy import (
     evaluate,
     load_policy,
     policy_cameras,
+    run_policy_episode,
     table,
 )
 from policies.train_policy import TrainConfig, train
+
+from egoman_robot.sim.environment_state import ENVIRONMENT_STATE_NAMES
 
 # A tiny diffusion policy: one camera, a short horizon, narrow U-Net, few keypoints.
 TINY = {"horizon": 8, "n_action_steps": 4, "drop_n_last_frames": 3, "down_dims": (16, 32), "diffusion_step_embed_dim": 16,
@@ -148,7 +152,7 @@ def test_a_camera_less_export_trains_a_low_dimensional_policy_that_acts(tmp_path
     info = dataset_info(out)
     meta = json.loads((out / "meta" / "info.json").read_text())
     assert info.cameras == () and not any(k.startswith(IMAGE_PREFIX) for k in meta["features"])
-    assert meta["features"][ENVIRONMENT_STATE]["shape"] == [11]
+    assert meta["features"][ENVIRONMENT_STATE]["shape"] == [len(ENVIRONMENT_STATE_NAMES)]
 
     policy_dir = tmp_path / "policy"
     summary = train(TrainConfig(dataset=str(out), out=str(policy_dir), steps=3, log_every=0, progress=False,
@@ -168,6 +172,23 @@ def test_a_camera_less_export_trains_a_low_dimensional_policy_that_acts(tmp_path
     (base,) = result["baseline_episodes"]
     assert base["success"] == (base["task_success"] and base["peak_contact_force_n"] <= 150.0)
     assert "success by the task rule" in table(result)
+
+    # The diagnostics' hook sees every control step: the grasp site in the tool's frame is the
+    # grasp site and the tool pose of the same observation.
+    seen = []
+    env = make_env(info, (), 8.0)
+    try:
+        loaded = load_policy(policy_dir)[:3]
+        row = run_policy_episode(env, *loaded, (), 5000, 5, max_steps=12, on_step=lambda obs, _: seen.append(obs))
+    finally:
+        env.close()
+    assert len(seen) == row["control_steps"] == 12
+    state = seen[-1]["environment_state"]
+    names = {n: i for i, n in enumerate(ENVIRONMENT_STATE_NAMES)}
+    grasp, tool, quat = (state[names[k]:names[k] + n] for k, n in (("grasp_x", 3), ("tool_x", 3), ("tool_qw", 4)))
+    R = np.empty(9)
+    mujoco.mju_quat2Mat(R, quat)
+    np.testing.assert_allclose(state[names["grasp_in_tool_x"]:], R.reshape(3, 3).T @ (grasp - tool), atol=1e-9)
 
 
 def test_lerobot_eval_runs_a_trained_policy_in_our_task(exported, tmp_path):
