@@ -27,6 +27,24 @@ def parse_cameras(text: str | None) -> tuple[str, ...] | None:
     return None if text is None else camera_list(text)
 
 
+def parse_fields(items: list[str], flag: str) -> dict:
+    """Repeated `flag FIELD=JSON` values -> {field: value} (JSON lists become tuples, as config
+    dataclasses hold them)."""
+    import json
+
+    fields = {}
+    for item in items:
+        name, _, text = item.partition("=")
+        try:
+            value = json.loads(text)
+        except ValueError:
+            raise EgomanError(f"{flag} {item!r}: expected FIELD=JSON, e.g. n_action_steps=1") from None
+        if not name:
+            raise EgomanError(f"{flag} {item!r}: expected FIELD=JSON, e.g. n_action_steps=1")
+        fields[name] = tuple(value) if isinstance(value, list) else value
+    return fields
+
+
 def run_script(main: Callable[[], None]) -> int:
     """A policy script's exit code: errors a user can fix print one line (exit 2), not a traceback."""
     return exit_code(Path(sys.argv[0]).name, main)

@@ -19,8 +19,9 @@ import argparse
 import json
 import sys
 import time
+import dataclasses
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 if __package__ in (None, ""):  # run as a script: make `policies` importable
@@ -39,11 +40,15 @@ from policies.common import (
     held_out_seeds,
     make_env,
     observation_batch,
+    parse_fields,
     run_script,
 )
 
 
 RESULT = "eval.json"
+# Policy config fields that change how trained weights act, not the weights (load_policy's `inference`).
+INFERENCE_FIELDS = {"act": {"n_action_steps", "temporal_ensemble_coeff"},
+                    "diffusion": {"n_action_steps", "num_inference_steps"}}
 
 
 @dataclass
@@ -59,13 +64,16 @@ class EvalConfig:
     # Also count as a failure an episode whose peak robot contact force exceeds it (N); None: the task rule alone.
     max_contact_n: float | None = DEFAULT_MAX_CONTACT_N
     video: str | None = None  # an mp4 of the first policy episode
+    inference: dict = field(default_factory=dict)  # load_policy's inference settings (INFERENCE_FIELDS)
     out: str | None = None  # eval.json; default POLICY/eval.json
     threads: int = 1
     progress: bool = True
 
 
-def load_policy(folder: str | Path):
-    """(policy in eval mode, preprocessor, postprocessor, train summary or {})."""
+def load_policy(folder: str | Path, inference: dict | None = None):
+    """(policy in eval mode, preprocessor, postprocessor, train summary or {}). `inference`: policy
+    config fields that only change how the trained weights act (ACT's n_action_steps and
+    temporal_ensemble_coeff, diffusion's n_action_steps and num_inference_steps)."""
     from lerobot.configs.policies import PreTrainedConfig
     from lerobot.policies.factory import get_policy_class, make_pre_post_processors
 
@@ -73,6 +81,14 @@ def load_policy(folder: str | Path):
     if not (folder / "config.json").is_file():  # lerobot would take the path for a Hub repo id
         raise EgomanError(f"{folder} holds no policy (no config.json from train_policy.py)")
     cfg = PreTrainedConfig.from_pretrained(folder)
+    unknown = sorted(set(inference or {}) - INFERENCE_FIELDS.get(cfg.type, set()))
+    if unknown:
+        raise EgomanError(f"{', '.join(unknown)}: not an inference setting of a {cfg.type} policy "
+                          f"(those are {', '.join(sorted(INFERENCE_FIELDS.get(cfg.type, ())))})")
+    try:
+        cfg = dataclasses.replace(cfg, **(inference or {}))  # the config's own checks of the combination
+    except (ValueError, NotImplementedError) as exc:  # lerobot's configs raise both for bad combinations
+        raise EgomanError(f"inference settings {inference}: {exc}") from None
     cfg.device = "cpu"
     policy = get_policy_class(cfg.type).from_pretrained(folder, config=cfg)
     policy.eval()
@@ -223,7 +239,7 @@ def _result(config: EvalConfig, info, policy, summary: dict, dataset, cameras, s
         "policy": str(Path(config.policy).resolve()), "policy_type": policy.config.type, "dataset": str(dataset),
         "task": info.settings.task, "cameras": list(cameras), "seeds": seeds, "fps": info.fps, "stride": stride,
         "max_episode_s": _max_episode_s(config, info), "max_steps": config.max_steps,
-        "max_contact_n": config.max_contact_n,
+        "max_contact_n": config.max_contact_n, "inference": dict(config.inference),
         "policy_successes": sum(r["success"] for r in results), "episodes": n,
         "policy_success_rate": sum(r["success"] for r in results) / n if n else 0.0,
         "baseline_successes": sum(b["success"] for b in baseline) if ran else None,
@@ -244,7 +260,7 @@ def evaluate(config: EvalConfig, log=print) -> dict:
     from egoman_robot.compose.recording import stride_for
 
     torch.set_num_threads(config.threads)
-    policy, preprocessor, postprocessor, summary = load_policy(config.policy)
+    policy, preprocessor, postprocessor, summary = load_policy(config.policy, config.inference)
     dataset = config.dataset or summary.get("dataset")
     if not dataset:
         raise EgomanError(f"{config.policy} has no {SUMMARY}: pass --dataset")
@@ -321,6 +337,10 @@ def main(argv=None) -> None:
                              "export does (a flailing arm can slam a laptop shut: the task's rule alone passes it); "
                              "'off': the task rule alone (default %(default)s)")
     parser.add_argument("--video", default=None, help="write the first policy episode to this mp4")
+    parser.add_argument("--inference", action="append", default=[], metavar="FIELD=JSON",
+                        help="act with other inference settings of the same weights, e.g. --inference n_action_steps=1 "
+                             "--inference temporal_ensemble_coeff=0.01 (ACT); "
+                             + "; ".join(f"{k}: {', '.join(sorted(v))}" for k, v in INFERENCE_FIELDS.items()))
     parser.add_argument("--out", default=None, help="eval.json path (default POLICY/eval.json)")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--no-progress", action="store_true")
@@ -329,7 +349,7 @@ def main(argv=None) -> None:
                         seeds=tuple(int(s) for s in args.seeds.split(",")) if args.seeds else None,
                         max_episode_s=args.max_episode_s, baseline=not args.no_baseline,
                         max_contact_n=contact_limit(args.max_contact_n), video=args.video,
-                        out=args.out, threads=args.threads, progress=not args.no_progress)
+                        inference=parse_fields(args.inference, "--inference"), out=args.out, threads=args.threads, progress=not args.no_progress)
     result = evaluate(config)
     print(table(result))
     print(f"wrote {result['eval_json']}" + (f" and {result['video']}" if result["video"] else ""))

@@ -38,6 +38,7 @@ from policies.common import (
     dataset_info,
     open_dataset,
     parse_cameras,
+    parse_fields,
     resolve_cameras,
     run_script,
 )
@@ -290,14 +291,7 @@ def main(argv=None) -> None:
                         help="override a policy config field, e.g. --set down_dims=[128,256,512]")
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
-    overrides = {}
-    for item in args.set:
-        name, _, value = item.partition("=")
-        try:
-            value = json.loads(value)
-        except ValueError:
-            raise EgomanError(f"--set {item!r}: expected FIELD=JSON, e.g. down_dims=[128,256,512]") from None
-        overrides[name] = tuple(value) if isinstance(value, list) else value
+    overrides = parse_fields(args.set, "--set")
     config = TrainConfig(dataset=args.dataset, out=args.out, policy=args.policy, steps=args.steps,
                          batch_size=args.batch_size, lr=args.lr,
                          cameras=parse_cameras(args.cameras), episodes=args.episodes,

@@ -160,14 +160,12 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     import torch
 
+    from policies.common import parse_fields
+
     torch.set_num_threads(1)
     tasks = [t for t in args.tasks.split(",") if t]
     sizes = sorted(int(n) for n in args.sizes.split(",") if n)
-    overrides = {}
-    for item in args.set:
-        field, _, value = item.partition("=")
-        parsed = json.loads(value)
-        overrides[field] = tuple(parsed) if isinstance(parsed, list) else parsed
+    overrides = parse_fields(args.set, "--set")
     tag = f"{'predicted' if args.source == 'model' else 'scripted'}-{args.mode}"
     run_name = "-".join([args.policy, *(f"{k}={v if isinstance(v, str) else json.dumps(v).replace(' ', '')}"
                                         for k, v in sorted(overrides.items()))])

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import torch
 
+from egoman_robot.errors import EgomanError
 from policies.common import dataset_info, held_out_seeds, make_env, observation_batch
 from policies.evaluate_policy import (
     EvalConfig,
@@ -112,6 +113,17 @@ def test_act_trains_saves_and_acts(exported, tmp_path):
         assert action.shape == (1, 8) and env.action_space.contains(action.squeeze(0).numpy().astype(np.float64))
     finally:
         env.close()
+
+    # The same weights with ACT's temporal ensembling (one action a query); a training setting or a
+    # combination the config refuses is one line.
+    ensembled, _, _, _ = load_policy(tmp_path, {"n_action_steps": 1, "temporal_ensemble_coeff": 0.01})
+    assert ensembled.config.temporal_ensemble_coeff == 0.01 and ensembled.temporal_ensembler is not None
+    for name, value in policy.state_dict().items():
+        assert torch.equal(ensembled.state_dict()[name], value)
+    with pytest.raises(EgomanError, match="chunk_size: not an inference setting of a act policy"):
+        load_policy(tmp_path, {"chunk_size": 4})
+    with pytest.raises(EgomanError, match="inference settings"):
+        load_policy(tmp_path, {"temporal_ensemble_coeff": 0.01})  # ensembling needs one action a query
 
 
 def test_vector_windows_serve_what_lerobot_serves(exported):
