@@ -36,7 +36,7 @@ test: setup lint
 	@$(PY) -m pytest -q
 
 lint: setup
-	@printf 'ruff: ' && $(PY) -m ruff check egoman_robot
+	@printf 'ruff: ' && $(PY) -m ruff check egoman_robot policies sim_eval tests tools
 	@printf 'mypy: ' && $(PY) -m mypy
 
 bench: setup

@@ -349,7 +349,8 @@ def main(argv=None) -> None:
                         seeds=tuple(int(s) for s in args.seeds.split(",")) if args.seeds else None,
                         max_episode_s=args.max_episode_s, baseline=not args.no_baseline,
                         max_contact_n=contact_limit(args.max_contact_n), video=args.video,
-                        inference=parse_fields(args.inference, "--inference"), out=args.out, threads=args.threads, progress=not args.no_progress)
+                        inference=parse_fields(args.inference, "--inference"), out=args.out, threads=args.threads,
+                        progress=not args.no_progress)
     result = evaluate(config)
     print(table(result))
     print(f"wrote {result['eval_json']}" + (f" and {result['video']}" if result["video"] else ""))

@@ -34,7 +34,8 @@ def evaluate(task: str, episodes: int, first_seed: int = 1000, cameras: tuple[st
         while not (terminated or truncated):
             obs, reward, terminated, truncated, info = env.step(policy(obs))
         successes += int(info["success"])
-        print(f"episode {episode + 1}/{episodes} seed {first_seed + episode}: {'success' if info['success'] else 'failure'}", flush=True)
+        print(f"episode {episode + 1}/{episodes} seed {first_seed + episode}: {'success' if info['success'] else 'failure'}",
+              flush=True)
     env.close()
     return successes / episodes
 

@@ -39,7 +39,10 @@ def evaluate(task_name: str, mode: str, seeds: list[int], samples: int, calib_er
               f"(value {episode.rollout.progress:.3f}, {time.perf_counter() - start:.1f} s)", flush=True)
     task.close()
     planned = [r for r in rows if "error" not in r]
-    mean = (lambda key: float(np.mean([r[key] for r in planned])) if planned else float("nan"))
+
+    def mean(key: str) -> float:
+        return float(np.mean([r[key] for r in planned])) if planned else float("nan")
+
     return {"task": task_name, "mode": mode, "n": len(rows), "successes": sum(r["success"] for r in rows),
             "tracking_mm": mean("tracking_mm"), "ik_fail": mean("ik_fail"), "duration": mean("duration"),
             "plan_failures": len(rows) - len(planned)}
@@ -52,12 +55,15 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--samples", type=int, default=EpisodeConfig.samples, help="K samples per scripted demonstration")
-    parser.add_argument("--calib-error", default="0,0", help="CM,DEG: retarget with a calibration this far off (random direction)")
+    parser.add_argument("--calib-error", default="0,0",
+                        help="CM,DEG: retarget with a calibration this far off (random direction)")
     args = parser.parse_args()
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     cm, deg = (float(v) for v in args.calib_error.split(","))
-    results = [evaluate(t, m, seeds, args.samples, (cm / 100.0, deg)) for t in args.tasks.split(",") for m in args.modes.split(",")]
-    print("\nPredictions: scripted human demonstrations (not a learned predictor), K=%d, best-ranked sample executed." % args.samples)
+    results = [evaluate(t, m, seeds, args.samples, (cm / 100.0, deg))
+               for t in args.tasks.split(",") for m in args.modes.split(",")]
+    print(f"\nPredictions: scripted human demonstrations (not a learned predictor), K={args.samples:d}, "
+          "best-ranked sample executed.")
     print(f"Calibration used for retargeting: the scene's ego camera, off by {cm:g} cm and {deg:g} deg.")
     print(f"{'task':22s} {'mode':9s} {'success':>9s} {'track mm':>9s} {'IK fail':>8s} {'plan s':>7s} {'no plan':>8s}")
     for r in results:

@@ -55,7 +55,8 @@ def retarget_rows() -> list[dict]:
                      "met": new["cpu_ratio"] <= 0.01})
         rows.append({"figure": f"  IK steps within 1 cm / 5 deg, {name.split('_result')[0]}",
                      "now": new["accuracy_all"]["within_1cm_5deg"], "baseline": legacy["accuracy_all"]["within_1cm_5deg"],
-                     "goal": "unchanged", "met": new["accuracy_all"]["within_1cm_5deg"] >= legacy["accuracy_all"]["within_1cm_5deg"] - 1e-3})
+                     "goal": "unchanged",
+                     "met": new["accuracy_all"]["within_1cm_5deg"] >= legacy["accuracy_all"]["within_1cm_5deg"] - 1e-3})
     return rows
 
 
@@ -104,14 +105,16 @@ def main() -> int:
         rows += cli_rows()
     if "demo" not in skip:
         with tempfile.TemporaryDirectory() as tmp:
-            demo = [py, "-m", "egoman_robot.cli.main", *DEMO, "--out", f"{tmp}/open_cabinet", "--rerun", f"{tmp}/open_cabinet.rrd"]
+            demo = [py, "-m", "egoman_robot.cli.main", *DEMO, "--out", f"{tmp}/open_cabinet",
+                    "--rerun", f"{tmp}/open_cabinet.rrd"]
             times = [_run(demo) for _ in range(max(1, min(args.repeats, 2)))]
         rows.append({"figure": "make demo once set up (predict, plan, roll out, video, recordings), s",
                      "now": min(times), "baseline": None, "goal": "<= 10", "met": min(times) <= 10.0})
     print(f"\n{'figure':78s} {'now':>9s} {'baseline':>9s} {'ratio':>7s} {'goal':>9s}  met")
     for r in rows:
         base = r["baseline"]
-        print(f"{r['figure']:78s} {r['now']:>9.3g} " + (f"{base:>9.3g} {r['now'] / base:>7.2f}" if base else f"{'-':>9s} {'-':>7s}")
+        print(f"{r['figure']:78s} {r['now']:>9.3g} "
+              + (f"{base:>9.3g} {r['now'] / base:>7.2f}" if base else f"{'-':>9s} {'-':>7s}")
               + f" {r['goal']:>9s}  {'yes' if r['met'] else 'no'}")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     with atomic_write(args.out) as fh:

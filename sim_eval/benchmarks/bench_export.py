@@ -125,8 +125,10 @@ def main() -> None:
         print(f"\ndefault vs before issue 15, same run: {ratios['default_vs_before']:.2f}x the episodes per hour per core")
     inline = by_name.get("default, one process without Ray")
     if default and inline and default["workers"]:
-        ratios["ray_vs_one_process"] = round((default["episodes"] / default["wall_s"]) / (inline["episodes"] / inline["wall_s"]), 2)
-        print(f"Ray with {default['workers']} workers vs one process: {ratios['ray_vs_one_process']:.2f}x the episodes per second")
+        ratios["ray_vs_one_process"] = round((default["episodes"] / default["wall_s"])
+                                             / (inline["episodes"] / inline["wall_s"]), 2)
+        print(f"Ray with {default['workers']} workers vs one process: "
+              f"{ratios['ray_vs_one_process']:.2f}x the episodes per second")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     with atomic_write(args.out) as fh:
         fh.write((json.dumps({"task": args.task, "episodes": args.episodes, "cores": os.cpu_count(),

@@ -133,7 +133,8 @@ def _ramp_plan(to: float, seconds: float = 1.0) -> Plan:
     zeros3 = np.zeros((n, 1, 3))
     return Plan(t=t, q=q, qd=np.gradient(q, t, axis=0), qdd=np.zeros_like(q), gripper=np.zeros((n, 1)),
                 segment=np.full(n, SEGMENT_MOTION), tool_pos_planned=zeros3, tool_rot_planned=np.zeros((n, 1, 3, 3)),
-                tool_pos_achieved=np.concatenate([q, np.zeros((n, 2))], axis=1)[:, None], tool_rot_achieved=np.zeros((n, 1, 3, 3)),
+                tool_pos_achieved=np.concatenate([q, np.zeros((n, 2))], axis=1)[:, None],
+                tool_rot_achieved=np.zeros((n, 1, 3, 3)),
                 ik_position_error_m=np.zeros((n, 1)), ik_rotation_error_deg=np.zeros((n, 1)), header={})
 
 

@@ -32,7 +32,8 @@ def test_the_config_maps_our_keys_to_the_policys():
     assert cfg.features_map["agent_pos"] == "observation.state"
     assert cfg.features_map["environment_state"] == "observation.environment_state"
     assert cfg.features_map["pixels/wrist"] == "observation.images.wrist"
-    assert cfg.features["environment_state"].shape == (len(ENVIRONMENT_STATE_NAMES),) and cfg.features["pixels/front"].shape == (96, 96, 3)
+    assert (cfg.features["environment_state"].shape == (len(ENVIRONMENT_STATE_NAMES),)
+            and cfg.features["pixels/front"].shape == (96, 96, 3))
     assert cfg.gym_id == LEROBOT_ENV_IDS["open-drawer"] and cfg.gym_id in gym.registry
     assert cfg.gym_kwargs["max_episode_steps"] == 240 and cfg.gym_kwargs["max_contact_n"] == 150.0
     with pytest.raises(EgomanError, match="unknown task"):

@@ -336,7 +336,8 @@ def test_the_contact_force_limit_is_on_by_default_and_off_switches_it_off(tmp_pa
     for text, limit in (("off", None), ("OFF", None), ("80", 80.0), ("12.5", 12.5)):
         argv = base + ["--max-contact-n", text]
         assert settings_from(build_parser(argv).parse_args(argv)).max_contact_n == limit
-    assert ExportSettings.from_json({**ExportSettings(task="close-laptop").to_json(), "max_contact_n": None}).max_contact_n is None
+    assert ExportSettings.from_json({**ExportSettings(task="close-laptop").to_json(),
+                                     "max_contact_n": None}).max_contact_n is None
     with pytest.raises(EgomanError, match="contact force limit") as error:
         ExportSettings(task="close-laptop", max_contact_n=0.0)
     assert "--" not in str(error.value)  # the library names no flags

@@ -240,7 +240,7 @@ def test_toy_training_learns_lines():
     opt = torch.optim.AdamW(m.parameters(), lr=3e-3, weight_decay=1e-4)
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda i: min(1.0, (i + 1) / 20))
     losses = []
-    for i in range(200):
+    for _ in range(200):
         loss = flow_matching_loss(m, toy_batch(32, g, cfg), generator=g)
         opt.zero_grad()
         loss.backward()

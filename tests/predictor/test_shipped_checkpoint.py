@@ -44,7 +44,8 @@ def unseen_batch(predictor, unseen):
 def test_the_checkpoint_is_small_and_complete(predictor):
     assert ASSET_CHECKPOINT.stat().st_size < 10e6
     info = predictor.model.training_info
-    assert info["data"]["train_records"] >= 1000 and set(info["train_config"]["stages"]) >= {"reason", "motion", "joint", "fm-base"}
+    assert (info["data"]["train_records"] >= 1000
+            and set(info["train_config"]["stages"]) >= {"reason", "motion", "joint", "fm-base"})
 
 
 def test_full_model_beats_fm_base_and_static_on_unseen_scenes(predictor, unseen, unseen_batch):

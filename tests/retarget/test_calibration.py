@@ -40,7 +40,9 @@ def test_user_calibration_file_with_matrix_and_raw_frame(tmp_path):
     np.testing.assert_allclose(calib.T_base_cam_raw[:3, 3], [0.1, 0.2, 0.9])
 
 
-@pytest.mark.parametrize("text", ["T_base_cam: {position: [0, 0]}\n", "T_base_cam:\n  position: [0,0,1]\n  rotation: [[2,0,0],[0,1,0],[0,0,1]]\n", ": : :"])
+@pytest.mark.parametrize("text", ["T_base_cam: {position: [0, 0]}\n",
+                                  "T_base_cam:\n  position: [0,0,1]\n  rotation: [[2,0,0],[0,1,0],[0,0,1]]\n",
+                                  ": : :"])
 def test_bad_calibration_files_are_refused(tmp_path, text):
     path = tmp_path / "bad.yaml"
     path.write_text(text)

@@ -49,7 +49,8 @@ def test_anchored_contact_lands_on_the_anchor_and_manipulation_moves_rigidly(set
     c = pred.contact_step
     np.testing.assert_allclose(arm.pos_base[c], target, atol=1e-12)
     np.testing.assert_allclose(arm.pos_base[0], rigid.pos_base[0], atol=1e-12)  # START untouched
-    np.testing.assert_allclose(arm.pos_base[c:] - rigid.pos_base[c:], np.tile(target - rigid.pos_base[c], (len(arm.pos_base) - c, 1)), atol=1e-12)
+    np.testing.assert_allclose(arm.pos_base[c:] - rigid.pos_base[c:],
+                               np.tile(target - rigid.pos_base[c], (len(arm.pos_base) - c, 1)), atol=1e-12)
     step = np.linalg.norm(np.diff(arm.pos_base[:c + 1] - rigid.pos_base[:c + 1], axis=0), axis=1)
     assert step.max() < 0.02  # blended in over the approach, no jump
 

@@ -244,8 +244,10 @@ def test_the_window_runs_to_the_slowest_end_and_earlier_samples_hold_still(calib
     for k, end in enumerate(ends):
         for p in (pred, quiet):
             traj = p.trajectory
-            np.testing.assert_array_equal(traj.pos_cam[k, end:], np.broadcast_to(traj.pos_cam[k, end], traj.pos_cam[k, end:].shape))
-            np.testing.assert_array_equal(traj.rot_cam[k, end:], np.broadcast_to(traj.rot_cam[k, end], traj.rot_cam[k, end:].shape))
+            np.testing.assert_array_equal(traj.pos_cam[k, end:],
+                                          np.broadcast_to(traj.pos_cam[k, end], traj.pos_cam[k, end:].shape))
+            np.testing.assert_array_equal(traj.rot_cam[k, end:],
+                                          np.broadcast_to(traj.rot_cam[k, end], traj.rot_cam[k, end:].shape))
         # Noise-free, its END is the manipulation's end: the tool has moved by the full amount.
         tool = _tool(quiet, k, panda, calib)
         c = quiet.meta["sample_contact_step"][k]

@@ -55,5 +55,6 @@ def test_rollout_records_cameras_on_request(cabinet):
     assert set(result.images) == {"ego", "wrist"}
     assert result.images["ego"].shape[1:] == (48, 64, 3) and result.images["ego"].dtype == np.uint8
     assert len(result.frame_steps) == len(result.images["ego"]) == int(np.ceil(len(result.t) / 10))
-    assert result.environment_state.shape == (len(result.frame_steps), len(ENVIRONMENT_STATE_NAMES))  # the object state on the same grid
+    # the object state on the same grid
+    assert result.environment_state.shape == (len(result.frame_steps), len(ENVIRONMENT_STATE_NAMES))
     assert (result.segment == SEGMENT_MOTION).sum() == 0  # the first 40 steps are the move from home
