@@ -14,10 +14,9 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from egoman_robot.cli.args import NO_CAMERAS, camera_list
 from egoman_robot.errors import EgomanError, exit_code
+from egoman_robot.export.journal import read_journal
 from egoman_robot.export.keys import ACTION, ENVIRONMENT_STATE, IMAGE_PREFIX, STATE
 from egoman_robot.export.settings import ExportSettings
-from egoman_robot.export.journal import read_journal
-
 
 TRAIN_SUMMARY = "train_summary.json"  # what train_policy.py writes beside the policy; evaluation reads it
 

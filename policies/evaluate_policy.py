@@ -16,10 +16,10 @@ the success of following the plans, without learning. Seeds: `--episodes` seeds 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
-import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -31,10 +31,9 @@ import numpy as np
 import torch
 
 from egoman_robot.cli.options.export import contact_limit, limit_text
-from egoman_robot.errors import EgomanError
 from egoman_robot.compose.recording import DEFAULT_MAX_CONTACT_N
+from egoman_robot.errors import EgomanError
 from policies.common import (
-    TRAIN_SUMMARY as SUMMARY,
     IMAGE_PREFIX,
     dataset_info,
     held_out_seeds,
@@ -43,7 +42,9 @@ from policies.common import (
     parse_fields,
     run_script,
 )
-
+from policies.common import (
+    TRAIN_SUMMARY as SUMMARY,
+)
 
 RESULT = "eval.json"
 # Policy config fields that change how trained weights act, not the weights (load_policy's `inference`).

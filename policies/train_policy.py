@@ -28,9 +28,7 @@ import numpy as np
 import torch
 
 from egoman_robot.errors import EgomanError
-from policies.vector_windows import VectorWindows
 from policies.common import (
-    TRAIN_SUMMARY as SUMMARY,
     ENVIRONMENT_STATE,
     IMAGE_PREFIX,
     NO_CAMERAS,
@@ -42,7 +40,10 @@ from policies.common import (
     resolve_cameras,
     run_script,
 )
-
+from policies.common import (
+    TRAIN_SUMMARY as SUMMARY,
+)
+from policies.vector_windows import VectorWindows
 
 POLICIES = ("diffusion", "act")
 IMAGE_BATCH, LOW_DIM_BATCH = 8, 64  # default batch sizes: low-dimensional steps are cheap

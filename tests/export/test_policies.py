@@ -10,6 +10,7 @@ import pytest
 import torch
 
 from egoman_robot.errors import EgomanError
+from egoman_robot.sim.environment_state import ENVIRONMENT_STATE_NAMES
 from policies.common import dataset_info, held_out_seeds, make_env, observation_batch
 from policies.evaluate_policy import (
     EvalConfig,
@@ -20,8 +21,6 @@ from policies.evaluate_policy import (
     table,
 )
 from policies.train_policy import TrainConfig, train
-
-from egoman_robot.sim.environment_state import ENVIRONMENT_STATE_NAMES
 
 # A tiny diffusion policy: one camera, a short horizon, narrow U-Net, few keypoints.
 TINY = {"horizon": 8, "n_action_steps": 4, "drop_n_last_frames": 3, "down_dims": (16, 32), "diffusion_step_embed_dim": 16,
