@@ -136,8 +136,10 @@ def open_dataset(info: DatasetInfo, cameras: tuple[str, ...], delta_timestamps: 
     return dataset
 
 
-def make_env(info: DatasetInfo, cameras: tuple[str, ...], max_episode_s: float):
-    """An EgomanTaskEnv for the dataset's task, rendering and controlled as the export's rollouts were."""
+def make_env(info: DatasetInfo, cameras: tuple[str, ...], max_episode_s: float, force_guard: bool = False):
+    """An EgomanTaskEnv for the dataset's task, rendering and controlled as the export's rollouts
+    were: the same controller, and with force_guard, under the compliant one, the same force guard."""
+    from egoman_robot.compose.force_guard import guard_limit
     from egoman_robot.envs.task_env import EgomanTaskEnv
     from egoman_robot.sim.registry import make_task
     from egoman_robot.sim.render import RenderOptions
@@ -145,7 +147,8 @@ def make_env(info: DatasetInfo, cameras: tuple[str, ...], max_episode_s: float):
     task = make_task(info.settings.task, render_options=RenderOptions(robot_meshes=info.settings.robot_meshes))
     task.set_controller(info.settings.controller)  # the policy acts through the controller its data was made with
     return EgomanTaskEnv(task, cameras=cameras, image_size=tuple(info.settings.image_size),
-                         max_episode_s=max_episode_s, render_camera="front")
+                         max_episode_s=max_episode_s, render_camera="front",
+                         force_guard_n=guard_limit(info.settings.controller) if force_guard else None)
 
 
 def observation_batch(obs: dict, cameras: tuple[str, ...], task_text: str, environment_state: bool = False) -> dict:

@@ -66,6 +66,9 @@ class EvalConfig:
     max_contact_n: float | None = DEFAULT_MAX_CONTACT_N
     video: str | None = None  # an mp4 of the first policy episode
     inference: dict = field(default_factory=dict)  # load_policy's inference settings (INFERENCE_FIELDS)
+    # The compliant rollouts' force guard under the policy too (policies.common.make_env). Off by
+    # default: on open-fridge it changed little (N = 300 ACT: 10/20 with it, 11/20 without).
+    force_guard: bool = False
     out: str | None = None  # eval.json; default POLICY/eval.json
     threads: int = 1
     progress: bool = True
@@ -240,7 +243,7 @@ def _result(config: EvalConfig, info, policy, summary: dict, dataset, cameras, s
         "policy": str(Path(config.policy).resolve()), "policy_type": policy.config.type, "dataset": str(dataset),
         "task": info.settings.task, "cameras": list(cameras), "seeds": seeds, "fps": info.fps, "stride": stride,
         "max_episode_s": _max_episode_s(config, info), "max_steps": config.max_steps,
-        "max_contact_n": config.max_contact_n, "inference": dict(config.inference),
+        "max_contact_n": config.max_contact_n, "inference": dict(config.inference), "force_guard": config.force_guard,
         "policy_successes": sum(r["success"] for r in results), "episodes": n,
         "policy_success_rate": sum(r["success"] for r in results) / n if n else 0.0,
         "baseline_successes": sum(b["success"] for b in baseline) if ran else None,
@@ -272,7 +275,7 @@ def evaluate(config: EvalConfig, log=print) -> dict:
     if used:
         log(f"warning: seeds {used} were attempted by the dataset's export (not held out)")
     max_episode_s = _max_episode_s(config, info)
-    env = make_env(info, (), max_episode_s)
+    env = make_env(info, (), max_episode_s, config.force_guard)
     stride = stride_for(info.fps, env.unwrapped.task.control_dt)
     seen = f"cameras {', '.join(cameras)}" if cameras else "state + object state"
     log(f"evaluating {config.policy} ({policy.config.type}, {seen}) on {info.settings.task}, "
@@ -342,6 +345,9 @@ def main(argv=None) -> None:
                         help="act with other inference settings of the same weights, e.g. --inference n_action_steps=1 "
                              "--inference temporal_ensemble_coeff=0.01 (ACT); "
                              + "; ".join(f"{k}: {', '.join(sorted(v))}" for k, v in INFERENCE_FIELDS.items()))
+    parser.add_argument("--force-guard", action="store_true",
+                        help="run the policy under the force guard of the export's compliant rollouts (a joint target "
+                             "that pushes harder than the guard's limit is taken back)")
     parser.add_argument("--out", default=None, help="eval.json path (default POLICY/eval.json)")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--no-progress", action="store_true")
@@ -350,7 +356,8 @@ def main(argv=None) -> None:
                         seeds=tuple(int(s) for s in args.seeds.split(",")) if args.seeds else None,
                         max_episode_s=args.max_episode_s, baseline=not args.no_baseline,
                         max_contact_n=contact_limit(args.max_contact_n), video=args.video,
-                        inference=parse_fields(args.inference, "--inference"), out=args.out, threads=args.threads,
+                        inference=parse_fields(args.inference, "--inference"), force_guard=args.force_guard,
+                        out=args.out, threads=args.threads,
                         progress=not args.no_progress)
     result = evaluate(config)
     print(table(result))

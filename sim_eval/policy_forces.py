@@ -4,7 +4,7 @@ the grasp site is from the tool centre point. For policies that succeed by the t
 the contact-force limit.
 
     python sim_eval/policy_forces.py --policy out/data_scaling/.../n100/policy --seeds 5000,5001
-        [--out out/policy_forces]
+        [--inference FIELD=JSON ...] [--out out/policy_forces]
 
 Writes OUT/forces.json (per seed: the steps' series, the peak and the geom pair of every step
 above the limit) and OUT/forces.png (force, progress and grasp distance against time per seed).
@@ -98,17 +98,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--policy", required=True)
     p.add_argument("--seeds", required=True, help="comma-separated evaluation seeds")
     p.add_argument("--max-contact-n", type=float, default=DEFAULT_MAX_CONTACT_N)
+    p.add_argument("--inference", action="append", default=[], metavar="FIELD=JSON",
+                   help="the policy's inference settings, as evaluate_policy.py --inference")
     p.add_argument("--out", type=Path, default=Path("out/policy_forces"))
     args = p.parse_args(argv)
     import torch
 
     from egoman_robot.compose.recording import stride_for
-    from policies.common import dataset_info, make_env
+    from policies.common import dataset_info, make_env, parse_fields
     from policies.evaluate_policy import load_policy
 
     torch.set_num_threads(1)
     start = time.perf_counter()
-    policy, preprocessor, postprocessor, summary = load_policy(args.policy)
+    policy, preprocessor, postprocessor, summary = load_policy(args.policy, parse_fields(args.inference, "--inference"))
     info = dataset_info(summary["dataset"])
     env = make_env(info, (), max(8.0, 1.5 * info.longest_episode_s))
     stride = stride_for(info.fps, env.unwrapped.task.control_dt)

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from egoman_robot.compose.config import RolloutConfig
+from egoman_robot.compose.force_guard import guard_limit, rollout_guard
 from egoman_robot.errors import EgomanError
 from egoman_robot.plan.plan_file import SEGMENT_MOTION, Plan
 from egoman_robot.plan.validate import check_executable
@@ -122,7 +123,7 @@ def rollout(task: SimTask, plan: Plan, limits: JointLimits, seed: int | None = N
     plan_tool = np.concatenate([plan.tool_pos_achieved[_plan_index(plan, reference.t)],
                                 np.repeat(plan.tool_pos_achieved[-1:], settle, axis=0)])
 
-    guard = config.force_guard_n if config.controller == "compliant" else None
+    guard = rollout_guard(guard_limit(config.controller, config), config.guard_retry_s, task.control_dt)
     limit = len(targets) + (int(round(config.guard_wait_s / task.control_dt)) if guard is not None else 0)
     arms = gripper.shape[1]
     q, qd, g_state, tool = (np.empty((limit,) + shape) for shape in ((joints,), (joints,), (arms,), (arms, 3)))
@@ -132,26 +133,18 @@ def rollout(task: SimTask, plan: Plan, limits: JointLimits, seed: int | None = N
     frame_steps, objects = [], []
     render_s = 0.0
     cursor, k = 0, 0
-    holding = False  # the guard refused targets[cursor]: the arm stays at the last step taken
-    retry = 0  # control steps until the guard lets the reference try again
-    retry_steps = max(1, int(round(config.guard_retry_s / task.control_dt)))
     while cursor < len(targets) and k < limit:
         # The guard: a reference step that pushes harder than force_guard_n is not taken; the arm
         # goes back to the last step it took and, every guard_retry_s, tries that step again.
-        on_reference = not holding or retry == 0
+        on_reference = guard is None or guard.trying()
         sent[k] = targets[cursor] if on_reference else targets[max(cursor - 1, 0)]
         sent_gripper[k], at[k] = gripper[cursor], cursor
         task.step(sent[k], sent_gripper[k])
         q[k], qd[k], g_state[k] = task.joint_positions(), task.joint_velocities(), task.gripper_state()
         tool[k] = np.array([p for p, _ in task.tool_poses()])
         force[k] = task.step_contact_force()
-        if guard is not None and force[k] > guard:
-            holding, retry = True, retry_steps
-        elif on_reference:
-            holding = False
+        if guard is None or guard.after_step(force[k], on_reference):
             cursor += 1
-        else:
-            retry -= 1
         if k % config.image_every == 0:  # a recorded frame; the object state costs up to a third of a step
             frame_steps.append(k)
             objects.append(task.environment_state())

@@ -6,6 +6,9 @@ Action: absolute joint targets (within the joint limits) followed by one gripper
 arm in [0, 1]. The intent text is in `info["intent"]`. `terminated` when the task succeeds,
 `truncated` at the time limit. `render()` returns the `render_camera` image. `controller`
 ("stiff" | "compliant", see SimTask.set_controller) chooses how the joints follow the actions.
+`force_guard_n`: under the compliant controller, the plan rollouts' force guard
+(compose.force_guard): a joint target after which the robot's contact force exceeds it is taken
+back, and the latest action's target is tried again after `guard_retry_s`. None: no guard.
 """
 
 from __future__ import annotations
@@ -16,6 +19,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from egoman_robot.compose.config import RolloutConfig
+from egoman_robot.compose.force_guard import rollout_guard
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.sim.environment_state import ENVIRONMENT_STATE_NAMES
 from egoman_robot.sim.interface import CAMERAS, Controller, SimTask
@@ -27,10 +32,13 @@ class EgomanTaskEnv(gym.Env):
 
     def __init__(self, task: str | SimTask, cameras: tuple[str, ...] = CAMERAS, image_size: tuple[int, int] = (128, 128),
                  max_episode_s: float = 12.0, render_mode: str | None = "rgb_array", render_camera: str = "front",
-                 render_size: tuple[int, int] | None = None, controller: Controller | None = None):
+                 render_size: tuple[int, int] | None = None, controller: Controller | None = None,
+                 force_guard_n: float | None = None, guard_retry_s: float = RolloutConfig.guard_retry_s):
         self.task = make_task(task) if isinstance(task, str) else task
         if controller is not None:  # else the task's own (a new task's: "stiff")
             self.task.set_controller(controller)
+        self.force_guard = rollout_guard(force_guard_n, guard_retry_s, self.task.control_dt)
+        self._accepted = np.zeros(0)  # the last joint target the guard accepted
         self.cameras, self.image_size = tuple(cameras), tuple(image_size)
         self.render_mode, self.render_camera = render_mode, render_camera
         self.render_size = tuple(render_size or image_size)
@@ -83,12 +91,19 @@ class EgomanTaskEnv(gym.Env):
         task_seed = int(self.np_random.integers(2**31 - 1)) if seed is None else seed
         self.task.reset(task_seed)
         self._steps = 0
+        self._accepted = self.task.joint_positions()
+        if self.force_guard is not None:
+            self.force_guard.reset()
         return self._observation(), self._info()
 
     def step(self, action):
         action = np.clip(np.asarray(action, dtype=np.float64), self.action_space.low, self.action_space.high)
         n = len(self.robot.joint_names)
-        self.task.step(action[:n], action[n:])
+        guard = self.force_guard
+        tried = guard is None or guard.trying()
+        self.task.step(action[:n] if tried else self._accepted, action[n:])
+        if guard is None or guard.after_step(self.task.step_contact_force(), tried):
+            self._accepted = action[:n]
         self._steps += 1
         info = self._info()
         terminated = info["success"]
