@@ -1,8 +1,7 @@
 """The force guard under the compliant controller: a joint target after which the robot's contact
 force exceeds the limit is taken back. The arm is sent the last accepted target instead, and the
 refused one is tried again every `retry_steps` control steps. Plan rollouts (compose.execution)
-and policies acting in the gymnasium environment (envs.task_env) run under the same guard, so a
-policy is judged with the robot stack its data was recorded with."""
+run under it; the gymnasium environment (envs.task_env) can put a policy under it too."""
 
 from __future__ import annotations
 

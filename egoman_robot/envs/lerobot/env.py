@@ -15,7 +15,6 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from egoman_robot.compose.force_guard import guard_limit
 from egoman_robot.compose.recording import DEFAULT_MAX_CONTACT_N, stride_for
 from egoman_robot.envs.task_env import EgomanTaskEnv
 from egoman_robot.errors import EgomanError
@@ -40,8 +39,7 @@ class LeRobotTaskEnv(gym.Env):
         sim.set_controller(controller)  # type: ignore[arg-type]  # checked by set_controller
         height, width = image_size
         self.inner = EgomanTaskEnv(sim, cameras=(), max_episode_s=max_episode_s, render_camera="front",
-                                   render_size=(height, width),
-                                   force_guard_n=guard_limit(controller))  # type: ignore[arg-type]
+                                   render_size=(height, width))
         self.stride = stride_for(fps, sim.control_dt)
         self.cameras, self.image_size = tuple(cameras), (height, width)
         self.max_contact_n = max_contact_n
