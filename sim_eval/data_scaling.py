@@ -133,6 +133,7 @@ def plot(results: dict, path: Path, title: str) -> None:
             ax.axhline(b["successes"] / b["episodes"], color="#2ca02c", label="plan following (force-limited)")
         ax.set_xscale("log")
         ax.set_xticks(sizes, [str(n) for n in sizes])
+        ax.set_xticks([], minor=True)  # no log-scale minor labels (2x10^2) between the sizes
         ax.set_ylim(-0.05, 1.05)
         ax.set_title(task, fontsize=9)
         ax.set_xlabel("training episodes N")
