@@ -52,7 +52,7 @@ class EgomanTaskEnv(gym.Env):
             "qpos": spaces.Box(robot.stacked("q_min"), robot.stacked("q_max"), dtype=np.float64),
             "qvel": spaces.Box(-4.0 * robot.stacked("qd_max"), 4.0 * robot.stacked("qd_max"), dtype=np.float64),
             "gripper": spaces.Box(0.0, 1.0, (arms,), dtype=np.float64),
-            # the object's pose, progress and grasp site (sim.environment_state.ENVIRONMENT_STATE_NAMES)
+            # the object's pose, progress, grasp site and the tool (sim.environment_state.ENVIRONMENT_STATE_NAMES)
             "environment_state": spaces.Box(-np.inf, np.inf, (len(ENVIRONMENT_STATE_NAMES),), dtype=np.float64),
         }
         if self.cameras:  # gymnasium has no empty Dict space: without cameras there is no "images" key
