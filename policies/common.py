@@ -35,9 +35,9 @@ def parse_fields(items: list[str], flag: str) -> dict:
     for item in items:
         name, _, text = item.partition("=")
         try:
-            value = json.loads(text)
+            value = json.loads(text) if name else None
         except ValueError:
-            raise EgomanError(f"{flag} {item!r}: expected FIELD=JSON, e.g. n_action_steps=1") from None
+            name = ""
         if not name:
             raise EgomanError(f"{flag} {item!r}: expected FIELD=JSON, e.g. n_action_steps=1")
         fields[name] = tuple(value) if isinstance(value, list) else value

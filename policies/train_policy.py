@@ -40,9 +40,7 @@ from policies.common import (
     resolve_cameras,
     run_script,
 )
-from policies.common import (
-    TRAIN_SUMMARY as SUMMARY,
-)
+from policies.common import TRAIN_SUMMARY as SUMMARY
 from policies.vector_windows import VectorWindows
 
 POLICIES = ("diffusion", "act")

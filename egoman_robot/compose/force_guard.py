@@ -5,7 +5,7 @@ run under it; the gymnasium environment (envs.task_env) can put a policy under i
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from egoman_robot.compose.config import RolloutConfig
 from egoman_robot.errors import EgomanError
@@ -16,8 +16,8 @@ from egoman_robot.sim.interface import Controller
 class ForceGuard:
     limit_n: float  # N, robot contact force above which the last target is refused
     retry_steps: int  # control steps a refused target waits before it is tried again
-    holding: bool = False  # a target was refused: the arm is held at the last accepted one
-    _retry: int = 0
+    holding: bool = field(default=False, init=False)  # a target was refused: the arm is held at the last accepted one
+    _retry: int = field(default=0, init=False)  # control steps until the refused target is tried again
 
     def __post_init__(self) -> None:
         if not self.limit_n > 0:

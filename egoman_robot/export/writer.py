@@ -254,14 +254,14 @@ def _check_features(root: Path, features: dict) -> None:
     held = {k: v for k, v in read_info(root)["features"].items() if k not in BOOKKEEPING}
     missing, extra = [k for k in features if k not in held], sorted(set(held) - set(features))
     # same key, another layout (an older version's environment state had fewer values)
-    reshaped = [f"{k} {tuple(held[k].get('shape', ()))} (now {tuple(features[k]['shape'])})" for k in features
-                if k in held and tuple(held[k].get("shape", ())) != tuple(features[k]["shape"])]
+    reshaped = [k for k in features if k in held and tuple(held[k].get("shape", ())) != tuple(features[k]["shape"])]
     renamed = [k for k in features if k in held and k not in reshaped and "names" in features[k]
                and held[k].get("names") != features[k]["names"]]
     if missing or extra or reshaped or renamed:
+        shapes = [f"{k} {tuple(held[k].get('shape', ()))} (now {tuple(features[k]['shape'])})" for k in reshaped]
         what = "; ".join(part for part in (f"it lacks {', '.join(missing)}" if missing else "",
                                            f"it has {', '.join(extra)} besides" if extra else "",
-                                           f"shapes {', '.join(reshaped)}" if reshaped else "",
+                                           f"shapes {', '.join(shapes)}" if shapes else "",
                                            f"other names in {', '.join(renamed)}" if renamed else "") if part)
         raise EgomanError(f"{root} cannot be continued: its features differ from this export's ({what})")
 
