@@ -16,7 +16,6 @@ the success of following the plans, without learning. Seeds: `--episodes` seeds 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 import time
@@ -33,6 +32,7 @@ import torch
 from egoman_robot.cli.options.export import contact_limit, limit_text
 from egoman_robot.compose.recording import DEFAULT_MAX_CONTACT_N
 from egoman_robot.errors import EgomanError
+from egoman_robot.output_paths import check_paths
 from policies.common import (
     IMAGE_PREFIX,
     dataset_info,
@@ -42,9 +42,7 @@ from policies.common import (
     parse_fields,
     run_script,
 )
-from policies.common import (
-    TRAIN_SUMMARY as SUMMARY,
-)
+from policies.common import TRAIN_SUMMARY as SUMMARY
 
 RESULT = "eval.json"
 # Policy config fields that change how trained weights act, not the weights (load_policy's `inference`).
@@ -85,12 +83,13 @@ def load_policy(folder: str | Path, inference: dict | None = None):
     if not (folder / "config.json").is_file():  # lerobot would take the path for a Hub repo id
         raise EgomanError(f"{folder} holds no policy (no config.json from train_policy.py)")
     cfg = PreTrainedConfig.from_pretrained(folder)
-    unknown = sorted(set(inference or {}) - INFERENCE_FIELDS.get(cfg.type, set()))
+    allowed = INFERENCE_FIELDS.get(cfg.type, set())
+    unknown = sorted(set(inference or {}) - allowed)
     if unknown:
         raise EgomanError(f"{', '.join(unknown)}: not an inference setting of a {cfg.type} policy "
-                          f"(those are {', '.join(sorted(INFERENCE_FIELDS.get(cfg.type, ())))})")
+                          f"(those are {', '.join(sorted(allowed))})")
     try:
-        cfg = dataclasses.replace(cfg, **(inference or {}))  # the config's own checks of the combination
+        cfg = replace(cfg, **(inference or {}))  # the config's own checks of the combination
     except (ValueError, NotImplementedError) as exc:  # lerobot's configs raise both for bad combinations
         raise EgomanError(f"inference settings {inference}: {exc}") from None
     cfg.device = "cpu"
@@ -359,6 +358,11 @@ def main(argv=None) -> None:
                         inference=parse_fields(args.inference, "--inference"), force_guard=args.force_guard,
                         out=args.out, threads=args.threads,
                         progress=not args.no_progress)
+    # before the episodes: an output that cannot be written is refused now, not after the work
+    outputs = {"--out": (Path(config.out) if config.out else Path(config.policy) / RESULT, "file")}
+    if config.video:
+        outputs["--video"] = (Path(config.video), "file")
+    check_paths(outputs)
     result = evaluate(config)
     print(table(result))
     print(f"wrote {result['eval_json']}" + (f" and {result['video']}" if result["video"] else ""))

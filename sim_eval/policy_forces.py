@@ -27,7 +27,9 @@ import mujoco
 import numpy as np
 
 from egoman_robot.atomic_write import atomic_path
+from egoman_robot.errors import exit_code
 from egoman_robot.export.settings import DEFAULT_MAX_CONTACT_N
+from egoman_robot.output_paths import check_paths
 from egoman_robot.sim.environment_state import ENVIRONMENT_STATE_NAMES
 
 GRASP_IN_TOOL = ENVIRONMENT_STATE_NAMES.index("grasp_in_tool_x")
@@ -93,10 +95,20 @@ def plot(episodes: list[dict], limit: float, path: Path) -> None:
     fig.savefig(path, dpi=100)
 
 
+def _seeds(text: str) -> list[int]:
+    try:
+        seeds = [int(s) for s in text.split(",") if s.strip()]
+    except ValueError:
+        seeds = []
+    if not seeds or min(seeds) < 0:
+        raise argparse.ArgumentTypeError(f"must be comma-separated seeds >= 0, not {text!r}")
+    return seeds
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--policy", required=True)
-    p.add_argument("--seeds", required=True, help="comma-separated evaluation seeds")
+    p.add_argument("--seeds", required=True, type=_seeds, help="comma-separated evaluation seeds")
     p.add_argument("--max-contact-n", type=float, default=DEFAULT_MAX_CONTACT_N)
     p.add_argument("--inference", action="append", default=[], metavar="FIELD=JSON",
                    help="the policy's inference settings, as evaluate_policy.py --inference")
@@ -109,6 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     from policies.evaluate_policy import load_policy
 
     torch.set_num_threads(1)
+    check_paths({"--out": (args.out, "folder")})  # before the episodes, not after them
     start = time.perf_counter()
     policy, preprocessor, postprocessor, summary = load_policy(args.policy, parse_fields(args.inference, "--inference"))
     info = dataset_info(summary["dataset"])
@@ -116,7 +129,7 @@ def main(argv: list[str] | None = None) -> int:
     stride = stride_for(info.fps, env.unwrapped.task.control_dt)
     episodes = []
     try:
-        for seed in (int(s) for s in args.seeds.split(",") if s):
+        for seed in args.seeds:
             e = trace_episode(env, (policy, preprocessor, postprocessor), seed, stride)
             s = e["series"]
             over = Counter(pair for pair, f in zip(s["pair"], s["force_n"]) if f > args.max_contact_n)
@@ -140,4 +153,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(exit_code("policy_forces.py", main))
