@@ -3,7 +3,7 @@ saturate? Per task: one camera-less export of successful episodes, policies trai
 N episodes (nested subsets), each evaluated on held-out seeds next to the plan-following baseline.
 
     python sim_eval/data_scaling.py [--tasks open-drawer,...] [--sizes 10,30,100,300] [--steps 3000]
-        [--policy diffusion|act] [--set FIELD=JSON ...] [--source model|scripted]
+        [--epochs E] [--policy diffusion|act] [--set FIELD=JSON ...] [--source model|scripted]
         [--mode snap|anchored|rigid] [--out out/data_scaling]
 
 Stages, each written as it finishes and skipped on a rerun (resume), for each N (smallest first)
@@ -19,13 +19,16 @@ Runs on disjoint --tasks may share OUT (one per core).
 Seeds: the export's scenes start at EXPORT_SEED (no predictor training, tuning or evaluation used
 them); the evaluation's are EVAL_SEED.. (held out from the export and from everything else).
 Policies: lerobot's diffusion policy on observation.state + observation.environment_state
-(policies/train_policy.py's low-dimensional configuration), one core, the same --steps for every N.
+(policies/train_policy.py's low-dimensional configuration), one core, the same --steps for every N;
+with --epochs E, at least E passes over the N episodes' frames (steps = max(--steps, E·frames/batch)),
+in the run `RUN-epochs=E`, which takes over a size's policy from RUN where its steps come out equal.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -93,6 +96,31 @@ def _score(rows: list[dict], limit: float) -> dict:
             "max_peak_n": round(float(np.max(forces)), 1) if forces else None}
 
 
+def training_steps(data: Path, n: int, steps: int, epochs: float | None, batch: int) -> int:
+    """`steps`, or more where `epochs` passes over the first n episodes' frames take more."""
+    from egoman_robot.export.journal import read_journal
+
+    if epochs is None:
+        return steps
+    frames = sum([a["frames"] for a in read_journal(data)["attempts"] if a["success"]][:n])
+    return max(steps, math.ceil(epochs * frames / batch))
+
+
+def adopt(run: Path, base: Path, steps: int, seeds: list[int], limit: float) -> bool:
+    """Link RUN/nN to the base run's policy where it trained the same steps (and copy its evaluation
+    where that used the same seeds and force limit)."""
+    summary = base / "policy" / "train_summary.json"
+    if run.exists() or not summary.exists() or json.loads(summary.read_text())["steps"] != steps:
+        return False
+    run.mkdir(parents=True)
+    (run / "policy").symlink_to(Path("..") / ".." / base.parent.name / base.name / "policy")
+    if (base / "eval.json").exists():
+        result = json.loads((base / "eval.json").read_text())
+        if result["seeds"] == seeds and result["max_contact_n"] == limit:
+            (run / "eval.json").write_text(json.dumps(result, indent=1))
+    return True
+
+
 def policy_stage(task: str, folder: Path, data: Path, n: int, steps: int, seeds: list[int], limit: float,
                  policy_type: str = "diffusion", overrides: dict | None = None) -> dict:
     from policies.evaluate_policy import EvalConfig, evaluate
@@ -150,6 +178,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--tasks", default=",".join(TASKS))
     p.add_argument("--sizes", default=",".join(map(str, SIZES)))
     p.add_argument("--steps", type=int, default=3000, help="training steps for every N (default %(default)s)")
+    p.add_argument("--epochs", type=float, default=None,
+                   help="train at least this many passes over the N episodes' frames (more steps than --steps)")
     p.add_argument("--policy", default="diffusion", choices=("diffusion", "act"))
     p.add_argument("--set", action="append", default=[], metavar="FIELD=JSON",
                    help="a policy config field over train_policy.py's low-dimensional one, e.g. prediction_type=\"sample\"")
@@ -162,18 +192,21 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     from policies.common import parse_fields
+    from policies.train_policy import LOW_DIM_BATCH
 
     torch.set_num_threads(1)
     tasks = [t for t in args.tasks.split(",") if t]
     sizes = sorted(int(n) for n in args.sizes.split(",") if n)
     overrides = parse_fields(args.set, "--set")
     tag = f"{'predicted' if args.source == 'model' else 'scripted'}-{args.mode}"
-    run_name = "-".join([args.policy, *(f"{k}={v if isinstance(v, str) else json.dumps(v).replace(' ', '')}"
-                                        for k, v in sorted(overrides.items()))])
+    base_name = "-".join([args.policy, *(f"{k}={v if isinstance(v, str) else json.dumps(v).replace(' ', '')}"
+                                         for k, v in sorted(overrides.items()))])
+    run_name = base_name if args.epochs is None else f"{base_name}-epochs={args.epochs:g}"
     root = args.out / tag
     seeds = list(range(EVAL_SEED, EVAL_SEED + args.eval_episodes))
     start = time.perf_counter()
-    setup = {"source": args.source, "mode": args.mode, "sizes": sizes, "steps": args.steps, "eval_seeds": seeds,
+    setup = {"source": args.source, "mode": args.mode, "sizes": sizes, "steps": args.steps, "epochs": args.epochs,
+             "eval_seeds": seeds,
              "policy": args.policy, "policy_overrides": overrides,
              "export_first_seed": EXPORT_SEED, "max_contact_n": args.max_contact_n}
     # Sizes outermost: every task's curve grows together (the export of the next size resumes the last).
@@ -185,7 +218,11 @@ def main(argv: list[str] | None = None) -> int:
             row_path = folder / run_name / "results.json"  # one file per task: runs on other tasks may share ROOT
             row = json.loads(row_path.read_text()) if row_path.exists() else {"policies": {}}
             row["baseline"] = baseline_stage(task, folder, data, seeds, args.max_contact_n)
-            row["policies"][str(n)] = r = policy_stage(task, folder / run_name, data, n, args.steps, seeds,
+            steps = training_steps(data, n, args.steps, args.epochs, LOW_DIM_BATCH)
+            if run_name != base_name and adopt(folder / run_name / f"n{n}", folder / base_name / f"n{n}", steps,
+                                               seeds, args.max_contact_n):
+                _say(f"{task} N={n}: {steps} steps, as {base_name} trained it: its policy taken over")
+            row["policies"][str(n)] = r = policy_stage(task, folder / run_name, data, n, steps, seeds,
                                                        args.max_contact_n, args.policy, overrides)
             _say(f"{task} N={n}: policy {r['successes']}/{r['episodes']} force-limited ({r['task_successes']} by the "
                  f"task rule), peak mean {r['mean_peak_n']} / max {r['max_peak_n']} N; baseline "
