@@ -58,6 +58,8 @@ class DatasetInfo:
     seeds: tuple[int, ...]  # scene seeds of the dataset's (successful) episodes
     attempt_seeds: tuple[int, ...]  # every attempt's seed, failed ones included
     longest_episode_s: float  # of the dataset's episodes, at its rate
+    # the names of its observation.environment_state values (meta/info.json); None: it has none
+    environment_state_names: tuple[str, ...] | None = None
 
     @property
     def cameras(self) -> tuple[str, ...]:
@@ -72,7 +74,25 @@ def dataset_info(root: str | Path) -> DatasetInfo:
     return DatasetInfo(root=root, repo_id=journal["repo_id"], settings=settings, fps=int(journal["fps"]),
                        seeds=tuple(a["seed"] for a in attempts if a["success"]),
                        attempt_seeds=tuple(a["seed"] for a in attempts),
-                       longest_episode_s=max((a["frames"] for a in attempts), default=0) / int(journal["fps"]))
+                       longest_episode_s=max((a["frames"] for a in attempts), default=0) / int(journal["fps"]),
+                       environment_state_names=_environment_state_names(root))
+
+
+def _environment_state_names(root: Path) -> tuple[str, ...] | None:
+    from egoman_robot.file_limits import read_json
+
+    path = root / "meta" / "info.json"
+    if not path.is_file():
+        return None
+    meta = read_json(path, "dataset metadata")
+    features = meta.get("features") if isinstance(meta, dict) else None
+    feature = features.get(ENVIRONMENT_STATE) if isinstance(features, dict) else None
+    if not isinstance(feature, dict):
+        return None
+    names = feature.get("names")
+    if not (isinstance(names, list) and names and all(isinstance(n, str) for n in names)):
+        raise EgomanError(f"{path}: {ENVIRONMENT_STATE} must name its values (a list of strings), not {names!r:.80}")
+    return tuple(names)
 
 
 def resolve_cameras(info: DatasetInfo, cameras: tuple[str, ...] | list[str] | None) -> tuple[str, ...]:
@@ -138,7 +158,8 @@ def open_dataset(info: DatasetInfo, cameras: tuple[str, ...], delta_timestamps: 
 
 def make_env(info: DatasetInfo, cameras: tuple[str, ...], max_episode_s: float, force_guard: bool = False):
     """An EgomanTaskEnv for the dataset's task, rendering and controlled as the export's rollouts
-    were: the same controller, and with force_guard, under the compliant one, the same force guard."""
+    were: the same controller, and with force_guard, under the compliant one, the same force guard;
+    it observes the object-state values the dataset recorded, by name."""
     from egoman_robot.compose.force_guard import guard_limit
     from egoman_robot.envs.task_env import EgomanTaskEnv
     from egoman_robot.sim.registry import make_task
@@ -148,7 +169,8 @@ def make_env(info: DatasetInfo, cameras: tuple[str, ...], max_episode_s: float, 
     task.set_controller(info.settings.controller)  # the policy acts through the controller its data was made with
     return EgomanTaskEnv(task, cameras=cameras, image_size=tuple(info.settings.image_size),
                          max_episode_s=max_episode_s, render_camera="front",
-                         force_guard_n=guard_limit(info.settings.controller) if force_guard else None)
+                         force_guard_n=guard_limit(info.settings.controller) if force_guard else None,
+                         environment_state_names=info.environment_state_names)
 
 
 def observation_batch(obs: dict, cameras: tuple[str, ...], task_text: str, environment_state: bool = False) -> dict:

@@ -273,6 +273,10 @@ def evaluate(config: EvalConfig, log=print) -> dict:
     used = sorted(set(seeds) & set(info.attempt_seeds))
     if used:
         log(f"warning: seeds {used} were attempted by the dataset's export (not held out)")
+    reads = policy.config.env_state_feature
+    if reads is not None and (info.environment_state_names is None or reads.shape[0] != len(info.environment_state_names)):
+        raise EgomanError(f"{config.policy} reads {reads.shape[0]} object-state values; dataset {dataset} names "
+                          f"{len(info.environment_state_names or ())}")
     max_episode_s = _max_episode_s(config, info)
     env = make_env(info, (), max_episode_s, config.force_guard)
     stride = stride_for(info.fps, env.unwrapped.task.control_dt)

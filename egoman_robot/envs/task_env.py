@@ -9,6 +9,8 @@ arm in [0, 1]. The intent text is in `info["intent"]`. `terminated` when the tas
 `force_guard_n`: under the compliant controller, the plan rollouts' force guard
 (compose.force_guard): a joint target after which the robot's contact force exceeds it is taken
 back, and the latest action's target is tried again after `guard_retry_s`. None: no guard.
+`environment_state_names`: the object-state values to observe, by name, in that order (a
+policy's dataset layout); None: all of sim.environment_state.ENVIRONMENT_STATE_NAMES.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from gymnasium import spaces
 from egoman_robot.compose.config import RolloutConfig
 from egoman_robot.compose.force_guard import rollout_guard
 from egoman_robot.robots.registry import load_robot
-from egoman_robot.sim.environment_state import ENVIRONMENT_STATE_NAMES
+from egoman_robot.sim.environment_state import ENVIRONMENT_STATE_NAMES, select_environment_state
 from egoman_robot.sim.interface import CAMERAS, Controller, SimTask
 from egoman_robot.sim.registry import make_task
 
@@ -33,7 +35,11 @@ class EgomanTaskEnv(gym.Env):
     def __init__(self, task: str | SimTask, cameras: tuple[str, ...] = CAMERAS, image_size: tuple[int, int] = (128, 128),
                  max_episode_s: float = 12.0, render_mode: str | None = "rgb_array", render_camera: str = "front",
                  render_size: tuple[int, int] | None = None, controller: Controller | None = None,
-                 force_guard_n: float | None = None, guard_retry_s: float = RolloutConfig.guard_retry_s):
+                 force_guard_n: float | None = None, guard_retry_s: float = RolloutConfig.guard_retry_s,
+                 environment_state_names: tuple[str, ...] | None = None):
+        names = ENVIRONMENT_STATE_NAMES if environment_state_names is None else tuple(environment_state_names)
+        self.environment_state_index = select_environment_state(names)  # checked before the task is built
+        self.environment_state_names = names
         self.task = make_task(task) if isinstance(task, str) else task
         if controller is not None:  # else the task's own (a new task's: "stiff")
             self.task.set_controller(controller)
@@ -52,8 +58,8 @@ class EgomanTaskEnv(gym.Env):
             "qpos": spaces.Box(robot.stacked("q_min"), robot.stacked("q_max"), dtype=np.float64),
             "qvel": spaces.Box(-4.0 * robot.stacked("qd_max"), 4.0 * robot.stacked("qd_max"), dtype=np.float64),
             "gripper": spaces.Box(0.0, 1.0, (arms,), dtype=np.float64),
-            # the object's pose, progress, grasp site and the tool (sim.environment_state.ENVIRONMENT_STATE_NAMES)
-            "environment_state": spaces.Box(-np.inf, np.inf, (len(ENVIRONMENT_STATE_NAMES),), dtype=np.float64),
+            # the object's pose, progress, grasp site and the tool (environment_state_names)
+            "environment_state": spaces.Box(-np.inf, np.inf, (len(names),), dtype=np.float64),
         }
         if self.cameras:  # gymnasium has no empty Dict space: without cameras there is no "images" key
             observation["images"] = spaces.Dict({c: spaces.Box(0, 255, (h, w, 3), dtype=np.uint8) for c in self.cameras})
@@ -76,7 +82,7 @@ class EgomanTaskEnv(gym.Env):
             "qpos": np.clip(self.task.joint_positions(), low, high),
             "qvel": np.clip(self.task.joint_velocities(), -vlim, vlim),
             "gripper": np.clip(self.task.gripper_state(), 0.0, 1.0).astype(np.float64),
-            "environment_state": self.task.environment_state(),
+            "environment_state": self.task.environment_state()[self.environment_state_index],
         }
         if self.cameras:
             observation["images"] = {c: self.task.render(c, w, h) for c in self.cameras}

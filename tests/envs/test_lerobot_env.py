@@ -38,3 +38,9 @@ def test_the_config_maps_our_keys_to_the_policys():
     assert cfg.gym_kwargs["max_episode_steps"] == 240 and cfg.gym_kwargs["max_contact_n"] == 150.0
     with pytest.raises(EgomanError, match="unknown task"):
         EgomanEnvConfig(task="open-oven")
+    # a policy of another layout names the values it reads (its dataset's names)
+    cfg = EgomanEnvConfig(task="open-drawer", environment_state="progress, object_x")
+    assert cfg.features["environment_state"].shape == (2,)
+    assert cfg.gym_kwargs["environment_state_names"] == ("progress", "object_x")
+    with pytest.raises(EgomanError, match="'lid_speed' is not one"):
+        EgomanEnvConfig(task="open-drawer", environment_state="progress,lid_speed")

@@ -18,7 +18,7 @@ from gymnasium import spaces
 from egoman_robot.compose.recording import DEFAULT_MAX_CONTACT_N, stride_for
 from egoman_robot.envs.task_env import EgomanTaskEnv
 from egoman_robot.errors import EgomanError
-from egoman_robot.sim.environment_state import ENVIRONMENT_STATE_NAMES
+from egoman_robot.sim.environment_state import ENVIRONMENT_STATE_NAMES, select_environment_state
 from egoman_robot.sim.interface import DEFAULT_ROBOT_MESHES, RobotMeshes
 from egoman_robot.sim.registry import TASKS, make_task
 from egoman_robot.sim.render import RenderOptions
@@ -32,14 +32,17 @@ class LeRobotTaskEnv(gym.Env):
 
     def __init__(self, task: str, fps: int = 20, cameras: tuple[str, ...] = (), image_size: tuple[int, int] = (128, 128),
                  controller: str = "compliant", robot_meshes: RobotMeshes = DEFAULT_ROBOT_MESHES, max_episode_s: float = 12.0,
-                 max_contact_n: float | None = DEFAULT_MAX_CONTACT_N, render_mode: str | None = "rgb_array"):
+                 max_contact_n: float | None = DEFAULT_MAX_CONTACT_N, render_mode: str | None = "rgb_array",
+                 environment_state_names: tuple[str, ...] | None = None):
         if task not in TASKS:
             raise EgomanError(f"unknown task {task!r}; known tasks: {', '.join(TASKS)}")
+        names = ENVIRONMENT_STATE_NAMES if environment_state_names is None else tuple(environment_state_names)
+        select_environment_state(names)  # refused before the task is built
         sim = make_task(task, render_options=RenderOptions(robot_meshes=robot_meshes))
         sim.set_controller(controller)  # type: ignore[arg-type]  # checked by set_controller
         height, width = image_size
         self.inner = EgomanTaskEnv(sim, cameras=(), max_episode_s=max_episode_s, render_camera="front",
-                                   render_size=(height, width))
+                                   render_size=(height, width), environment_state_names=names)
         self.stride = stride_for(fps, sim.control_dt)
         self.cameras, self.image_size = tuple(cameras), (height, width)
         self.max_contact_n = max_contact_n
@@ -51,7 +54,7 @@ class LeRobotTaskEnv(gym.Env):
         n = len(robot.joint_names) + len(robot.arms)  # joint positions, then the grippers
         observation: dict[str, spaces.Space] = {
             "agent_pos": spaces.Box(-np.inf, np.inf, (n,), dtype=np.float64),
-            "environment_state": spaces.Box(-np.inf, np.inf, (len(ENVIRONMENT_STATE_NAMES),), dtype=np.float64),
+            "environment_state": spaces.Box(-np.inf, np.inf, (len(names),), dtype=np.float64),
         }
         if self.cameras:
             h, w = self.image_size
