@@ -64,7 +64,9 @@ def trace_episode(env, loaded, seed: int, stride: int) -> dict:
         series["force_n"].append(round(task.step_contact_force(), 2))
         series["progress"].append(round(info["progress"], 4))
         series["gripper"].append(round(float(obs["gripper"][0]), 3))
-        series["grasp_distance_m"].append(round(float(np.linalg.norm(obs["environment_state"][GRASP_IN_TOOL:])), 4))
+        # from the task's whole layout: the policy may observe another (the env serves its dataset's names)
+        in_tool = task.environment_state()[GRASP_IN_TOOL:GRASP_IN_TOOL + 3]
+        series["grasp_distance_m"].append(round(float(np.linalg.norm(in_tool)), 4))
         series["pair"].append(strongest_contact(task, robot_geom)[1] if task.step_contact_force() > 1.0 else "")
 
     result = run_policy_episode(env, policy, preprocessor, postprocessor, (), seed, stride, on_step=record)

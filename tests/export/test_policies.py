@@ -199,7 +199,8 @@ def test_a_camera_less_export_trains_a_low_dimensional_policy_that_acts(tmp_path
     grasp, tool, quat = (state[names[k]:names[k] + n] for k, n in (("grasp_x", 3), ("tool_x", 3), ("tool_qw", 4)))
     R = np.empty(9)
     mujoco.mju_quat2Mat(R, quat)
-    np.testing.assert_allclose(state[names["grasp_in_tool_x"]:], R.reshape(3, 3).T @ (grasp - tool), atol=1e-9)
+    in_tool = names["grasp_in_tool_x"]
+    np.testing.assert_allclose(state[in_tool:in_tool + 3], R.reshape(3, 3).T @ (grasp - tool), atol=1e-9)
 
 
 def test_lerobot_eval_runs_a_trained_policy_in_our_task(exported, tmp_path):
