@@ -3,7 +3,8 @@ saturate? Per task: one camera-less export of successful episodes, policies trai
 N episodes (nested subsets), each evaluated on held-out seeds next to the plan-following baseline.
 
     python sim_eval/data_scaling.py [--tasks open-drawer,...] [--sizes 10,30,100,300] [--steps 3000]
-        [--epochs E] [--policy diffusion|act] [--set FIELD=JSON ...] [--source model|scripted]
+        [--epochs E] [--policy diffusion|act] [--set FIELD=JSON ...] [--inference FIELD=JSON ...]
+        [--source model|scripted]
         [--mode snap|anchored|rigid] [--out out/data_scaling]
 
 Stages, each written as it finishes and skipped on a rerun (resume), for each N (smallest first)
@@ -22,6 +23,8 @@ Policies: lerobot's diffusion policy on observation.state + observation.environm
 (policies/train_policy.py's low-dimensional configuration), one core, the same --steps for every N;
 with --epochs E, at least E passes over the N episodes' frames (steps = max(--steps, E·frames/batch)),
 in the run `RUN-epochs=E`, which takes over a size's policy from RUN where its steps come out equal.
+--inference evaluates the same policies with other inference settings (evaluate_policy.py's, e.g.
+ACT's temporal ensembling): nN/eval-VARIANT.json, RUN/results-VARIANT.json and its plot.
 """
 
 from __future__ import annotations
@@ -122,7 +125,8 @@ def adopt(run: Path, base: Path, steps: int, seeds: list[int], limit: float) -> 
 
 
 def policy_stage(task: str, folder: Path, data: Path, n: int, steps: int, seeds: list[int], limit: float,
-                 policy_type: str = "diffusion", overrides: dict | None = None) -> dict:
+                 policy_type: str = "diffusion", overrides: dict | None = None, inference: dict | None = None,
+                 variant: str = "") -> dict:
     from policies.evaluate_policy import EvalConfig, evaluate
     from policies.train_policy import TrainConfig, train
 
@@ -134,10 +138,11 @@ def policy_stage(task: str, folder: Path, data: Path, n: int, steps: int, seeds:
                           log_every=500, progress=False, overrides=dict(overrides or {})),
               log=lambda m: _say(f"{task} N={n}: {m}"))
         _say(f"{task} N={n}: trained in {time.perf_counter() - start:.0f} s")
-    result_path = run / "eval.json"
+    result_path = run / f"eval{variant}.json"
     if not result_path.exists():
         evaluate(EvalConfig(policy=str(policy), seeds=tuple(seeds), baseline=False, max_contact_n=limit,
-                            out=str(result_path), progress=False), log=lambda m: _say(f"{task} N={n}: {m}"))
+                            inference=dict(inference or {}), out=str(result_path), progress=False),
+                 log=lambda m: _say(f"{task} N={n}: {m}"))
     result = json.loads(result_path.read_text())
     training = json.loads((policy / "train_summary.json").read_text())
     return {**_score([{**r, "success": r["task_success"]} for r in result["policy_episodes"]], limit),
@@ -183,6 +188,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--policy", default="diffusion", choices=("diffusion", "act"))
     p.add_argument("--set", action="append", default=[], metavar="FIELD=JSON",
                    help="a policy config field over train_policy.py's low-dimensional one, e.g. prediction_type=\"sample\"")
+    p.add_argument("--inference", action="append", default=[], metavar="FIELD=JSON",
+                   help="evaluate with these inference settings, e.g. n_action_steps=1 (evaluate_policy.py's)")
     p.add_argument("--eval-episodes", type=int, default=EVAL_EPISODES)
     p.add_argument("--source", default="model", choices=("model", "scripted"))
     p.add_argument("--mode", default="snap", choices=("snap", "anchored", "rigid"))
@@ -198,6 +205,8 @@ def main(argv: list[str] | None = None) -> int:
     tasks = [t for t in args.tasks.split(",") if t]
     sizes = sorted(int(n) for n in args.sizes.split(",") if n)
     overrides = parse_fields(args.set, "--set")
+    inference = parse_fields(args.inference, "--inference")
+    variant = "".join(f"-{k}={json.dumps(v)}" for k, v in sorted(inference.items()))
     tag = f"{'predicted' if args.source == 'model' else 'scripted'}-{args.mode}"
     base_name = "-".join([args.policy, *(f"{k}={v if isinstance(v, str) else json.dumps(v).replace(' ', '')}"
                                          for k, v in sorted(overrides.items()))])
@@ -207,7 +216,7 @@ def main(argv: list[str] | None = None) -> int:
     start = time.perf_counter()
     setup = {"source": args.source, "mode": args.mode, "sizes": sizes, "steps": args.steps, "epochs": args.epochs,
              "eval_seeds": seeds,
-             "policy": args.policy, "policy_overrides": overrides,
+             "policy": args.policy, "policy_overrides": overrides, "inference": inference,
              "export_first_seed": EXPORT_SEED, "max_contact_n": args.max_contact_n}
     # Sizes outermost: every task's curve grows together (the export of the next size resumes the last).
     for n in sizes:
@@ -215,7 +224,7 @@ def main(argv: list[str] | None = None) -> int:
             folder = root / task
             (folder / run_name).mkdir(parents=True, exist_ok=True)
             data = export_stage(task, folder, n, args.source, args.mode)
-            row_path = folder / run_name / "results.json"  # one file per task: runs on other tasks may share ROOT
+            row_path = folder / run_name / f"results{variant}.json"  # one per task: runs on other tasks may share ROOT
             row = json.loads(row_path.read_text()) if row_path.exists() else {"policies": {}}
             row["baseline"] = baseline_stage(task, folder, data, seeds, args.max_contact_n)
             steps = training_steps(data, n, args.steps, args.epochs, LOW_DIM_BATCH)
@@ -223,30 +232,33 @@ def main(argv: list[str] | None = None) -> int:
                                                seeds, args.max_contact_n):
                 _say(f"{task} N={n}: {steps} steps, as {base_name} trained it: its policy taken over")
             row["policies"][str(n)] = r = policy_stage(task, folder / run_name, data, n, steps, seeds,
-                                                       args.max_contact_n, args.policy, overrides)
+                                                       args.max_contact_n, args.policy, overrides, inference, variant)
             _say(f"{task} N={n}: policy {r['successes']}/{r['episodes']} force-limited ({r['task_successes']} by the "
                  f"task rule), peak mean {r['mean_peak_n']} / max {r['max_peak_n']} N; baseline "
                  f"{row['baseline']['successes']}/{row['baseline']['episodes']}; {time.perf_counter() - start:.0f} s")
             with atomic_path(row_path) as tmp:
                 tmp.write_text(json.dumps(row, indent=1))
-            combine(root, run_name, setup, tag)
-    print(f"wrote {root / run_name / 'results.json'} and {root / run_name / 'data_scaling.png'}; "
+            combine(root, run_name, setup, tag, variant)
+    print(f"wrote {root / run_name / f'results{variant}.json'} and {root / run_name / f'data_scaling{variant}.png'}; "
           f"{time.perf_counter() - start:.0f} s")
     return 0
 
 
-def combine(root: Path, run_name: str, setup: dict, tag: str) -> dict:
-    """ROOT/RUN/results.json and the plot from every task's results file of RUN (in TASKS order)."""
-    rows = {task: json.loads((root / task / run_name / "results.json").read_text())
-            for task in TASKS if (root / task / run_name / "results.json").exists()}
+def combine(root: Path, run_name: str, setup: dict, tag: str, variant: str = "") -> dict:
+    """ROOT/RUN/results[VARIANT].json and the plot from every task's results file of RUN (in TASKS order)."""
+    name = f"results{variant}.json"
+    rows = {task: json.loads((root / task / run_name / name).read_text())
+            for task in TASKS if (root / task / run_name / name).exists()}
     results = {**setup, "tasks": rows}
     (root / run_name).mkdir(parents=True, exist_ok=True)
-    with atomic_path(root / run_name / "results.json") as tmp:
+    with atomic_path(root / run_name / name) as tmp:
         tmp.write_text(json.dumps(results, indent=1))
     seeds = setup["eval_seeds"]
-    with atomic_path(root / run_name / "data_scaling.png") as tmp:
-        plot(results, tmp, f"low-dimensional {setup['policy']} policies on {tag} data, {setup['steps']} steps, "
-                           f"seeds {seeds[0]}-{seeds[-1]}")
+    with atomic_path(root / run_name / f"data_scaling{variant}.png") as tmp:
+        steps = f"{setup['steps']} steps" + (f" or {setup['epochs']:g} epochs" if setup.get("epochs") else "")
+        shown = ", ".join(f"{k}={v}" for k, v in setup.get("inference", {}).items())
+        plot(results, tmp, f"low-dimensional {setup['policy']} policies on {tag} data, {steps}, "
+                           f"seeds {seeds[0]}-{seeds[-1]}" + (f"; {shown}" if shown else ""))
     return results
 
 
