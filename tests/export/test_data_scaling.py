@@ -1,0 +1,35 @@
+"""sim_eval/data_scaling.py's bookkeeping: steps from epochs, and taking a policy over from the
+run that trained it with the same steps."""
+
+import json
+import math
+
+from egoman_robot.export.journal import read_journal
+from policies.common import dataset_info
+from sim_eval.data_scaling import adopt, training_steps
+
+
+def test_epochs_set_the_steps_from_the_first_episodes_frames(exported):
+    root, _ = exported
+    frames = [a["frames"] for a in read_journal(root)["attempts"] if a["success"]]
+    assert len(frames) >= 2 and len(dataset_info(root).seeds) == len(frames)
+    assert training_steps(root, 1, 3, None, 64) == 3  # no epochs: the steps asked for
+    assert training_steps(root, 1, 3, 2.0, 64) == max(3, math.ceil(2.0 * frames[0] / 64))
+    assert training_steps(root, 2, 3, 2.0, 4) == math.ceil(2.0 * (frames[0] + frames[1]) / 4)
+    assert training_steps(root, 1, 10**6, 2.0, 64) == 10**6  # never fewer than --steps
+
+
+def test_a_policy_trained_with_the_same_steps_is_taken_over_not_retrained(tmp_path):
+    base = tmp_path / "task" / "act" / "n100"
+    (base / "policy").mkdir(parents=True)
+    (base / "policy" / "train_summary.json").write_text(json.dumps({"steps": 3000}))
+    (base / "eval.json").write_text(json.dumps({"seeds": [5000, 5001], "max_contact_n": 150.0, "policy_episodes": []}))
+    run = tmp_path / "task" / "act-epochs=7.5" / "n100"
+    assert not adopt(run, base, 3100, [5000, 5001], 150.0) and not run.exists()  # other steps: trained anew
+    assert adopt(run, base, 3000, [5000, 5001], 150.0)
+    assert (run / "policy").is_symlink() and (run / "policy" / "train_summary.json").is_file()
+    assert json.loads((run / "eval.json").read_text())["seeds"] == [5000, 5001]
+    other = tmp_path / "task" / "act-epochs=8" / "n100"
+    assert adopt(other, base, 3000, [6000, 6001], 150.0)  # other seeds: the policy, not its evaluation
+    assert (other / "policy").is_symlink() and not (other / "eval.json").exists()
+    assert not adopt(run, base, 3000, [5000, 5001], 150.0)  # already there: left as it is
