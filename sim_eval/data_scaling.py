@@ -69,6 +69,10 @@ def export_stage(task: str, folder: Path, episodes: int, source: str, mode: str,
         if (begun.task, begun.first_seed, begun.source, begun.mode) != (task, first_seed, source, mode):
             raise SystemExit(f"{data} was exported with other settings: {begun}")
         settings = begun
+        held = sum(bool(a["success"]) for a in read_journal(data)["attempts"])
+        if held >= episodes:  # nothing to export: not even opened (an earlier version's layout stays usable)
+            _say(f"{task}: export holds {held} episodes")
+            return data
     report = export(settings, RunConfig(episodes=episodes, workers=0, max_attempts=4 * episodes + 20), data,
                     resume=data.exists(), progress=True, log=_say)
     _say(f"{task}: export holds {report.episodes} episodes ({report.attempts} attempts this run)")
@@ -263,4 +267,6 @@ def combine(root: Path, run_name: str, setup: dict, tag: str, variant: str = "")
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from policies.common import run_script
+
+    sys.exit(run_script(main))
