@@ -56,17 +56,19 @@ def _say(message: str) -> None:
 
 
 def export_stage(task: str, folder: Path, episodes: int, source: str, mode: str, first_seed: int = EXPORT_SEED,
-                 name: str = "data") -> Path:
+                 name: str = "data", target_noise_rad: float = 0.0) -> Path:
     """FOLDER/NAME grown to `episodes` successful camera-less episodes (resumed if it exists)."""
     from egoman_robot.export.journal import read_journal
     from egoman_robot.export.runner import export
     from egoman_robot.export.settings import RunConfig
 
     data = folder / name
-    settings = ExportSettings(task=task, first_seed=first_seed, source=source, mode=mode, cameras=())
+    settings = ExportSettings(task=task, first_seed=first_seed, source=source, mode=mode, cameras=(),
+                              target_noise_rad=target_noise_rad)
     if data.exists():  # grown with the settings it began with (defaults change between versions)
         begun = ExportSettings.from_json(read_journal(data)["settings"])
-        if (begun.task, begun.first_seed, begun.source, begun.mode) != (task, first_seed, source, mode):
+        if ((begun.task, begun.first_seed, begun.source, begun.mode, begun.target_noise_rad)
+                != (task, first_seed, source, mode, target_noise_rad)):
             raise SystemExit(f"{data} was exported with other settings: {begun}")
         settings = begun
         held = sum(bool(a["success"]) for a in read_journal(data)["attempts"])
@@ -197,6 +199,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--eval-episodes", type=int, default=EVAL_EPISODES)
     p.add_argument("--source", default="model", choices=("model", "scripted"))
     p.add_argument("--mode", default="snap", choices=("snap", "anchored", "rigid"))
+    p.add_argument("--target-noise", type=float, default=0.0, metavar="RAD",
+                   help="the export's offsets on the executed joint targets (export --target-noise; default none)")
     p.add_argument("--max-contact-n", type=float, default=DEFAULT_MAX_CONTACT_N)
     p.add_argument("--out", type=Path, default=Path("out/data_scaling"))
     args = p.parse_args(argv)
@@ -211,7 +215,8 @@ def main(argv: list[str] | None = None) -> int:
     overrides = parse_fields(args.set, "--set")
     inference = parse_fields(args.inference, "--inference")
     variant = "".join(f"-{k}={json.dumps(v)}" for k, v in sorted(inference.items()))
-    tag = f"{'predicted' if args.source == 'model' else 'scripted'}-{args.mode}"
+    tag = f"{'predicted' if args.source == 'model' else 'scripted'}-{args.mode}" + (
+        f"-noise{args.target_noise:g}" if args.target_noise else "")
     base_name = "-".join([args.policy, *(f"{k}={v if isinstance(v, str) else json.dumps(v).replace(' ', '')}"
                                          for k, v in sorted(overrides.items()))])
     run_name = base_name if args.epochs is None else f"{base_name}-epochs={args.epochs:g}"
@@ -221,13 +226,13 @@ def main(argv: list[str] | None = None) -> int:
     setup = {"source": args.source, "mode": args.mode, "sizes": sizes, "steps": args.steps, "epochs": args.epochs,
              "eval_seeds": seeds,
              "policy": args.policy, "policy_overrides": overrides, "inference": inference,
-             "export_first_seed": EXPORT_SEED, "max_contact_n": args.max_contact_n}
+             "export_first_seed": EXPORT_SEED, "max_contact_n": args.max_contact_n, "target_noise_rad": args.target_noise}
     # Sizes outermost: every task's curve grows together (the export of the next size resumes the last).
     for n in sizes:
         for task in tasks:
             folder = root / task
             (folder / run_name).mkdir(parents=True, exist_ok=True)
-            data = export_stage(task, folder, n, args.source, args.mode)
+            data = export_stage(task, folder, n, args.source, args.mode, target_noise_rad=args.target_noise)
             row_path = folder / run_name / f"results{variant}.json"  # one per task: runs on other tasks may share ROOT
             row = json.loads(row_path.read_text()) if row_path.exists() else {"policies": {}}
             row["baseline"] = baseline_stage(task, folder, data, seeds, args.max_contact_n)

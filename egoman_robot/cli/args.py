@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 from typing import NoReturn
 
+from egoman_robot.compose.target_noise import MAX_SIGMA_RAD
 from egoman_robot.errors import EgomanError
 from egoman_robot.predictor.sampling import SOLVERS, Solver
 
@@ -107,3 +108,4 @@ LEARNING_RATE = Ranged(float, 0, 10, above=True)
 TRAIN_IMAGE_SIZE = Ranged(int, 16, 1024)  # px, the square image the predictor's CNN sees
 INDEX = Ranged(int, 0, 10**9)  # a record or an episode
 PREVIEW_FRAMES = Ranged(int, 1, 64)
+TARGET_NOISE_RAD = Ranged(float, 0, MAX_SIGMA_RAD)  # std of the offsets on executed joint targets

@@ -7,6 +7,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
+from egoman_robot.compose.target_noise import TargetNoise
 from egoman_robot.sim.interface import Controller
 
 # How the plan meets the object: "rigid" trusts the prediction through the calibration alone;
@@ -30,6 +31,8 @@ class RolloutConfig:
     guard_retry_s: float = 0.1  # held this long before the refused reference step is tried again
     guard_wait_s: float = 3.0
     progress: Callable[[int, int], None] | None = None  # called with (step, total) for long rollouts
+    # offsets added to the sent joint targets (the recorded action_q stays the reference's); default none
+    target_noise: TargetNoise = TargetNoise()
 
 
 def scene_image_name(task: str, seed: int) -> str:

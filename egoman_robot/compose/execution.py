@@ -39,7 +39,7 @@ class Rollout:
     q: np.ndarray  # (M, n) measured joint positions
     qd: np.ndarray  # (M, n)
     gripper_state: np.ndarray  # (M, A) measured, 0 open .. 1 closed
-    action_q: np.ndarray  # (M, n) absolute joint targets sent
+    action_q: np.ndarray  # (M, n) absolute joint targets of the reference (sent with target_noise added)
     action_gripper: np.ndarray  # (M, A) gripper commands sent
     tool_pos: np.ndarray  # (M, A, 3) simulated tool centre points
     tool_pos_plan: np.ndarray  # (M, A, 3) the plan's forward-kinematics tool path at the same times
@@ -55,6 +55,8 @@ class Rollout:
     render_s: float = 0.0  # of wall_s, the time spent rendering camera images
     guard_steps: int = 0  # control steps the force guard held the reference back
     completed: bool = True  # the whole reference was executed (False: the guard ran out of time)
+    # (M, n) rad added to each step's target when it was sent (compose.target_noise); None: none
+    target_noise: np.ndarray | None = None
 
     @property
     def sim_s(self) -> float:
@@ -122,6 +124,7 @@ def rollout(task: SimTask, plan: Plan, limits: JointLimits, seed: int | None = N
     segment = np.concatenate([segment, np.repeat(segment[-1:], settle)])
     plan_tool = np.concatenate([plan.tool_pos_achieved[_plan_index(plan, reference.t)],
                                 np.repeat(plan.tool_pos_achieved[-1:], settle, axis=0)])
+    noise = config.target_noise.offsets(gripper, plan_tool, joints, task.control_dt, seed)  # per reference step
 
     guard = rollout_guard(guard_limit(config.controller, config), config.guard_retry_s, task.control_dt)
     limit = len(targets) + (int(round(config.guard_wait_s / task.control_dt)) if guard is not None else 0)
@@ -139,7 +142,7 @@ def rollout(task: SimTask, plan: Plan, limits: JointLimits, seed: int | None = N
         on_reference = guard is None or guard.trying()
         sent[k] = targets[cursor] if on_reference else targets[max(cursor - 1, 0)]
         sent_gripper[k], at[k] = gripper[cursor], cursor
-        task.step(sent[k], sent_gripper[k])
+        task.step(sent[k] + noise[at[k]], sent_gripper[k])
         q[k], qd[k], g_state[k] = task.joint_positions(), task.joint_velocities(), task.gripper_state()
         tool[k] = np.array([p for p, _ in task.tool_poses()])
         force[k] = task.step_contact_force()
@@ -162,7 +165,7 @@ def rollout(task: SimTask, plan: Plan, limits: JointLimits, seed: int | None = N
         action_q=sent[:steps], action_gripper=sent_gripper[:steps], tool_pos=tool[:steps],
         tool_pos_plan=plan_tool[at[:steps]], segment=segment[at[:steps]], contact_force=force[:steps],
         environment_state=np.array(objects).reshape(-1, len(ENVIRONMENT_STATE_NAMES)),
-        guard_steps=steps - cursor,
+        guard_steps=steps - cursor, target_noise=noise[at[:steps]] if config.target_noise.sigma_rad else None,
         completed=cursor >= len(targets),
         images={c: np.array(f) for c, f in frames.items()}, frame_steps=np.array(frame_steps, dtype=int),
         peak_contact_force=float(task.peak_contact_force()), wall_s=time.perf_counter() - start, render_s=render_s,

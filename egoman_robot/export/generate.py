@@ -15,6 +15,7 @@ from egoman_robot.compose.config import RolloutConfig
 from egoman_robot.compose.episodes import EpisodeConfig, run_episode
 from egoman_robot.compose.recording import stride_for
 from egoman_robot.compose.scene_prediction import person_view_task
+from egoman_robot.compose.target_noise import TargetNoise
 from egoman_robot.egoman.types import Prediction
 from egoman_robot.errors import EgomanError
 from egoman_robot.export.faults import inject
@@ -126,7 +127,8 @@ def generate_episode(settings: ExportSettings, spec: EpisodeSpec) -> EpisodeResu
     config = EpisodeConfig(mode=settings.mode, samples=settings.samples, selection=settings.selection,
                            rollout=RolloutConfig(cameras=settings.cameras, image_size=settings.image_size,
                                                  image_every=stride, settle_s=settings.settle_s,
-                                                 controller=settings.controller))
+                                                 controller=settings.controller,
+                                                 target_noise=TargetNoise(settings.target_noise_rad)))
     t0 = time.perf_counter()
     try:
         episode = run_episode(task, spec.seed, config, prediction)

@@ -8,6 +8,7 @@ from typing import Literal
 
 from egoman_robot.compose.config import EPISODE_MODES, EpisodeMode
 from egoman_robot.compose.recording import DEFAULT_MAX_CONTACT_N
+from egoman_robot.compose.target_noise import TargetNoise
 from egoman_robot.errors import EgomanError
 from egoman_robot.export.faults import Fault
 from egoman_robot.export.frames import EpisodeFrames
@@ -19,7 +20,7 @@ Source = Literal["model", "scripted", "file"]
 SOURCES: tuple[Source, ...] = ("model", "scripted", "file")
 SELECTIONS = ("first", "best")
 # Settings added after the first exports, and what a journal without them had: no such check.
-LEGACY_SETTINGS = {"max_contact_n": None, "controller": "stiff", "solver": "euler"}
+LEGACY_SETTINGS = {"max_contact_n": None, "controller": "stiff", "solver": "euler", "target_noise_rad": 0.0}
 
 
 @dataclass(frozen=True)
@@ -70,6 +71,9 @@ class ExportSettings:
     settle_s: float = 1.0
     max_contact_n: float | None = DEFAULT_MAX_CONTACT_N  # N, the largest peak contact force kept; None: no limit
     controller: Controller = "compliant"  # how the robot follows the plan (sim.interface.Controller)
+    # std (rad) of the offsets on the executed joint targets on the way to the grasp; the actions
+    # stay the plan's (compose.target_noise: data that shows the way back to the path). 0: none
+    target_noise_rad: float = 0.0
 
     def __post_init__(self) -> None:
         if self.source not in SOURCES:
@@ -83,6 +87,7 @@ class ExportSettings:
         SamplingConfig(self.samples, self.flow_steps, self.solver)  # checks all three
         if self.controller not in CONTROLLERS:
             raise EgomanError(f"controller must be one of {', '.join(CONTROLLERS)}, not {self.controller!r}")
+        TargetNoise(self.target_noise_rad)  # checks it
         if self.max_contact_n is not None and not self.max_contact_n > 0:
             raise EgomanError(f"the contact force limit must be a positive number of newtons, not {self.max_contact_n}")
 

@@ -14,6 +14,7 @@ from egoman_robot.cli.args import (
     NO_CAMERAS,
     SAMPLES,
     SEED,
+    TARGET_NOISE_RAD,
     TIMEOUT_S,
     WORKERS,
     add_solver_option,
@@ -60,6 +61,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                           "state, object state, force)")
     rec.add_argument("--image-size", default="x".join(map(str, SETTINGS.image_size)),
                      help="HxW of the videos (default %(default)s)")
+    rec.add_argument("--target-noise", type=TARGET_NOISE_RAD, default=SETTINGS.target_noise_rad, metavar="RAD",
+                     help=f"std of slowly varying offsets on the executed joint targets on the way to the grasp, "
+                          f"{TARGET_NOISE_RAD}; the actions recorded stay the plan's, so the data shows the way back "
+                          f"to the path (default %(default)g: none)")
     rec.add_argument("--robot-meshes", default=SETTINGS.robot_meshes, choices=ROBOT_MESHES,
                      help="how cameras draw the robot: detailed meshes, or its collision meshes (about 5x faster)")
     src.add_argument("--controller", default=SETTINGS.controller, choices=CONTROLLERS,
@@ -118,7 +123,7 @@ def settings_from(args: argparse.Namespace) -> ExportSettings:
         checkpoint=str(args.checkpoint.resolve()) if args.checkpoint else None, samples=args.samples,
         flow_steps=args.flow_steps, solver=args.solver, mode=args.mode, selection=args.selection, fps=args.fps, cameras=cameras,
         image_size=image_size(args.image_size, "--image-size", (1024, 1024)), robot_meshes=args.robot_meshes,
-        controller=args.controller,
+        controller=args.controller, target_noise_rad=args.target_noise,
         max_contact_n=contact_limit(args.max_contact_n))
 
 
