@@ -56,3 +56,23 @@ def encoded(train_records):
     from egoman_robot.predictor.dataset import encode_records
 
     return encode_records(train_records, 32)
+
+
+# ---- an anchored scripted plan in the cabinet scene, for rollouts
+
+
+CABINET_SEED = 3
+
+
+@pytest.fixture(scope="session")
+def cabinet():
+    """(the open-cabinet task, an anchored scripted plan of scene CABINET_SEED, its joint limits)."""
+    from egoman_robot.compose.episodes import EpisodeConfig, plan_for_task
+    from egoman_robot.robots.registry import load_robot
+    from egoman_robot.sim.registry import make_task
+    from egoman_robot.timing.limits import JointLimits
+
+    task = make_task("open-cabinet")
+    _, ranked = plan_for_task(task, CABINET_SEED, EpisodeConfig(mode="anchored", samples=3))
+    yield task, ranked[0].plan, JointLimits.from_spec(load_robot(task.info.robot))
+    task.close()

@@ -60,6 +60,8 @@ def cases(folder: Path) -> dict[str, list[str]]:
         "predict: --out not .pkl": ["predict", "--intent", "open drawer", "--task", "open-drawer",
                                     "--out", str(folder / "p.txt")],
         "export: --episodes 0": ["export", "--task", "open-drawer", "--episodes", "0", "--out", str(folder / "new")],
+        "export: --target-noise too large": ["export", "--task", "open-drawer", "--episodes", "1", "--target-noise", "0.5",
+                                             "--out", str(folder / "new")],
         "export: --out exists": ["export", "--task", "open-drawer", "--episodes", "1", "--out", str(existing)],
         "export: 0 workers and a cluster": ["export", "--task", "open-drawer", "--episodes", "1", "--workers", "0",
                                             "--ray-address", "auto", "--out", str(folder / "new")],

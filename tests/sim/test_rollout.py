@@ -7,25 +7,12 @@ import numpy as np
 import pytest
 
 from egoman_robot.compose.config import RolloutConfig
-from egoman_robot.compose.episodes import EpisodeConfig, plan_for_task
 from egoman_robot.compose.execution import rollout
 from egoman_robot.plan.plan_file import ARRAY_FIELDS, SEGMENT_MOTION
-from egoman_robot.robots.registry import load_robot
 from egoman_robot.sim.environment_state import ENVIRONMENT_STATE_NAMES
-from egoman_robot.sim.registry import make_task
-from egoman_robot.timing.limits import JointLimits
+from tests.conftest import CABINET_SEED
 
-SEED = 3
-
-
-@pytest.fixture(scope="module")
-def cabinet():
-    task = make_task("open-cabinet")
-    _, ranked = plan_for_task(task, SEED, EpisodeConfig(mode="anchored", samples=3))
-    robot = load_robot(task.info.robot)
-    limits = JointLimits.from_spec(robot)
-    yield task, ranked[0].plan, limits
-    task.close()
+SEED = CABINET_SEED  # the `cabinet` fixture's scene (tests/conftest.py)
 
 
 def test_anchored_plan_opens_the_cabinet(cabinet):
