@@ -5,9 +5,11 @@ w, x, y, z with w >= 0), the task's progress variable (door or lid angle, drawer
 height: sim.interface.SimTask.progress), the acting hand's grasp site position, the acting
 arm's tool centre point pose, the grasp site in the tool's frame (where the target is
 relative to the fingers: what a policy must drive to zero before it closes the gripper, which it
-would otherwise have to work out through the arm's kinematics from the joint angles), and the
-tool's linear (m/s) and angular (rad/s) velocity (arrived and stopped, or passing through: one
-observation of positions cannot tell).
+would otherwise have to work out through the arm's kinematics from the joint angles).
+
+No velocities: with the tool's velocity in this state, ACT policies trained on 100 episodes did
+worse (open-fridge 7 -> 1 of 20, pick-bottle 9 -> 10; README, data scaling), as cloned policies
+that see their own motion tend to continue it rather than respond to where they are.
 
 A policy reads the values by name (the names its dataset's metadata holds), so values appended
 here leave a policy trained on an earlier, shorter layout working (`select_environment_state`).
@@ -22,20 +24,7 @@ from egoman_robot.errors import EgomanError
 ENVIRONMENT_STATE_NAMES = ("object_x", "object_y", "object_z", "object_qw", "object_qx", "object_qy", "object_qz",
                            "progress", "grasp_x", "grasp_y", "grasp_z",
                            "tool_x", "tool_y", "tool_z", "tool_qw", "tool_qx", "tool_qy", "tool_qz",
-                           "grasp_in_tool_x", "grasp_in_tool_y", "grasp_in_tool_z",
-                           "tool_vx", "tool_vy", "tool_vz", "tool_wx", "tool_wy", "tool_wz")
-
-
-def site_twist(model, data, site: int, R_base_world: np.ndarray) -> np.ndarray:
-    """(6,) a MuJoCo site's linear (m/s) and angular (rad/s) velocity, rotated into the base frame:
-    its Jacobian at the current poses times the current joint velocities. mj_comPos first: after
-    mj_step the poses may be current (mj_kinematics) but the motion axes are of the step's start."""
-    import mujoco
-
-    mujoco.mj_comPos(model, data)
-    jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
-    mujoco.mj_jacSite(model, data, jacp, jacr, site)
-    return np.concatenate([R_base_world @ (jacp @ data.qvel), R_base_world @ (jacr @ data.qvel)])
+                           "grasp_in_tool_x", "grasp_in_tool_y", "grasp_in_tool_z")
 
 
 def _quaternion(rotation: np.ndarray) -> np.ndarray:
@@ -48,18 +37,15 @@ def _quaternion(rotation: np.ndarray) -> np.ndarray:
 
 
 def environment_state(object_pos: np.ndarray, object_rot: np.ndarray, progress: float, grasp_pos: np.ndarray,
-                      tool_pos: np.ndarray, tool_rot: np.ndarray, tool_twist: np.ndarray) -> np.ndarray:
+                      tool_pos: np.ndarray, tool_rot: np.ndarray) -> np.ndarray:
     """(len(ENVIRONMENT_STATE_NAMES),) float64 from the object's (3,) position and (3, 3)
-    R_base_object, the progress value, the (3,) grasp site position, the tool's (3,) position and
-    (3, 3) R_base_tool, and its (6,) twist (linear m/s, then angular rad/s, base frame)."""
+    R_base_object, the progress value, the (3,) grasp site position and the tool's (3,) position
+    and (3, 3) R_base_tool."""
     grasp = np.asarray(grasp_pos, float)
     tool = np.asarray(tool_pos, float)
     tool_rot = np.asarray(tool_rot, float)
-    twist = np.asarray(tool_twist, float)
-    if twist.shape != (6,):
-        raise ValueError(f"tool twist must have shape (6,), not {twist.shape}")
     return np.concatenate([np.asarray(object_pos, float), _quaternion(object_rot), [float(progress)], grasp,
-                           tool, _quaternion(tool_rot), tool_rot.T @ (grasp - tool), twist])
+                           tool, _quaternion(tool_rot), tool_rot.T @ (grasp - tool)])
 
 
 def select_environment_state(names: list[str] | tuple[str, ...]) -> np.ndarray:

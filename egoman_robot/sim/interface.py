@@ -100,8 +100,6 @@ class SimTask(Protocol):
 
     def tool_poses(self) -> list[tuple[np.ndarray, np.ndarray]]: ...  # per arm (pos (3,), R (3,3)), base frame
 
-    def tool_twists(self) -> list[np.ndarray]: ...  # per arm (6,): linear m/s, angular rad/s, base frame
-
     def interaction(self) -> Interaction: ...  # the acting hand's job in the current scene
 
     def ego_calibration(self) -> Calibration: ...  # T_base_cam of the egocentric camera

@@ -22,7 +22,7 @@ from egoman_robot.robots.model import GRIPPER_PREFIX
 from egoman_robot.robots.obstacles import Obstacles
 from egoman_robot.robots.registry import load_robot
 from egoman_robot.robots.spec import RobotSpec
-from egoman_robot.sim.environment_state import environment_state, site_twist
+from egoman_robot.sim.environment_state import environment_state
 from egoman_robot.sim.interface import CAMERAS, CONTROLLERS, Controller, Interaction, TaskInfo
 from egoman_robot.sim.obstacles import scene_obstacles
 from egoman_robot.sim.reference_rate import ReferenceRate
@@ -202,9 +202,6 @@ class MujocoTask:
     def tool_poses(self) -> list[tuple[np.ndarray, np.ndarray]]:
         return [self.site_pose(self.robot.arms[0].tool_site)]
 
-    def tool_twists(self) -> list[np.ndarray]:
-        return [site_twist(self.model, self.data, self.model.site(self.robot.arms[0].tool_site).id, np.eye(3))]
-
     def ego_calibration(self) -> Calibration:
         """The ego camera's pose as rendered, in the upright OpenCV convention."""
         camera = self.model.camera("ego").id
@@ -216,7 +213,7 @@ class MujocoTask:
     def environment_state(self) -> np.ndarray:
         body = self.model.body(self.object_body).id
         return environment_state(self.data.xpos[body], self.data.xmat[body].reshape(3, 3), self.progress(),
-                                 self.interaction().grasp_pos, *self.tool_poses()[0], self.tool_twists()[0])
+                                 self.interaction().grasp_pos, *self.tool_poses()[0])
 
     def obstacles(self) -> Obstacles:
         """The scene's objects (every collision geom off the robot above the table) as boxes."""

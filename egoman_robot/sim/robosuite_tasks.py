@@ -55,7 +55,7 @@ from egoman_robot.errors import EgomanError
 from egoman_robot.retarget.calibration import DEFAULT_CALIBRATION, Calibration, load_calibration
 from egoman_robot.robots.obstacles import Obstacles
 from egoman_robot.robots.registry import load_robot
-from egoman_robot.sim.environment_state import environment_state, site_twist
+from egoman_robot.sim.environment_state import environment_state
 from egoman_robot.sim.interface import CAMERAS, CONTROLLERS, Controller, Interaction, TaskInfo
 from egoman_robot.sim.obstacles import scene_obstacles
 from egoman_robot.sim.reference_rate import ReferenceRate
@@ -390,11 +390,6 @@ class _RobosuiteTask:
             poses.append((self._point(site.xpos), self._T_base_world[:3, :3] @ site.xmat.reshape(3, 3)))
         return poses
 
-    def tool_twists(self) -> list[np.ndarray]:
-        d, m = self.env.sim.data._data, self.env.sim.model._model
-        return [site_twist(m, d, d.site(robot.gripper["right"].important_sites["grip_site"]).id,
-                           self._T_base_world[:3, :3]) for robot in self._robots]
-
     def ego_calibration(self) -> Calibration:
         return self._calibration
 
@@ -422,7 +417,7 @@ class _RobosuiteTask:
         R = self._T_base_world[:3, :3] @ body.xmat.reshape(3, 3)
         # interaction() is the right hand's job: robot 0's tool
         return environment_state(self._point(body.xpos), R, self.progress(), self.interaction().grasp_pos,
-                                 *self.tool_poses()[0], self.tool_twists()[0])
+                                 *self.tool_poses()[0])
 
     def grasp_sites(self) -> dict[str, np.ndarray]:
         """Every named grasp point (base frame): "right_grasp_pos", and "left_grasp_pos" for two arms."""

@@ -109,9 +109,6 @@ class _WallTask:
     def tool_poses(self):
         return [(np.array([self.q, 0.0, 0.0]), np.eye(3))]
 
-    def tool_twists(self):
-        return [np.zeros(6)]
-
     def step_contact_force(self) -> float:
         return self.force
 
@@ -126,7 +123,7 @@ class _WallTask:
 
     def environment_state(self):
         return environment_state(np.array([self.WALL, 0.0, 0.0]), np.eye(3), self.progress(), np.zeros(3),
-                                 np.array([self.q, 0.0, 0.0]), np.eye(3), np.zeros(6))
+                                 np.array([self.q, 0.0, 0.0]), np.eye(3))
 
 
 def _ramp_plan(to: float, seconds: float = 1.0) -> Plan:

@@ -63,24 +63,25 @@ def test_the_object_state_is_served_by_name_so_policies_of_an_earlier_layout_kee
     from egoman_robot.errors import EgomanError
     from egoman_robot.sim.environment_state import ENVIRONMENT_STATE_NAMES
 
-    earlier = ENVIRONMENT_STATE_NAMES[:21]  # the layout before the tool's velocity was observed
-    picked = ("progress", "tool_vz", "object_x")
+    earlier = ENVIRONMENT_STATE_NAMES[:11]  # the layout before the tool was observed
+    picked = ("progress", "tool_z", "object_x")
     envs = [gym.make(ENV_IDS["open-drawer"], cameras=(), environment_state_names=names)
             for names in (None, earlier, picked)]
     try:
-        observations = [env.reset(seed=7)[0]["environment_state"] for env in envs]
+        start = [env.reset(seed=7)[0]["environment_state"] for env in envs][0]
         action = np.concatenate([envs[0].unwrapped.task.joint_positions(), [0.0]])
         action[1] += 0.3  # the shoulder swings the tool
         for _ in range(10):
             observations = [env.step(action)[0]["environment_state"] for env in envs]
         full, short, chosen = observations
-        assert envs[1].observation_space["environment_state"].shape == (21,) and short.shape == (21,)
-        np.testing.assert_array_equal(short, full[:21])
+        assert envs[1].observation_space["environment_state"].shape == (11,) and short.shape == (11,)
+        np.testing.assert_array_equal(short, full[:11])
         index = {n: i for i, n in enumerate(ENVIRONMENT_STATE_NAMES)}
         np.testing.assert_array_equal(chosen, [full[index[n]] for n in picked])
-        assert np.linalg.norm(full[index["tool_vx"]:index["tool_vz"] + 1]) > 0.05  # the tool is moving
+        tool = slice(index["tool_x"], index["tool_z"] + 1)
+        assert np.linalg.norm(full[tool] - start[tool]) > 0.02  # the values are of the moving scene
     finally:
         for env in envs:
             env.close()
-    with pytest.raises(EgomanError, match="'door_speed' is not one this version observes"):
-        gym.make(ENV_IDS["open-drawer"], cameras=(), environment_state_names=("progress", "door_speed"))
+    with pytest.raises(EgomanError, match="'tool_vx' is not one this version observes"):
+        gym.make(ENV_IDS["open-drawer"], cameras=(), environment_state_names=("progress", "tool_vx"))

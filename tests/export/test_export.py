@@ -135,19 +135,7 @@ def _environment_state_is_the_simulators(dataset, run, stride, settings, seed) -
                 mujoco.mju_mat2Quat(tool_quat, task.data.site_xmat[tool])
                 np.testing.assert_allclose(np.abs(row[14:18] @ tool_quat), 1.0, atol=1e-5)
                 np.testing.assert_allclose(row[18:21], tool_rot.T @ (grasp - tool_pos), atol=1e-5)
-                # the tool's twist, by MuJoCo's other route: the bodies' velocities brought up to date
-                mujoco.mj_comPos(task.model, task.data)
-                mujoco.mj_comVel(task.model, task.data)
-                twist = np.empty(6)  # angular, then linear
-                mujoco.mj_objectVelocity(task.model, task.data, mujoco.mjtObj.mjOBJ_SITE, tool, twist, 0)
-                np.testing.assert_allclose(row[21:24], twist[3:], atol=1e-5)
-                np.testing.assert_allclose(row[24:27], twist[:3], atol=1e-5)
         assert stored[-1, 7] < stored[0, 7] - 0.5  # the lid came down over the episode
-        speed = np.linalg.norm(stored[:, 21:24], axis=1)
-        # it moves between the frames as fast as it says (the mean speed, within 10%), and ends at rest
-        travelled = np.linalg.norm(np.diff(stored[:, 11:14], axis=0), axis=1).sum()
-        assert travelled / (len(stored) - 1) / (stride * task.control_dt) == pytest.approx(speed.mean(), rel=0.1)
-        assert speed.max() > 0.1 and speed[-1] < 0.01
         # the fingers reached the grasp site: it ends within 2 cm of the tool centre point
         assert np.linalg.norm(stored[0, 18:21]) > 0.1 and np.linalg.norm(stored[:, 18:21], axis=1).min() < 0.02
     finally:
