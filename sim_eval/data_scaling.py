@@ -24,7 +24,8 @@ Policies: lerobot's diffusion policy on observation.state + observation.environm
 with --epochs E, at least E passes over the N episodes' frames (steps = max(--steps, E·frames/batch)),
 in the run `RUN-epochs=E`, which takes over a size's policy from RUN where its steps come out equal.
 --inference evaluates the same policies with other inference settings (evaluate_policy.py's, e.g.
-ACT's temporal ensembling): nN/eval-VARIANT.json, RUN/results-VARIANT.json and its plot.
+ACT's temporal ensembling), --eval-seed on other seeds (a confirmation on scenes no run has
+seen): nN/eval-VARIANT.json, baseline-seedsS.json, RUN/results-VARIANT.json and its plot.
 """
 
 from __future__ import annotations
@@ -81,12 +82,13 @@ def export_stage(task: str, folder: Path, episodes: int, source: str, mode: str,
     return data
 
 
-def baseline_stage(task: str, folder: Path, data: Path, seeds: list[int], limit: float) -> dict:
+def baseline_stage(task: str, folder: Path, data: Path, seeds: list[int], limit: float,
+                   name: str = "baseline.json") -> dict:
     """The plan-following baseline on the evaluation seeds (the export's own pipeline)."""
     from policies.common import dataset_info
     from policies.evaluate_policy import run_baseline_episode
 
-    path = folder / "baseline.json"
+    path = folder / name
     rows = json.loads(path.read_text())["episodes"] if path.exists() else []
     info = dataset_info(data)
     for index, seed in enumerate(seeds[len(rows):], start=len(rows)):
@@ -197,6 +199,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--inference", action="append", default=[], metavar="FIELD=JSON",
                    help="evaluate with these inference settings, e.g. n_action_steps=1 (evaluate_policy.py's)")
     p.add_argument("--eval-episodes", type=int, default=EVAL_EPISODES)
+    p.add_argument("--eval-seed", type=int, default=EVAL_SEED,
+                   help="first evaluation seed (default %(default)s); others confirm on scenes no run has seen")
     p.add_argument("--source", default="model", choices=("model", "scripted"))
     p.add_argument("--mode", default="snap", choices=("snap", "anchored", "rigid"))
     p.add_argument("--target-noise", type=float, default=0.0, metavar="RAD",
@@ -221,7 +225,9 @@ def main(argv: list[str] | None = None) -> int:
                                          for k, v in sorted(overrides.items()))])
     run_name = base_name if args.epochs is None else f"{base_name}-epochs={args.epochs:g}"
     root = args.out / tag
-    seeds = list(range(EVAL_SEED, EVAL_SEED + args.eval_episodes))
+    seeds = list(range(args.eval_seed, args.eval_seed + args.eval_episodes))
+    seed_tag = "" if args.eval_seed == EVAL_SEED else f"-seeds{args.eval_seed}"  # files beside the default seeds'
+    variant += seed_tag
     start = time.perf_counter()
     setup = {"source": args.source, "mode": args.mode, "sizes": sizes, "steps": args.steps, "epochs": args.epochs,
              "eval_seeds": seeds,
@@ -235,7 +241,8 @@ def main(argv: list[str] | None = None) -> int:
             data = export_stage(task, folder, n, args.source, args.mode, target_noise_rad=args.target_noise)
             row_path = folder / run_name / f"results{variant}.json"  # one per task: runs on other tasks may share ROOT
             row = json.loads(row_path.read_text()) if row_path.exists() else {"policies": {}}
-            row["baseline"] = baseline_stage(task, folder, data, seeds, args.max_contact_n)
+            row["baseline"] = baseline_stage(task, folder, data, seeds, args.max_contact_n,
+                                             f"baseline{seed_tag}.json")
             steps = training_steps(data, n, args.steps, args.epochs, LOW_DIM_BATCH)
             if run_name != base_name and adopt(folder / run_name / f"n{n}", folder / base_name / f"n{n}", steps,
                                                seeds, args.max_contact_n):
