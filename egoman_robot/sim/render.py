@@ -201,7 +201,10 @@ def _register_exit_cleanup() -> None:
 
 def _close_all() -> None:
     for renderer in list(_LIVE):
-        renderer.close()
+        try:
+            renderer.close()
+        except Exception:  # EGL may be torn down before this runs; the process's end frees the rest
+            _LIVE.discard(renderer)
 
 
 def _free(resources: list) -> None:
