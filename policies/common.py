@@ -79,19 +79,16 @@ def dataset_info(root: str | Path) -> DatasetInfo:
 
 
 def _environment_state_names(root: Path) -> tuple[str, ...] | None:
-    from egoman_robot.file_limits import read_json
+    from egoman_robot.export.info import INFO, read_info
 
-    path = root / "meta" / "info.json"
-    if not path.is_file():
+    if not (root / INFO).is_file():
         return None
-    meta = read_json(path, "dataset metadata")
-    features = meta.get("features") if isinstance(meta, dict) else None
-    feature = features.get(ENVIRONMENT_STATE) if isinstance(features, dict) else None
-    if not isinstance(feature, dict):
+    feature = read_info(root)["features"].get(ENVIRONMENT_STATE)
+    if feature is None:
         return None
     names = feature.get("names")
     if not (isinstance(names, list) and names and all(isinstance(n, str) for n in names)):
-        raise EgomanError(f"{path}: {ENVIRONMENT_STATE} must name its values (a list of strings), not {names!r:.80}")
+        raise EgomanError(f"{root / INFO}: {ENVIRONMENT_STATE} must name its values (a list of strings), not {names!r:.80}")
     return tuple(names)
 
 

@@ -67,12 +67,13 @@ def export_stage(task: str, folder: Path, episodes: int, source: str, mode: str,
     settings = ExportSettings(task=task, first_seed=first_seed, source=source, mode=mode, cameras=(),
                               target_noise_rad=target_noise_rad)
     if data.exists():  # grown with the settings it began with (defaults change between versions)
-        begun = ExportSettings.from_json(read_journal(data)["settings"])
+        journal = read_journal(data)
+        begun = ExportSettings.from_json(journal["settings"])
         if ((begun.task, begun.first_seed, begun.source, begun.mode, begun.target_noise_rad)
                 != (task, first_seed, source, mode, target_noise_rad)):
             raise SystemExit(f"{data} was exported with other settings: {begun}")
         settings = begun
-        held = sum(bool(a["success"]) for a in read_journal(data)["attempts"])
+        held = sum(bool(a["success"]) for a in journal["attempts"])
         if held >= episodes:  # nothing to export: not even opened (an earlier version's layout stays usable)
             _say(f"{task}: export holds {held} episodes")
             return data
@@ -186,6 +187,11 @@ def plot(results: dict, path: Path, title: str) -> None:
     fig.savefig(path, dpi=110)
 
 
+def _fields_tag(fields: dict) -> str:
+    """`-k=v` per field, sorted: how run and evaluation names carry their settings."""
+    return "".join(f"-{k}={v if isinstance(v, str) else json.dumps(v).replace(' ', '')}" for k, v in sorted(fields.items()))
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", default=",".join(TASKS))
@@ -218,11 +224,10 @@ def main(argv: list[str] | None = None) -> int:
     sizes = sorted(int(n) for n in args.sizes.split(",") if n)
     overrides = parse_fields(args.set, "--set")
     inference = parse_fields(args.inference, "--inference")
-    variant = "".join(f"-{k}={json.dumps(v)}" for k, v in sorted(inference.items()))
+    variant = _fields_tag(inference)
     tag = f"{'predicted' if args.source == 'model' else 'scripted'}-{args.mode}" + (
         f"-noise{args.target_noise:g}" if args.target_noise else "")
-    base_name = "-".join([args.policy, *(f"{k}={v if isinstance(v, str) else json.dumps(v).replace(' ', '')}"
-                                         for k, v in sorted(overrides.items()))])
+    base_name = args.policy + _fields_tag(overrides)
     run_name = base_name if args.epochs is None else f"{base_name}-epochs={args.epochs:g}"
     root = args.out / tag
     seeds = list(range(args.eval_seed, args.eval_seed + args.eval_episodes))
