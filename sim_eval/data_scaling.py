@@ -43,6 +43,7 @@ if __package__ in (None, ""):  # run as a script: make `policies` importable
 import numpy as np
 
 from egoman_robot.atomic_write import atomic_path
+from egoman_robot.cli.args import SEED, TARGET_NOISE_RAD, Ranged
 from egoman_robot.export.settings import DEFAULT_MAX_CONTACT_N, ExportSettings
 
 TASKS = ("open-drawer", "open-cabinet", "pick-bottle", "close-laptop", "open-fridge")
@@ -197,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--tasks", default=",".join(TASKS))
     p.add_argument("--sizes", default=",".join(map(str, SIZES)))
     p.add_argument("--steps", type=int, default=3000, help="training steps for every N (default %(default)s)")
-    p.add_argument("--epochs", type=float, default=None,
+    p.add_argument("--epochs", type=Ranged(float, 0, 10**4, above=True), default=None,
                    help="train at least this many passes over the N episodes' frames (more steps than --steps)")
     p.add_argument("--policy", default="diffusion", choices=("diffusion", "act"))
     p.add_argument("--set", action="append", default=[], metavar="FIELD=JSON",
@@ -205,11 +206,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--inference", action="append", default=[], metavar="FIELD=JSON",
                    help="evaluate with these inference settings, e.g. n_action_steps=1 (evaluate_policy.py's)")
     p.add_argument("--eval-episodes", type=int, default=EVAL_EPISODES)
-    p.add_argument("--eval-seed", type=int, default=EVAL_SEED,
+    p.add_argument("--eval-seed", type=SEED, default=EVAL_SEED,
                    help="first evaluation seed (default %(default)s); others confirm on scenes no run has seen")
     p.add_argument("--source", default="model", choices=("model", "scripted"))
     p.add_argument("--mode", default="snap", choices=("snap", "anchored", "rigid"))
-    p.add_argument("--target-noise", type=float, default=0.0, metavar="RAD",
+    p.add_argument("--target-noise", type=TARGET_NOISE_RAD, default=0.0, metavar="RAD",
                    help="the export's offsets on the executed joint targets (export --target-noise; default none)")
     p.add_argument("--max-contact-n", type=float, default=DEFAULT_MAX_CONTACT_N)
     p.add_argument("--out", type=Path, default=Path("out/data_scaling"))
