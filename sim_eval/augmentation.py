@@ -2,7 +2,8 @@
 on new scenes lift a policy trained on a handful of demonstrations?
 
     python sim_eval/augmentation.py [--tasks open-drawer,...] [--sources 10] [--added 200] [--steps 3000]
-        [--policy act|diffusion] [--out out/augmentation] [--scaling out/data_scaling]
+        [--epochs E] [--policy act|diffusion] [--set FIELD=JSON ...] [--inference FIELD=JSON ...]
+        [--eval-seed S] [--out out/augmentation] [--scaling out/data_scaling]
 
 Per task: SOURCES scripted human demonstrations (the stand-in for the few a lab collects; scenes
 from SOURCE_SEED on, which no export, training or evaluation uses) as their own export; the
@@ -10,10 +11,12 @@ predicted-snap export of data_scaling.py (scenes from its EXPORT_SEED on; grown 
 episodes, shared with the data-scaling runs); `egoman-robot merge` of the two (the demonstrations
 first). Two low-dimensional policies, the same configuration and steps: one on the demonstrations
 only, one on the merge's first SOURCES + ADDED episodes. Both, and the plan-following baseline,
-on data_scaling.py's held-out evaluation seeds. Every stage is written as it ends and skipped on a
-rerun (resume): OUT/TASK/{source, merged, POLICY/{source,augmented}/{policy,eval.json}, results.json},
-then OUT/POLICY/results.json and OUT/POLICY/augmentation.png (success per task, both policies and
-the baseline). Runs on disjoint --tasks may share OUT (one per core).
+on data_scaling.py's held-out evaluation seeds. The policy options are data_scaling.py's (RUN names
+the policy, its --set fields and --epochs; --inference and --eval-seed make an evaluation VARIANT
+of the same policies). Every stage is written as it ends and skipped on a rerun (resume):
+OUT/TASK/{source, merged, RUN/{source,augmented}/{policy,eval[VARIANT].json}, results[VARIANT].json},
+then OUT/RUN/results[VARIANT].json and OUT/RUN/augmentation[VARIANT].png (success per task, both
+policies and the baseline). Runs on disjoint --tasks may share OUT (one per core).
 """
 
 from __future__ import annotations
@@ -29,10 +32,10 @@ if __package__ in (None, ""):  # run as a script: make `policies` and data_scali
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
     sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from data_scaling import EVAL_EPISODES, EVAL_SEED, TASKS, _say, baseline_stage, export_stage, policy_stage
+from data_scaling import TASKS, _say, add_policy_options, baseline_stage, export_stage, policy_run, train_and_evaluate
 
 from egoman_robot.atomic_write import atomic_path
-from egoman_robot.export.settings import DEFAULT_MAX_CONTACT_N
+from egoman_robot.cli.args import Ranged
 
 SOURCE_SEED = 20000
 SOURCES = 10
@@ -72,7 +75,11 @@ def plot(results: dict, path: Path) -> None:
     ax.set_ylim(0, 1.05)
     ax.set_ylabel("force-limited success, held-out seeds")
     ax.legend(fontsize=7)
-    ax.set_title(f"low-dimensional {results['policy']} policies, {results['steps']} steps", fontsize=9)
+    steps = f"{results['steps']} steps" + (f" or {results['epochs']:g} epochs" if results.get("epochs") else "")
+    seeds = results["eval_seeds"]
+    shown = "".join(f", {k}={v}" for k, v in {**results.get("policy_overrides", {}), **results.get("inference", {})}.items())
+    ax.set_title(f"low-dimensional {results['policy']} policies, {steps}, seeds {seeds[0]}-{seeds[-1]}{shown}",
+                 fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 
@@ -80,51 +87,51 @@ def plot(results: dict, path: Path) -> None:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--tasks", default=",".join(TASKS))
-    p.add_argument("--sources", type=int, default=SOURCES)
-    p.add_argument("--added", type=int, default=ADDED)
-    p.add_argument("--steps", type=int, default=3000)
-    p.add_argument("--policy", default="act", choices=("diffusion", "act"))
-    p.add_argument("--eval-episodes", type=int, default=EVAL_EPISODES)
-    p.add_argument("--max-contact-n", type=float, default=DEFAULT_MAX_CONTACT_N)
+    p.add_argument("--sources", type=Ranged(int, 1, 10**5), default=SOURCES)
+    p.add_argument("--added", type=Ranged(int, 1, 10**5), default=ADDED)
+    add_policy_options(p, "act")
     p.add_argument("--out", type=Path, default=Path("out/augmentation"))
     p.add_argument("--scaling", type=Path, default=Path("out/data_scaling"), help="data_scaling.py's --out")
     args = p.parse_args(argv)
     import torch
 
     torch.set_num_threads(1)
-    seeds = list(range(EVAL_SEED, EVAL_SEED + args.eval_episodes))
+    run = policy_run(args)
     start = time.perf_counter()
     for task in [t for t in args.tasks.split(",") if t]:
         folder = args.out / task
         folder.mkdir(parents=True, exist_ok=True)
         source = export_stage(task, folder, args.sources, "scripted", "snap", first_seed=SOURCE_SEED, name="source")
-        predicted = export_stage(task, args.scaling / "predicted-snap" / task, args.added, "model", "snap")
+        scaling = args.scaling / "predicted-snap" / task
+        predicted = export_stage(task, scaling, args.added, "model", "snap")
         merged = merged_stage(task, folder, source, predicted, args.sources, args.added)
-        row = {"baseline": baseline_stage(task, args.scaling / "predicted-snap" / task, predicted, seeds,
-                                          args.max_contact_n)}
-        run = folder / args.policy
-        row["source"] = policy_stage(task, run / "source", source, args.sources, args.steps, seeds, args.max_contact_n,
-                                     args.policy)
-        row["augmented"] = policy_stage(task, run / "augmented", merged, args.sources + args.added, args.steps, seeds,
-                                        args.max_contact_n, args.policy)
+        row = {"baseline": baseline_stage(task, scaling, predicted, run.seeds, run.max_contact_n,
+                                          f"baseline{run.seed_tag}.json")}
+        row["source"] = train_and_evaluate(run, task, folder, source, args.sources, "source")
+        row["augmented"] = train_and_evaluate(run, task, folder, merged, args.sources + args.added, "augmented")
         _say(f"{task}: {args.sources} demonstrations {row['source']['successes']}/{row['source']['episodes']}, "
              f"+ {args.added} predicted {row['augmented']['successes']}/{row['augmented']['episodes']} (force-limited); "
              f"baseline {row['baseline']['successes']}; {time.perf_counter() - start:.0f} s")
-        with atomic_path(run / "results.json") as tmp:
+        name = f"results{run.variant}.json"
+        with atomic_path(folder / run.name / name) as tmp:
             tmp.write_text(json.dumps(row, indent=1))
-        rows = {t: json.loads((args.out / t / args.policy / "results.json").read_text())
-                for t in TASKS if (args.out / t / args.policy / "results.json").exists()}
-        results = {"policy": args.policy, "steps": args.steps, "sources": args.sources, "added": args.added,
-                   "source_first_seed": SOURCE_SEED, "eval_seeds": seeds, "max_contact_n": args.max_contact_n,
+        rows = {t: json.loads((args.out / t / run.name / name).read_text())
+                for t in TASKS if (args.out / t / run.name / name).exists()}
+        results = {"policy": run.policy, "policy_overrides": run.overrides, "steps": run.steps, "epochs": run.epochs,
+                   "inference": run.inference, "sources": args.sources, "added": args.added,
+                   "source_first_seed": SOURCE_SEED, "eval_seeds": run.seeds, "max_contact_n": run.max_contact_n,
                    "tasks": rows}
-        (args.out / args.policy).mkdir(parents=True, exist_ok=True)
-        with atomic_path(args.out / args.policy / "results.json") as tmp:
+        (args.out / run.name).mkdir(parents=True, exist_ok=True)
+        with atomic_path(args.out / run.name / name) as tmp:
             tmp.write_text(json.dumps(results, indent=1))
-        with atomic_path(args.out / args.policy / "augmentation.png") as tmp:
+        with atomic_path(args.out / run.name / f"augmentation{run.variant}.png") as tmp:
             plot(results, tmp)
-    print(f"wrote {args.out / args.policy}/results.json and augmentation.png; {time.perf_counter() - start:.0f} s")
+    print(f"wrote {args.out / run.name}/results{run.variant}.json and augmentation{run.variant}.png; "
+          f"{time.perf_counter() - start:.0f} s")
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from policies.common import run_script
+
+    sys.exit(run_script(main))

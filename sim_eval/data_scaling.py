@@ -35,6 +35,7 @@ import json
 import math
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 if __package__ in (None, ""):  # run as a script: make `policies` importable
@@ -136,11 +137,11 @@ def adopt(run: Path, base: Path, steps: int, seeds: list[int], limit: float) -> 
 
 def policy_stage(task: str, folder: Path, data: Path, n: int, steps: int, seeds: list[int], limit: float,
                  policy_type: str = "diffusion", overrides: dict | None = None, inference: dict | None = None,
-                 variant: str = "") -> dict:
+                 variant: str = "", name: str | None = None) -> dict:
     from policies.evaluate_policy import EvalConfig, evaluate
     from policies.train_policy import TrainConfig, train
 
-    run = folder / f"n{n}"  # folder: OUT/TAG/TASK/RUN
+    run = folder / (name or f"n{n}")  # folder: OUT/TAG/TASK/RUN
     policy = run / "policy"
     if not (policy / "train_summary.json").exists():
         start = time.perf_counter()
@@ -193,75 +194,121 @@ def _fields_tag(fields: dict) -> str:
     return "".join(f"-{k}={v if isinstance(v, str) else json.dumps(v).replace(' ', '')}" for k, v in sorted(fields.items()))
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--tasks", default=",".join(TASKS))
-    p.add_argument("--sizes", default=",".join(map(str, SIZES)))
-    p.add_argument("--steps", type=int, default=3000, help="training steps for every N (default %(default)s)")
+@dataclass(frozen=True)
+class PolicyRun:
+    """What the policy options name: the run's folder name, its base run's (a run with epochs takes
+    over the base run's policies where the steps come out equal), the evaluation variant's file tag
+    (inference settings, then other seeds) and the evaluation seeds."""
+
+    policy: str
+    steps: int
+    epochs: float | None
+    overrides: dict
+    inference: dict
+    seeds: list[int]
+    max_contact_n: float
+
+    @property
+    def base_name(self) -> str:
+        return self.policy + _fields_tag(self.overrides)
+
+    @property
+    def name(self) -> str:
+        return self.base_name if self.epochs is None else f"{self.base_name}-epochs={self.epochs:g}"
+
+    @property
+    def seed_tag(self) -> str:  # files beside the default seeds'
+        return "" if self.seeds[0] == EVAL_SEED else f"-seeds{self.seeds[0]}"
+
+    @property
+    def variant(self) -> str:
+        return _fields_tag(self.inference) + self.seed_tag
+
+    def steps_for(self, data: Path, n: int) -> int:
+        from policies.train_policy import LOW_DIM_BATCH
+
+        return training_steps(data, n, self.steps, self.epochs, LOW_DIM_BATCH)
+
+
+def train_and_evaluate(run: PolicyRun, task: str, folder: Path, data: Path, n: int, name: str | None = None) -> dict:
+    """FOLDER/RUN/NAME (nN by default): the policy trained on the first n episodes of DATA (or taken
+    over from the base run's), evaluated on the run's seeds and inference settings; its score."""
+    name = name or f"n{n}"
+    steps = run.steps_for(data, n)
+    if run.name != run.base_name and adopt(folder / run.name / name, folder / run.base_name / name, steps, run.seeds,
+                                           run.max_contact_n):
+        _say(f"{task} N={n}: {steps} steps, as {run.base_name} trained it: its policy taken over")
+    return policy_stage(task, folder / run.name, data, n, steps, run.seeds, run.max_contact_n, run.policy, run.overrides,
+                        run.inference, run.variant, name)
+
+
+def add_policy_options(p: argparse.ArgumentParser, policy: str) -> None:
+    """The options of a policy run (PolicyRun), shared by the experiments that train and evaluate."""
+    p.add_argument("--steps", type=Ranged(int, 1, 10**7), default=3000,
+                   help="training steps for every N (default %(default)s)")
     p.add_argument("--epochs", type=Ranged(float, 0, 10**4, above=True), default=None,
                    help="train at least this many passes over the N episodes' frames (more steps than --steps)")
-    p.add_argument("--policy", default="diffusion", choices=("diffusion", "act"))
+    p.add_argument("--policy", default=policy, choices=("diffusion", "act"))
     p.add_argument("--set", action="append", default=[], metavar="FIELD=JSON",
                    help="a policy config field over train_policy.py's low-dimensional one, e.g. prediction_type=\"sample\"")
     p.add_argument("--inference", action="append", default=[], metavar="FIELD=JSON",
                    help="evaluate with these inference settings, e.g. n_action_steps=1 (evaluate_policy.py's)")
-    p.add_argument("--eval-episodes", type=int, default=EVAL_EPISODES)
+    p.add_argument("--eval-episodes", type=Ranged(int, 1, 10**4), default=EVAL_EPISODES)
     p.add_argument("--eval-seed", type=SEED, default=EVAL_SEED,
                    help="first evaluation seed (default %(default)s); others confirm on scenes no run has seen")
+    p.add_argument("--max-contact-n", type=Ranged(float, 0, 10**5), default=DEFAULT_MAX_CONTACT_N)
+
+
+def policy_run(args: argparse.Namespace) -> PolicyRun:
+    from policies.common import parse_fields
+
+    return PolicyRun(args.policy, args.steps, args.epochs, parse_fields(args.set, "--set"),
+                     parse_fields(args.inference, "--inference"),
+                     list(range(args.eval_seed, args.eval_seed + args.eval_episodes)), args.max_contact_n)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--tasks", default=",".join(TASKS))
+    p.add_argument("--sizes", default=",".join(map(str, SIZES)))
+    add_policy_options(p, "diffusion")
     p.add_argument("--source", default="model", choices=("model", "scripted"))
     p.add_argument("--mode", default="snap", choices=("snap", "anchored", "rigid"))
     p.add_argument("--target-noise", type=TARGET_NOISE_RAD, default=0.0, metavar="RAD",
                    help="the export's offsets on the executed joint targets (export --target-noise; default none)")
-    p.add_argument("--max-contact-n", type=float, default=DEFAULT_MAX_CONTACT_N)
     p.add_argument("--out", type=Path, default=Path("out/data_scaling"))
     args = p.parse_args(argv)
     import torch
 
-    from policies.common import parse_fields
-    from policies.train_policy import LOW_DIM_BATCH
-
     torch.set_num_threads(1)
     tasks = [t for t in args.tasks.split(",") if t]
     sizes = sorted(int(n) for n in args.sizes.split(",") if n)
-    overrides = parse_fields(args.set, "--set")
-    inference = parse_fields(args.inference, "--inference")
-    variant = _fields_tag(inference)
+    run = policy_run(args)
     tag = f"{'predicted' if args.source == 'model' else 'scripted'}-{args.mode}" + (
         f"-noise{args.target_noise:g}" if args.target_noise else "")
-    base_name = args.policy + _fields_tag(overrides)
-    run_name = base_name if args.epochs is None else f"{base_name}-epochs={args.epochs:g}"
     root = args.out / tag
-    seeds = list(range(args.eval_seed, args.eval_seed + args.eval_episodes))
-    seed_tag = "" if args.eval_seed == EVAL_SEED else f"-seeds{args.eval_seed}"  # files beside the default seeds'
-    variant += seed_tag
+    seeds, variant = run.seeds, run.variant
     start = time.perf_counter()
-    setup = {"source": args.source, "mode": args.mode, "sizes": sizes, "steps": args.steps, "epochs": args.epochs,
-             "eval_seeds": seeds,
-             "policy": args.policy, "policy_overrides": overrides, "inference": inference,
-             "export_first_seed": EXPORT_SEED, "max_contact_n": args.max_contact_n, "target_noise_rad": args.target_noise}
+    setup = {"source": args.source, "mode": args.mode, "sizes": sizes, "steps": run.steps, "epochs": run.epochs,
+             "eval_seeds": seeds, "policy": run.policy, "policy_overrides": run.overrides, "inference": run.inference,
+             "export_first_seed": EXPORT_SEED, "max_contact_n": run.max_contact_n, "target_noise_rad": args.target_noise}
     # Sizes outermost: every task's curve grows together (the export of the next size resumes the last).
     for n in sizes:
         for task in tasks:
             folder = root / task
-            (folder / run_name).mkdir(parents=True, exist_ok=True)
+            (folder / run.name).mkdir(parents=True, exist_ok=True)
             data = export_stage(task, folder, n, args.source, args.mode, target_noise_rad=args.target_noise)
-            row_path = folder / run_name / f"results{variant}.json"  # one per task: runs on other tasks may share ROOT
+            row_path = folder / run.name / f"results{variant}.json"  # one per task: runs on other tasks may share ROOT
             row = json.loads(row_path.read_text()) if row_path.exists() else {"policies": {}}
-            row["baseline"] = baseline_stage(task, folder, data, seeds, args.max_contact_n,
-                                             f"baseline{seed_tag}.json")
-            steps = training_steps(data, n, args.steps, args.epochs, LOW_DIM_BATCH)
-            if run_name != base_name and adopt(folder / run_name / f"n{n}", folder / base_name / f"n{n}", steps,
-                                               seeds, args.max_contact_n):
-                _say(f"{task} N={n}: {steps} steps, as {base_name} trained it: its policy taken over")
-            row["policies"][str(n)] = r = policy_stage(task, folder / run_name, data, n, steps, seeds,
-                                                       args.max_contact_n, args.policy, overrides, inference, variant)
+            row["baseline"] = baseline_stage(task, folder, data, seeds, run.max_contact_n, f"baseline{run.seed_tag}.json")
+            row["policies"][str(n)] = r = train_and_evaluate(run, task, folder, data, n)
             _say(f"{task} N={n}: policy {r['successes']}/{r['episodes']} force-limited ({r['task_successes']} by the "
                  f"task rule), peak mean {r['mean_peak_n']} / max {r['max_peak_n']} N; baseline "
                  f"{row['baseline']['successes']}/{row['baseline']['episodes']}; {time.perf_counter() - start:.0f} s")
             with atomic_path(row_path) as tmp:
                 tmp.write_text(json.dumps(row, indent=1))
-            combine(root, run_name, setup, tag, variant)
-    print(f"wrote {root / run_name / f'results{variant}.json'} and {root / run_name / f'data_scaling{variant}.png'}; "
+            combine(root, run.name, setup, tag, variant)
+    print(f"wrote {root / run.name / f'results{variant}.json'} and {root / run.name / f'data_scaling{variant}.png'}; "
           f"{time.perf_counter() - start:.0f} s")
     return 0
 

@@ -33,3 +33,19 @@ def test_a_policy_trained_with_the_same_steps_is_taken_over_not_retrained(tmp_pa
     assert adopt(other, base, 3000, [6000, 6001], 150.0)  # other seeds: the policy, not its evaluation
     assert (other / "policy").is_symlink() and not (other / "eval.json").exists()
     assert not adopt(run, base, 3000, [5000, 5001], 150.0)  # already there: left as it is
+
+
+def test_a_policy_run_names_its_folder_and_evaluation_variant_by_its_settings():
+    import argparse
+
+    from sim_eval.data_scaling import EVAL_SEED, add_policy_options, policy_run
+
+    parser = argparse.ArgumentParser()
+    add_policy_options(parser, "act")
+    run = policy_run(parser.parse_args(["--set", "dim_model=256", "--set", "dim_feedforward=1024", "--epochs", "7.5",
+                                        "--inference", "n_action_steps=1", "--eval-seed", "6000"]))
+    assert run.name == "act-dim_feedforward=1024-dim_model=256-epochs=7.5"
+    assert run.base_name == "act-dim_feedforward=1024-dim_model=256"
+    assert run.variant == "-n_action_steps=1-seeds6000" and run.seeds == list(range(6000, 6020))
+    plain = policy_run(parser.parse_args([]))
+    assert (plain.name, plain.base_name, plain.variant, plain.seeds[0]) == ("act", "act", "", EVAL_SEED)
