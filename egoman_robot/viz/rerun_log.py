@@ -105,19 +105,29 @@ def write_recording(path: str | Path, prediction: Prediction, plan: Plan, robot:
     data = mujoco.MjData(robot.model)
     chains = _arm_bodies(robot)
     joint_names = plan.header["joint_names"]
-    for i in range(0, len(plan.t), FRAME_STRIDE):
-        rec.set_time("plan_time", duration=float(plan.t[i]))
+    steps = np.arange(0, len(plan.t), FRAME_STRIDE)  # the robot's links and tool frame at these steps, per arm
+    links = np.empty((len(robot.spec.arms), len(steps)), dtype=object)
+    origins = np.empty((len(robot.spec.arms), len(steps), 3))
+    rotations = np.empty((len(robot.spec.arms), len(steps), 3, 3))
+    for n, i in enumerate(steps):
         data.qpos[:] = plan.q[i]
         mujoco.mj_kinematics(robot.model, data)
-        for a, (arm, chain) in enumerate(zip(robot.spec.arms, chains)):
-            points = np.vstack([data.xpos[chain], data.site_xpos[robot.tool_site_ids[a]]])
-            rec.log(f"base_frame/plan/{arm.name}/links", rr.LineStrips3D([points], colors=(200, 200, 200), radii=0.02))
-            R = data.site_xmat[robot.tool_site_ids[a]].reshape(3, 3)
-            rec.log(f"base_frame/plan/{arm.name}/tool", rr.Arrows3D(origins=np.repeat(points[-1:], 3, 0), vectors=0.08 * R.T,
-                                                              colors=[(255, 0, 0), (0, 255, 0), (0, 0, 255)]))
-            rec.log(f"plots/gripper/{arm.name}", rr.Scalars(float(plan.gripper[i, a])))
-        for j, name in enumerate(joint_names):
-            rec.log(f"plots/q/{name}", rr.Scalars(float(plan.q[i, j])))
+        for a, chain in enumerate(chains):
+            links[a, n] = np.vstack([data.xpos[chain], data.site_xpos[robot.tool_site_ids[a]]])
+            origins[a, n] = links[a, n][-1]
+            rotations[a, n] = data.site_xmat[robot.tool_site_ids[a]].reshape(3, 3)
+    time = [rr.TimeColumn("plan_time", duration=plan.t[steps])]
+    for a, arm in enumerate(robot.spec.arms):  # styles once (static), the values per step
+        entity = f"base_frame/plan/{arm.name}"
+        rec.log(f"{entity}/links", rr.LineStrips3D.from_fields(colors=(200, 200, 200), radii=0.02), static=True)
+        rec.send_columns(f"{entity}/links", time, rr.LineStrips3D.columns(strips=list(links[a])))
+        rec.log(f"{entity}/tool", rr.Arrows3D.from_fields(colors=[(255, 0, 0), (0, 255, 0), (0, 0, 255)]), static=True)
+        vectors = 0.08 * rotations[a].transpose(0, 2, 1).reshape(-1, 3)  # the frame's x, y, z axes per step
+        rec.send_columns(f"{entity}/tool", time, rr.Arrows3D.columns(origins=np.repeat(origins[a], 3, axis=0),
+                                                                     vectors=vectors).partition([3] * len(steps)))
+        rec.send_columns(f"plots/gripper/{arm.name}", time, rr.Scalars.columns(scalars=plan.gripper[steps, a]))
+    for j, name in enumerate(joint_names):
+        rec.send_columns(f"plots/q/{name}", time, rr.Scalars.columns(scalars=plan.q[steps, j]))
     rec.flush()
     return path
 
@@ -130,19 +140,24 @@ def write_rollout_recording(path: str | Path, rollout: Rollout, joint_names: lis
     for a in range(arms):
         rec.log(f"world/arm{a}/planned", rr.LineStrips3D([rollout.tool_pos_plan[:, a]], colors=(255, 200, 0), radii=0.002),
                 static=True)
-    frame_at = {int(step): i for i, step in enumerate(rollout.frame_steps)}
-    for k in range(len(rollout.t)):
-        rec.set_time("sim_time", duration=float(rollout.t[k]))
-        if k in frame_at:
-            for camera, frames in rollout.images.items():
-                rec.log(f"cameras/{camera}", rr.Image(frames[frame_at[k]]))
-        if k % FRAME_STRIDE == 0:
-            rec.log("plots/contact_force", rr.Scalars(float(rollout.contact_force[k])))
-            for a in range(arms):
-                rec.log(f"world/arm{a}/tool", rr.Points3D(rollout.tool_pos[k, a][None], colors=(0, 200, 255), radii=0.01))
-                rec.log(f"plots/gripper/arm{a}", rr.Scalars(float(rollout.gripper_state[k, a])))
-            for j, name in enumerate(joint_names):
-                rec.log(f"plots/q/{name}", rr.Scalars(float(rollout.q[k, j])))
-                rec.log(f"plots/q_target/{name}", rr.Scalars(float(rollout.action_q[k, j])))
+    if len(rollout.frame_steps):
+        frames = [rr.TimeColumn("sim_time", duration=rollout.t[np.asarray(rollout.frame_steps, dtype=int)])]
+        for camera, images in rollout.images.items():
+            images = np.asarray(images)
+            height, width = images.shape[1:3]
+            rec.log(f"cameras/{camera}", rr.Image.from_fields(
+                format=rr.components.ImageFormat(width=width, height=height, color_model="RGB", channel_datatype="U8")),
+                static=True)
+            rec.send_columns(f"cameras/{camera}", frames, rr.Image.columns(buffer=images.reshape(len(images), -1)))
+    steps = np.arange(0, len(rollout.t), FRAME_STRIDE)
+    time = [rr.TimeColumn("sim_time", duration=rollout.t[steps])]
+    rec.send_columns("plots/contact_force", time, rr.Scalars.columns(scalars=rollout.contact_force[steps]))
+    for a in range(arms):
+        rec.log(f"world/arm{a}/tool", rr.Points3D.from_fields(colors=(0, 200, 255), radii=0.01), static=True)
+        rec.send_columns(f"world/arm{a}/tool", time, rr.Points3D.columns(positions=rollout.tool_pos[steps, a]))
+        rec.send_columns(f"plots/gripper/arm{a}", time, rr.Scalars.columns(scalars=rollout.gripper_state[steps, a]))
+    for j, name in enumerate(joint_names):
+        rec.send_columns(f"plots/q/{name}", time, rr.Scalars.columns(scalars=rollout.q[steps, j]))
+        rec.send_columns(f"plots/q_target/{name}", time, rr.Scalars.columns(scalars=rollout.action_q[steps, j]))
     rec.flush()
     return path

@@ -33,7 +33,10 @@ def test_builtin_demonstration_writes_a_plan(capsys, tmp_path):
     plan = read_plan(tmp_path / "p.npz")
     assert plan.header["provenance"]["intent"] == "open cabinet with right hand"
     assert "stage times:" in out and "ik" in out and "toppra" in out and "ruckig" in out
-    assert "[2/2]" in err  # progress per sample
+    assert "[1/2]" in err and "[2/2]" not in err  # progress per sample; the default stops at the first clean plan
+    code, out, err = _run(capsys, "retarget", "--intent", "open cabinet", "--source", "scripted", "--samples", "2",
+                          "--sample", "best", "--out", str(tmp_path / "b"))
+    assert code == 0 and "[2/2]" in err, err  # best: every sample planned
 
 
 def test_official_prediction_all_samples_and_rerun(capsys, tmp_path, egoman_examples_dir):

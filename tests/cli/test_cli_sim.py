@@ -1,4 +1,5 @@
 import imageio.v3 as iio
+import numpy as np
 import rerun as rr
 
 from egoman_robot.cli.main import main
@@ -28,6 +29,14 @@ def test_retarget_for_a_task_then_rollout_with_video_and_rerun(capsys, tmp_path)
     recording = rr.dataframe.load_recording(str(rrd))
     paths = {c.entity_path for c in recording.schema().component_columns()}
     assert {"/cameras/ego", "/cameras/front", "/cameras/wrist", "/world/arm0/tool"} <= paths
+    front = recording.view(index="sim_time", contents="/cameras/front").select().read_all()
+    assert front.num_rows == len(frames)  # one image per video frame, at the video's times
+    buffer = np.asarray(front.column("/cameras/front:Image:buffer")[len(frames) // 2][0].as_py(), dtype=np.uint8)
+    assert buffer.size == 96 * 128 * 3
+    assert np.abs(buffer.reshape(96, 128, 3).astype(int) - frames[len(frames) // 2]).mean() < 8  # the video's frame (lossy)
+    joint = recording.view(index="sim_time", contents="/plots/q_target/joint1").select().read_all()
+    targets = np.array([v[0] for v in joint.column("/plots/q_target/joint1:Scalars:scalars").to_pylist()])
+    assert len(targets) > 100 and np.ptp(targets) > 0.05  # the joint's target over the rollout, not a constant
 
 
 def test_tasks_lists_the_suite(capsys):

@@ -11,6 +11,7 @@ from egoman_robot.cli.args import FLOW_STEPS, INDEX, RATE_HZ, SAMPLES, SEED, add
 from egoman_robot.compose.config import EPISODE_MODES, RolloutConfig
 from egoman_robot.egoman.camera import Pinhole
 from egoman_robot.errors import EgomanError
+from egoman_robot.export.settings import ExportSettings
 from egoman_robot.ik.config import FLIPS, IKConfig
 from egoman_robot.output_paths import PathKind, check_paths
 from egoman_robot.perception.depth_image import check_depth, read_depth, read_pinhole
@@ -24,6 +25,7 @@ from egoman_robot.sim.task_names import TASK_NAMES
 
 SAMPLING, GRIPPER, IK, TIMING = SamplingConfig(), GripperSchedule(), IKConfig(), TimingConfig()  # the defaults
 SAMPLE_CHOICES = ("best", "first", "medoid", "all")  # or a sample index
+DEFAULT_SAMPLE = ExportSettings.selection  # retarget plans what export would: about one sample, not K
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -71,9 +73,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     ret.add_argument("--open-at", default=GRIPPER.open_at, choices=STAGE_EVENTS, help="stage at which the gripper opens")
     ret.add_argument("--flip", default=IK.flip, choices=FLIPS, help="gripper turned 180 deg about its axis")
     tim = p.add_argument_group("planning")
-    tim.add_argument("--sample", default="best", type=_sample_choice,
-                     help="best | first | medoid | all | N (default best: plan all K, keep the most "
-                          "feasible; first: medoid first, stop at the first clean plan)")
+    tim.add_argument("--sample", default=DEFAULT_SAMPLE, type=_sample_choice,
+                     help="first | best | medoid | all | N (default first: the samples medoid first, stop at the "
+                          "first clean plan, as export does; best: plan all K, keep the most feasible)")
     tim.add_argument("--timing", default=TIMING.mode, choices=TIMING_MODES,
                      help="TOPPRA time-optimal, or human pace slowed only where needed")
     tim.add_argument("--torque-limits", action="store_true", help="add Pinocchio RNEA torque limits to TOPPRA")
