@@ -118,8 +118,10 @@ class _Solver:
             task.set_target(mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(R), p))
 
     def tool_poses(self) -> tuple[np.ndarray, np.ndarray]:
-        poses = [self.configuration.get_transform_frame_to_world(a.tool_site, "site") for a in self.robot.spec.arms]
-        return np.array([p.translation() for p in poses]), np.array([p.rotation().as_matrix() for p in poses])
+        """(A, 3) positions and (A, 3, 3) rotations of the tool sites at the current configuration
+        (the configuration's kinematics, kept current by mink's update and integrate)."""
+        data, sites = self.configuration.data, list(self.robot.tool_site_ids)
+        return data.site_xpos[sites].copy(), data.site_xmat[sites].reshape(-1, 3, 3).copy()
 
     def errors(self, pos: np.ndarray, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         got_pos, got_rot = self.tool_poses()
