@@ -32,7 +32,7 @@ if __package__ in (None, ""):  # run as a script: make `policies` and data_scali
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
     sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from data_scaling import TASKS, _say, add_policy_options, baseline_stage, export_stage, policy_run, train_and_evaluate
+from data_scaling import TASKS, _say, add_policy_options, baseline_stage, export_stage, policy_run, task_list, train_and_evaluate
 
 from egoman_robot.atomic_write import atomic_path
 from egoman_robot.cli.args import Ranged
@@ -86,7 +86,7 @@ def plot(results: dict, path: Path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--tasks", default=",".join(TASKS))
+    p.add_argument("--tasks", type=task_list, default=list(TASKS))
     p.add_argument("--sources", type=Ranged(int, 1, 10**5), default=SOURCES)
     p.add_argument("--added", type=Ranged(int, 1, 10**5), default=ADDED)
     add_policy_options(p, "act")
@@ -98,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
     run = policy_run(args)
     start = time.perf_counter()
-    for task in [t for t in args.tasks.split(",") if t]:
+    for task in args.tasks:
         folder = args.out / task
         folder.mkdir(parents=True, exist_ok=True)
         source = export_stage(task, folder, args.sources, "scripted", "snap", first_seed=SOURCE_SEED, name="source")

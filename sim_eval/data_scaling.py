@@ -242,6 +242,28 @@ def train_and_evaluate(run: PolicyRun, task: str, folder: Path, data: Path, n: i
                         run.inference, run.variant, name)
 
 
+def size_list(text: str) -> list[int]:
+    """--sizes: comma-separated episode counts, each at least 1."""
+    try:
+        sizes = [int(n) for n in text.split(",") if n]
+    except ValueError:
+        sizes = []
+    if not sizes or min(sizes) < 1 or max(sizes) > 10**6:
+        raise argparse.ArgumentTypeError(f"must be episode counts from 1 to 1000000, e.g. 10,30,100, not {text!r}")
+    return sizes
+
+
+def task_list(text: str) -> list[str]:
+    """--tasks: comma-separated task names, each a known task, at least one."""
+    from egoman_robot.sim.task_names import TASK_NAMES
+
+    tasks = [t for t in text.split(",") if t]
+    unknown = [t for t in tasks if t not in TASK_NAMES]
+    if unknown or not tasks:
+        raise argparse.ArgumentTypeError(f"must name known tasks ({', '.join(TASK_NAMES)}), not {text!r}")
+    return tasks
+
+
 def add_policy_options(p: argparse.ArgumentParser, policy: str) -> None:
     """The options of a policy run (PolicyRun), shared by the experiments that train and evaluate."""
     p.add_argument("--steps", type=Ranged(int, 1, 10**7), default=3000,
@@ -269,8 +291,8 @@ def policy_run(args: argparse.Namespace) -> PolicyRun:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--tasks", default=",".join(TASKS))
-    p.add_argument("--sizes", default=",".join(map(str, SIZES)))
+    p.add_argument("--tasks", type=task_list, default=list(TASKS))
+    p.add_argument("--sizes", type=size_list, default=list(SIZES))
     add_policy_options(p, "diffusion")
     p.add_argument("--source", default="model", choices=("model", "scripted"))
     p.add_argument("--mode", default="snap", choices=("snap", "anchored", "rigid"))
@@ -281,8 +303,7 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     torch.set_num_threads(1)
-    tasks = [t for t in args.tasks.split(",") if t]
-    sizes = sorted(int(n) for n in args.sizes.split(",") if n)
+    tasks, sizes = args.tasks, sorted(args.sizes)
     run = policy_run(args)
     tag = f"{'predicted' if args.source == 'model' else 'scripted'}-{args.mode}" + (
         f"-noise{args.target_noise:g}" if args.target_noise else "")
