@@ -4,8 +4,8 @@ N episodes (nested subsets), each evaluated on held-out seeds next to the plan-f
 
     python sim_eval/data_scaling.py [--tasks open-drawer,...] [--sizes 10,30,100,300] [--steps 3000]
         [--epochs E] [--policy diffusion|act] [--set FIELD=JSON ...] [--inference FIELD=JSON ...]
-        [--source model|scripted]
-        [--mode snap|anchored|rigid] [--out out/data_scaling]
+        [--source model|scripted] [--mode snap|anchored|rigid] [--target-noise RAD]
+        [--cameras front,wrist [--image-size 96]] [--out out/data_scaling]
 
 Stages, each written as it finishes and skipped on a rerun (resume), for each N (smallest first)
 and each task: OUT/TAG/TASK/data (the export, grown to N episodes; itself resumable),
@@ -20,7 +20,9 @@ Runs on disjoint --tasks may share OUT (one per core).
 Seeds: the export's scenes start at EXPORT_SEED (no predictor training, tuning or evaluation used
 them); the evaluation's are EVAL_SEED.. (held out from the export and from everything else).
 Policies: lerobot's diffusion policy on observation.state + observation.environment_state
-(policies/train_policy.py's low-dimensional configuration), one core, the same --steps for every N;
+(policies/train_policy.py's low-dimensional configuration), or with --cameras on the state and
+those cameras' images (its vision configuration; the export's TAG names the cameras and their
+size), one core, the same --steps for every N;
 with --epochs E, at least E passes over the N episodes' frames (steps = max(--steps, E·frames/batch)),
 in the run `RUN-epochs=E`, which takes over a size's policy from RUN where its steps come out equal.
 --inference evaluates the same policies with other inference settings (evaluate_policy.py's, e.g.
@@ -52,27 +54,39 @@ SIZES = (10, 30, 100, 300)
 EXPORT_SEED = 10000
 EVAL_SEED = 5000
 EVAL_EPISODES = 20
+IMAGE_SIZE = 96  # (pixels, square) of the cameras of an export with cameras (the vision policies')
 
 
 def _say(message: str) -> None:
     print(f"[{time.strftime('%H:%M:%S')}] {message}", flush=True)
 
 
+def data_tag(source: str, mode: str, target_noise_rad: float = 0.0, cameras: tuple[str, ...] = (),
+             image_size: int = IMAGE_SIZE) -> str:
+    """The export's folder name: `predicted-snap`, `scripted-snap-noise0.02`, `predicted-snap-front+wrist96`."""
+    noise = f"-noise{target_noise_rad:g}" if target_noise_rad else ""
+    images = f"-{'+'.join(cameras)}{image_size}" if cameras else ""
+    return f"{'predicted' if source == 'model' else 'scripted'}-{mode}{noise}{images}"
+
+
 def export_stage(task: str, folder: Path, episodes: int, source: str, mode: str, first_seed: int = EXPORT_SEED,
-                 name: str = "data", target_noise_rad: float = 0.0) -> Path:
-    """FOLDER/NAME grown to `episodes` successful camera-less episodes (resumed if it exists)."""
+                 name: str = "data", target_noise_rad: float = 0.0, cameras: tuple[str, ...] = (),
+                 image_size: int = IMAGE_SIZE) -> Path:
+    """FOLDER/NAME grown to `episodes` successful episodes (resumed if it exists): camera-less, or
+    the images of `cameras` at image_size x image_size."""
     from egoman_robot.export.journal import read_journal
     from egoman_robot.export.runner import export
     from egoman_robot.export.settings import RunConfig
 
     data = folder / name
-    settings = ExportSettings(task=task, first_seed=first_seed, source=source, mode=mode, cameras=(),
-                              target_noise_rad=target_noise_rad)
+    settings = ExportSettings(task=task, first_seed=first_seed, source=source, mode=mode, cameras=tuple(cameras),
+                              image_size=(image_size, image_size), target_noise_rad=target_noise_rad)
     if data.exists():  # grown with the settings it began with (defaults change between versions)
         journal = read_journal(data)
         begun = ExportSettings.from_json(journal["settings"])
-        if ((begun.task, begun.first_seed, begun.source, begun.mode, begun.target_noise_rad)
-                != (task, first_seed, source, mode, target_noise_rad)):
+        asked = (task, first_seed, source, mode, target_noise_rad, tuple(cameras))
+        if ((begun.task, begun.first_seed, begun.source, begun.mode, begun.target_noise_rad, tuple(begun.cameras))
+                != asked or (cameras and tuple(begun.image_size) != (image_size, image_size))):
             raise SystemExit(f"{data} was exported with other settings: {begun}")
         settings = begun
         held = sum(bool(a["success"]) for a in journal["attempts"])
@@ -145,7 +159,7 @@ def policy_stage(task: str, folder: Path, data: Path, n: int, steps: int, seeds:
     policy = run / "policy"
     if not (policy / "train_summary.json").exists():
         start = time.perf_counter()
-        train(TrainConfig(dataset=str(data), out=str(policy), policy=policy_type, cameras=(), episodes=n, steps=steps,
+        train(TrainConfig(dataset=str(data), out=str(policy), policy=policy_type, cameras=None, episodes=n, steps=steps,
                           log_every=500, progress=False, overrides=dict(overrides or {})),
               log=lambda m: _say(f"{task} N={n}: {m}"))
         _say(f"{task} N={n}: trained in {time.perf_counter() - start:.0f} s")
@@ -253,6 +267,17 @@ def size_list(text: str) -> list[int]:
     return sizes
 
 
+def camera_list(text: str) -> tuple[str, ...]:
+    """--cameras: comma-separated camera names of the tasks (ego, front, wrist), or none."""
+    from egoman_robot.cli.args import NO_CAMERAS
+    from egoman_robot.sim.interface import CAMERAS
+
+    cameras = tuple(c for c in text.split(",") if c) if text != NO_CAMERAS else ()
+    if any(c not in CAMERAS for c in cameras) or len(set(cameras)) != len(cameras):
+        raise argparse.ArgumentTypeError(f"must be some of {', '.join(CAMERAS)} (comma-separated) or none, not {text!r}")
+    return cameras
+
+
 def task_list(text: str) -> list[str]:
     """--tasks: comma-separated task names, each a known task, at least one."""
     from egoman_robot.sim.task_names import TASK_NAMES
@@ -298,6 +323,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--mode", default="snap", choices=("snap", "anchored", "rigid"))
     p.add_argument("--target-noise", type=TARGET_NOISE_RAD, default=0.0, metavar="RAD",
                    help="the export's offsets on the executed joint targets (export --target-noise; default none)")
+    p.add_argument("--cameras", type=camera_list, default=(), metavar="CAMERA,...",
+                   help="export these cameras too and train vision policies on them and the state (default none: "
+                        "low-dimensional policies on the state and the object state)")
+    p.add_argument("--image-size", type=Ranged(int, 16, 512), default=IMAGE_SIZE,
+                   help="the cameras' square image size in pixels (default %(default)s)")
     p.add_argument("--out", type=Path, default=Path("out/data_scaling"))
     args = p.parse_args(argv)
     import torch
@@ -305,20 +335,21 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
     tasks, sizes = args.tasks, sorted(args.sizes)
     run = policy_run(args)
-    tag = f"{'predicted' if args.source == 'model' else 'scripted'}-{args.mode}" + (
-        f"-noise{args.target_noise:g}" if args.target_noise else "")
+    tag = data_tag(args.source, args.mode, args.target_noise, args.cameras, args.image_size)
     root = args.out / tag
     seeds, variant = run.seeds, run.variant
     start = time.perf_counter()
     setup = {"source": args.source, "mode": args.mode, "sizes": sizes, "steps": run.steps, "epochs": run.epochs,
              "eval_seeds": seeds, "policy": run.policy, "policy_overrides": run.overrides, "inference": run.inference,
-             "export_first_seed": EXPORT_SEED, "max_contact_n": run.max_contact_n, "target_noise_rad": args.target_noise}
+             "export_first_seed": EXPORT_SEED, "max_contact_n": run.max_contact_n, "target_noise_rad": args.target_noise,
+             "cameras": list(args.cameras), "image_size": args.image_size if args.cameras else None}
     # Sizes outermost: every task's curve grows together (the export of the next size resumes the last).
     for n in sizes:
         for task in tasks:
             folder = root / task
             (folder / run.name).mkdir(parents=True, exist_ok=True)
-            data = export_stage(task, folder, n, args.source, args.mode, target_noise_rad=args.target_noise)
+            data = export_stage(task, folder, n, args.source, args.mode, target_noise_rad=args.target_noise,
+                                cameras=args.cameras, image_size=args.image_size)
             row_path = folder / run.name / f"results{variant}.json"  # one per task: runs on other tasks may share ROOT
             row = json.loads(row_path.read_text()) if row_path.exists() else {"policies": {}}
             row["baseline"] = baseline_stage(task, folder, data, seeds, run.max_contact_n, f"baseline{run.seed_tag}.json")
@@ -347,7 +378,8 @@ def combine(root: Path, run_name: str, setup: dict, tag: str, variant: str = "")
     with atomic_path(root / run_name / f"data_scaling{variant}.png") as tmp:
         steps = f"{setup['steps']} steps" + (f" or {setup['epochs']:g} epochs" if setup.get("epochs") else "")
         shown = ", ".join(f"{k}={v}" for k, v in setup.get("inference", {}).items())
-        plot(results, tmp, f"low-dimensional {setup['policy']} policies on {tag} data, {steps}, "
+        kind = "vision" if setup.get("cameras") else "low-dimensional"
+        plot(results, tmp, f"{kind} {setup['policy']} policies on {tag} data, {steps}, "
                            f"seeds {seeds[0]}-{seeds[-1]}" + (f"; {shown}" if shown else ""))
     return results
 

@@ -49,3 +49,21 @@ def test_a_policy_run_names_its_folder_and_evaluation_variant_by_its_settings():
     assert run.variant == "-n_action_steps=1-seeds6000" and run.seeds == list(range(6000, 6020))
     plain = policy_run(parser.parse_args([]))
     assert (plain.name, plain.base_name, plain.variant, plain.seeds[0]) == ("act", "act", "", EVAL_SEED)
+
+
+def test_an_export_with_cameras_is_its_own_data_and_resumes_only_with_them(exported):
+    import pytest
+
+    from sim_eval.data_scaling import data_tag, export_stage
+
+    assert data_tag("model", "snap") == "predicted-snap"
+    assert data_tag("scripted", "snap", 0.02) == "scripted-snap-noise0.02"
+    assert data_tag("model", "snap", cameras=("front", "wrist"), image_size=96) == "predicted-snap-front+wrist96"
+    root, _ = exported  # three cameras at 64x64 from seed 3
+    cameras = tuple(read_journal(root)["settings"]["cameras"])
+    held = export_stage("close-laptop", root.parent, 2, "model", "snap", first_seed=3, name=root.name, cameras=cameras,
+                        image_size=64)  # holds its 2 episodes: not reopened
+    assert held == root
+    for other in ({"cameras": ()}, {"cameras": cameras, "image_size": 96}):  # camera-less, or other sizes: refused
+        with pytest.raises(SystemExit, match="other settings"):
+            export_stage("close-laptop", root.parent, 2, "model", "snap", first_seed=3, name=root.name, **other)
