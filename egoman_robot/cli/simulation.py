@@ -16,20 +16,26 @@ from egoman_robot.viz.rerun_log import write_rollout_recording
 from egoman_robot.viz.video import write_video
 
 VIDEO_FPS = 25.0
+# The recording's cameras are at every third video frame (about 8 fps; the video has its camera at
+# the full rate): rendering, and the image bytes, are most of a recorded rollout's time.
+RECORDING_STRIDE = 3
 
 
 def simulate(task: SimTask, plan: Plan, seed: int | None, cameras: tuple[str, ...], size: tuple[int, int], video: Path | None,
              video_camera: str, rerun: Path | None, staged: StagedOutputs,
              controller: Controller = RolloutConfig.controller):
-    """Roll the plan out with progress, print what happened, write the video and the recording
-    (staged: they appear when the caller commits); returns (the rollout, seconds per stage)."""
+    """Roll the plan out with progress, print what happened, write the video (video_camera at
+    VIDEO_FPS) and the recording (every camera at VIDEO_FPS / RECORDING_STRIDE), staged:
+    they appear when the caller commits; returns (the rollout, seconds per stage)."""
     every = video_stride(task.control_dt, VIDEO_FPS)
 
     def progress(step: int, total: int) -> None:
         if step % 100 == 0 or step == total:
             print(f"\r  simulating {step}/{total} steps", end="" if step < total else "\n", file=sys.stderr, flush=True)
 
+    sparse = tuple(c for c in cameras if c != video_camera)  # the recording's other views: fewer frames
     result = execute_plan(task, plan, seed, RolloutConfig(cameras=cameras, image_size=size, image_every=every,
+                                                          sparse_cameras=sparse, sparse_every=RECORDING_STRIDE,
                                                           progress=progress, controller=controller))
     error = result.tracking_error()
     print(f"task {task.info.name} seed {seed}: {'SUCCESS' if result.success else 'FAILURE'} ({task.info.success_rule}; "
@@ -47,7 +53,8 @@ def simulate(task: SimTask, plan: Plan, seed: int | None, cameras: tuple[str, ..
         stages["video"] = time.perf_counter() - t
     if rerun:
         t = time.perf_counter()
-        write_rollout_recording(staged.path(rerun), result, plan.header["joint_names"])
+        write_rollout_recording(staged.path(rerun), result, plan.header["joint_names"],
+                                image_fps=VIDEO_FPS / RECORDING_STRIDE)  # the video has the full rate
         print(f"rerun recording: {rerun}")
         stages["rerun"] = time.perf_counter() - t
     return result, stages

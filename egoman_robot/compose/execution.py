@@ -47,9 +47,11 @@ class Rollout:
     contact_force: np.ndarray  # (M,) N, largest robot contact normal force during each step
     # (F, E) the object's state (sim.environment_state) after each frame's step, frame_steps
     environment_state: np.ndarray
-    images: dict[str, np.ndarray] = field(default_factory=dict)  # camera -> (F, H, W, 3) uint8
+    images: dict[str, np.ndarray] = field(default_factory=dict)  # camera -> (F_c, H, W, 3) uint8
     # (F,) the step index of each recorded frame: every image_every steps (with or without cameras)
     frame_steps: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    # camera -> (F_c,) the step index of each of its images: frame_steps, or every sparse_every-th of them
+    image_steps: dict[str, np.ndarray] = field(default_factory=dict)
     peak_contact_force: float = 0.0
     wall_s: float = 0.0
     render_s: float = 0.0  # of wall_s, the time spent rendering camera images
@@ -153,7 +155,8 @@ def rollout(task: SimTask, plan: Plan, limits: JointLimits, seed: int | None = N
             objects.append(task.environment_state())
             t_render = time.perf_counter()
             for camera in config.cameras:
-                frames[camera].append(task.render(camera, config.image_size[1], config.image_size[0]))
+                if camera not in config.sparse_cameras or (len(frame_steps) - 1) % config.sparse_every == 0:
+                    frames[camera].append(task.render(camera, config.image_size[1], config.image_size[0]))
             render_s += time.perf_counter() - t_render
         k += 1
         if config.progress:
@@ -168,5 +171,7 @@ def rollout(task: SimTask, plan: Plan, limits: JointLimits, seed: int | None = N
         guard_steps=steps - cursor, target_noise=noise[at[:steps]] if config.target_noise.sigma_rad else None,
         completed=cursor >= len(targets),
         images={c: np.array(f) for c, f in frames.items()}, frame_steps=np.array(frame_steps, dtype=int),
+        image_steps={c: np.array(frame_steps[::config.sparse_every] if c in config.sparse_cameras else frame_steps,
+                                 dtype=int) for c in config.cameras},
         peak_contact_force=float(task.peak_contact_force()), wall_s=time.perf_counter() - start, render_s=render_s,
     )

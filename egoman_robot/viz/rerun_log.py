@@ -132,18 +132,23 @@ def write_recording(path: str | Path, prediction: Prediction, plan: Plan, robot:
     return path
 
 
-def write_rollout_recording(path: str | Path, rollout: Rollout, joint_names: list[str]) -> Path:
-    """Camera images, the simulated vs planned tool paths, joints and gripper over simulated time."""
+def write_rollout_recording(path: str | Path, rollout: Rollout, joint_names: list[str],
+                            image_fps: float | None = None) -> Path:
+    """Camera images (at most image_fps per camera: every n-th recorded image), the simulated vs
+    planned tool paths, joints and gripper over simulated time."""
     path = Path(path)
     rec = _open_recording(path, "egoman-robot-rollout")
     arms = rollout.tool_pos.shape[1]
     for a in range(arms):
         rec.log(f"world/arm{a}/planned", rr.LineStrips3D([rollout.tool_pos_plan[:, a]], colors=(255, 200, 0), radii=0.002),
                 static=True)
-    if len(rollout.frame_steps):
-        frames = [rr.TimeColumn("sim_time", duration=rollout.t[np.asarray(rollout.frame_steps, dtype=int)])]
-        for camera, images in rollout.images.items():
-            images = np.asarray(images)
+    for camera, images in rollout.images.items():
+        steps = np.asarray(rollout.image_steps.get(camera, rollout.frame_steps), dtype=int)
+        if len(steps):
+            period = float(np.median(np.diff(rollout.t[steps]))) if len(steps) > 1 else 1.0
+            every = max(1, int(round(1.0 / (image_fps * period)))) if image_fps else 1
+            images, steps = np.asarray(images)[::every], steps[::every]
+            frames = [rr.TimeColumn("sim_time", duration=rollout.t[steps])]
             height, width = images.shape[1:3]
             rec.log(f"cameras/{camera}", rr.Image.from_fields(
                 format=rr.components.ImageFormat(width=width, height=height, color_model="RGB", channel_datatype="U8")),

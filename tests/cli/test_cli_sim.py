@@ -30,10 +30,13 @@ def test_retarget_for_a_task_then_rollout_with_video_and_rerun(capsys, tmp_path)
     paths = {c.entity_path for c in recording.schema().component_columns()}
     assert {"/cameras/ego", "/cameras/front", "/cameras/wrist", "/world/arm0/tool"} <= paths
     front = recording.view(index="sim_time", contents="/cameras/front").select().read_all()
-    assert front.num_rows == len(frames)  # one image per video frame, at the video's times
-    buffer = np.asarray(front.column("/cameras/front:Image:buffer")[len(frames) // 2][0].as_py(), dtype=np.uint8)
+    assert front.num_rows == -(-len(frames) // 3)  # every third video frame, at the video's times
+    middle = front.num_rows // 2
+    buffer = np.asarray(front.column("/cameras/front:Image:buffer")[middle][0].as_py(), dtype=np.uint8)
     assert buffer.size == 96 * 128 * 3
-    assert np.abs(buffer.reshape(96, 128, 3).astype(int) - frames[len(frames) // 2]).mean() < 8  # the video's frame (lossy)
+    assert np.abs(buffer.reshape(96, 128, 3).astype(int) - frames[3 * middle]).mean() < 8  # the video's frame (lossy)
+    wrist = recording.view(index="sim_time", contents="/cameras/wrist").select().read_all()
+    assert wrist.num_rows == front.num_rows  # the other views rendered at those frames only
     joint = recording.view(index="sim_time", contents="/plots/q_target/joint1").select().read_all()
     targets = np.array([v[0] for v in joint.column("/plots/q_target/joint1:Scalars:scalars").to_pylist()])
     assert len(targets) > 100 and np.ptp(targets) > 0.05  # the joint's target over the rollout, not a constant
