@@ -115,6 +115,26 @@ def _policy_class(policy: str):
     raise ValueError(f"policy must be one of {', '.join(POLICIES)}, not {policy!r}")
 
 
+def check_overrides(policy: str, overrides: dict, image_size: tuple[int, int] | None, label: str = "overrides") -> None:
+    """Refuse policy config fields (over cpu_policy_kwargs) that the policy's configuration does not
+    take or whose network cannot be built, before any data is read or trained on (the network is
+    built once on stand-in features: a state, an object state or a camera, and the action)."""
+    from lerobot.configs.types import FeatureType, PolicyFeature
+
+    config_cls, policy_cls = _policy_class(policy)
+    try:
+        cfg = config_cls(**{**cpu_policy_kwargs(policy, image_size), **overrides})
+        cfg.input_features = {STATE: PolicyFeature(FeatureType.STATE, (8,))}
+        if image_size is None:
+            cfg.input_features[ENVIRONMENT_STATE] = PolicyFeature(FeatureType.ENV, (21,))
+        else:
+            cfg.input_features[IMAGE_PREFIX + "front"] = PolicyFeature(FeatureType.VISUAL, (3, *image_size))
+        cfg.output_features = {"action": PolicyFeature(FeatureType.ACTION, (8,))}
+        policy_cls(cfg)
+    except (TypeError, ValueError, AssertionError, NotImplementedError, RuntimeError) as exc:  # lerobot and torch checks
+        raise EgomanError(f"{label} {overrides}: not a valid {policy} configuration ({exc})") from None
+
+
 def build(config: TrainConfig):
     """(dataset info, policy config, policy, preprocessor, postprocessor, dataset, cameras, the
     training items: the dataset, or for a low-dimensional policy its VectorWindows)."""

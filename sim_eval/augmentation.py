@@ -28,14 +28,22 @@ import sys
 import time
 from pathlib import Path
 
-if __package__ in (None, ""):  # run as a script: make `policies` and data_scaling importable
+if __package__ in (None, ""):  # run as a script: make `policies` and `sim_eval` importable
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from data_scaling import TASKS, _say, add_policy_options, baseline_stage, export_stage, policy_run, task_list, train_and_evaluate
 
 from egoman_robot.atomic_write import atomic_path
 from egoman_robot.cli.args import Ranged
+from egoman_robot.output_paths import check_paths
+from sim_eval.data_scaling import (
+    TASKS,
+    _say,
+    add_policy_options,
+    baseline_stage,
+    export_stage,
+    policy_run,
+    task_list,
+    train_and_evaluate,
+)
 
 SOURCE_SEED = 20000
 SOURCES = 10
@@ -96,6 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     torch.set_num_threads(1)
+    check_paths({"--out": (args.out, "folder"), "--scaling": (args.scaling, "folder")})
     run = policy_run(args)
     start = time.perf_counter()
     for task in args.tasks:

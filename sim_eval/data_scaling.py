@@ -47,7 +47,9 @@ import numpy as np
 
 from egoman_robot.atomic_write import atomic_path
 from egoman_robot.cli.args import SEED, TARGET_NOISE_RAD, Ranged
+from egoman_robot.errors import EgomanError
 from egoman_robot.export.settings import DEFAULT_MAX_CONTACT_N, ExportSettings
+from egoman_robot.output_paths import check_paths
 
 TASKS = ("open-drawer", "open-cabinet", "pick-bottle", "close-laptop", "open-fridge")
 SIZES = (10, 30, 100, 300)
@@ -306,12 +308,22 @@ def add_policy_options(p: argparse.ArgumentParser, policy: str) -> None:
     p.add_argument("--max-contact-n", type=Ranged(float, 0, 10**5), default=DEFAULT_MAX_CONTACT_N)
 
 
-def policy_run(args: argparse.Namespace) -> PolicyRun:
+def policy_run(args: argparse.Namespace, images: bool = False) -> PolicyRun:
+    """The run the options name, its settings checked before any stage: --set a valid
+    configuration of the policy (with images: its vision one), --inference its inference fields."""
     from policies.common import parse_fields
+    from policies.evaluate_policy import INFERENCE_FIELDS
+    from policies.train_policy import check_overrides
 
-    return PolicyRun(args.policy, args.steps, args.epochs, parse_fields(args.set, "--set"),
-                     parse_fields(args.inference, "--inference"),
-                     list(range(args.eval_seed, args.eval_seed + args.eval_episodes)), args.max_contact_n)
+    run = PolicyRun(args.policy, args.steps, args.epochs, parse_fields(args.set, "--set"),
+                    parse_fields(args.inference, "--inference"),
+                    list(range(args.eval_seed, args.eval_seed + args.eval_episodes)), args.max_contact_n)
+    unknown = sorted(set(run.inference) - INFERENCE_FIELDS[run.policy])
+    if unknown:
+        raise EgomanError(f"--inference {', '.join(unknown)}: not an inference setting of a {run.policy} policy "
+                          f"(those are {', '.join(sorted(INFERENCE_FIELDS[run.policy]))})")
+    check_overrides(run.policy, run.overrides, (IMAGE_SIZE, IMAGE_SIZE) if images else None, "--set")
+    return run
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -334,7 +346,8 @@ def main(argv: list[str] | None = None) -> int:
 
     torch.set_num_threads(1)
     tasks, sizes = args.tasks, sorted(args.sizes)
-    run = policy_run(args)
+    check_paths({"--out": (args.out, "folder")})
+    run = policy_run(args, images=bool(args.cameras))
     tag = data_tag(args.source, args.mode, args.target_noise, args.cameras, args.image_size)
     root = args.out / tag
     seeds, variant = run.seeds, run.variant

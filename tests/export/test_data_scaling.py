@@ -67,3 +67,26 @@ def test_an_export_with_cameras_is_its_own_data_and_resumes_only_with_them(expor
     for other in ({"cameras": ()}, {"cameras": cameras, "image_size": 96}):  # camera-less, or other sizes: refused
         with pytest.raises(SystemExit, match="other settings"):
             export_stage("close-laptop", root.parent, 2, "model", "snap", first_seed=3, name=root.name, **other)
+
+
+def test_bad_options_are_refused_before_any_stage_makes_a_folder(tmp_path):
+    import pytest
+
+    from egoman_robot.errors import EgomanError
+    from sim_eval import augmentation, data_scaling
+
+    out = tmp_path / "out"
+    (tmp_path / "file").write_text("")
+    argument_errors = [["--tasks", "open-drawr"], ["--sizes", "0,10"], ["--cameras", "top"], ["--epochs", "-1"]]
+    for argv in argument_errors:
+        with pytest.raises(SystemExit):
+            data_scaling.main([*argv, "--out", str(out)])
+    refusals = [(["--out", str(tmp_path / "file")], "is a file"),
+                (["--policy", "act", "--set", "dim_modl=256"], "not a valid act configuration"),
+                (["--policy", "act", "--set", "dim_model=-3"], "not a valid act configuration"),
+                (["--policy", "act", "--inference", "num_inference_steps=5"], "not an inference setting of a act")]
+    for argv, words in refusals:
+        for script in (data_scaling, augmentation):
+            with pytest.raises(EgomanError, match=words):
+                script.main(["--tasks", "close-laptop", "--out", str(out), *argv])
+    assert not out.exists()
