@@ -24,7 +24,7 @@ class RolloutConfig:
     cameras: tuple[str, ...] = ()  # cameras recorded every `image_every` steps (none: fastest)
     image_size: tuple[int, int] = (128, 128)  # (height, width)
     image_every: int = 1  # control steps between recorded frames: the cameras' images and the object state
-    # of `cameras`, these are rendered only at every `sparse_every`-th recorded frame (a recording's
+    # these of `cameras` are rendered only at every `sparse_every`-th recorded frame (a recording's
     # views beside its video; Rollout.image_steps has each camera's steps)
     sparse_cameras: tuple[str, ...] = ()
     sparse_every: int = 1
