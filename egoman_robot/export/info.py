@@ -148,9 +148,11 @@ def read_info(root: Path) -> dict:
     for key in ("total_episodes", "total_frames"):
         if key in info and not _count(info[key]):
             raise EgomanError(f"{path}: {key} must be an integer in 0..2^53, not {shown(info[key])}")
+    videos = any(spec.get("dtype") == "video" for spec in features.values())
     for key in ("codebase_version", "data_path", "video_path"):
-        if key in info and not isinstance(info[key], str):
-            raise EgomanError(f"{path}: {key} must be a string, not {shown(info[key])}")
+        if key in info and not isinstance(info[key], str) and not (key == "video_path" and info[key] is None and not videos):
+            raise EgomanError(f"{path}: {key} must be a string{'' if key != 'video_path' else ' (the dataset has videos)'}, "
+                              f"not {shown(info[key])}")
     if not isinstance(info.get("robot_type"), (str, type(None))):
         raise EgomanError(f"{path}: robot_type must be a string or null")
     for name, spec in features.items():

@@ -212,3 +212,14 @@ def test_a_journal_from_before_the_limit_still_reads(exported, tmp_path):
     path = write_force_histogram(root, tmp_path / "prev")
     assert path is not None and _is_png(path) == (640, 320)
     assert write_force_histogram(tmp_path / "nothing", tmp_path / "prev2") is None  # no journal, no histogram
+
+
+def test_a_dataset_with_videos_needs_a_video_path(exported, tmp_path):
+    from egoman_robot.export.info import read_info
+
+    root, _ = exported
+    (tmp_path / "meta").mkdir()
+    info = json.loads((root / "meta" / "info.json").read_text())
+    (tmp_path / "meta" / "info.json").write_text(json.dumps({**info, "video_path": None}))
+    with pytest.raises(EgomanError, match="video_path must be a string .the dataset has videos"):
+        read_info(tmp_path)

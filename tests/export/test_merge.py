@@ -109,3 +109,24 @@ def test_how_the_robot_is_drawn_matters_only_where_a_camera_records_it(scripted,
     seen = [edited("c", robot_meshes="visual"), edited("d", robot_meshes="collision")]
     with pytest.raises(EgomanError, match="robot_meshes"):
         check_parts(seen)
+
+
+def test_camera_less_exports_merge_into_a_dataset_that_reads_back(tmp_path, capsys):
+    from egoman_robot.export.info import read_info
+    from policies.common import dataset_info
+
+    parts = []
+    for seed in (40, 41):
+        part = tmp_path / f"scripted{seed}"
+        export(replace(SETTINGS, source="scripted", first_seed=seed, cameras=()), RunConfig(episodes=1, workers=0), part,
+               progress=False, log=lambda *a: None)
+        parts.append(part)
+    out = tmp_path / "merged"
+    assert main(["merge", *map(str, parts), "--out", str(out)]) == 0, capsys.readouterr().err
+    assert read_info(out)["video_path"] is None  # what lerobot writes for a dataset without videos
+    info = dataset_info(out)  # what training and evaluation read
+    assert info.cameras == () and len(info.seeds) == 2
+    assert info.environment_state_names == dataset_info(parts[0]).environment_state_names
+    merged = _load(out)
+    np.testing.assert_array_equal(_column(merged, 1, "observation.environment_state"),
+                                  _column(_load(parts[1]), 0, "observation.environment_state"))
