@@ -25,6 +25,7 @@ import argparse
 import json
 import shutil
 import sys
+import textwrap
 import time
 from pathlib import Path
 
@@ -86,8 +87,8 @@ def plot(results: dict, path: Path) -> None:
     steps = f"{results['steps']} steps" + (f" or {results['epochs']:g} epochs" if results.get("epochs") else "")
     seeds = results["eval_seeds"]
     shown = "".join(f", {k}={v}" for k, v in {**results.get("policy_overrides", {}), **results.get("inference", {})}.items())
-    ax.set_title(f"low-dimensional {results['policy']} policies, {steps}, seeds {seeds[0]}-{seeds[-1]}{shown}",
-                 fontsize=8)
+    title = f"low-dimensional {results['policy']} policies, {steps}, seeds {seeds[0]}-{seeds[-1]}{shown}"
+    ax.set_title(textwrap.fill(title, 12 * len(tasks) + 36), fontsize=8)  # wrapped to the figure's width
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 
