@@ -72,6 +72,15 @@ class EvalConfig:
     progress: bool = True
 
 
+def check_inference(policy_type: str, inference: dict) -> None:
+    """Refuse fields that are not inference settings of this policy type (INFERENCE_FIELDS)."""
+    allowed = INFERENCE_FIELDS.get(policy_type, set())
+    unknown = sorted(set(inference) - allowed)
+    if unknown:
+        raise EgomanError(f"{', '.join(unknown)}: not an inference setting of a {policy_type} policy "
+                          f"(those are {', '.join(sorted(allowed))})")
+
+
 def load_policy(folder: str | Path, inference: dict | None = None):
     """(policy in eval mode, preprocessor, postprocessor, train summary or {}). `inference`: policy
     config fields that only change how the trained weights act (ACT's n_action_steps and
@@ -83,11 +92,7 @@ def load_policy(folder: str | Path, inference: dict | None = None):
     if not (folder / "config.json").is_file():  # lerobot would take the path for a Hub repo id
         raise EgomanError(f"{folder} holds no policy (no config.json from train_policy.py)")
     cfg = PreTrainedConfig.from_pretrained(folder)
-    allowed = INFERENCE_FIELDS.get(cfg.type, set())
-    unknown = sorted(set(inference or {}) - allowed)
-    if unknown:
-        raise EgomanError(f"{', '.join(unknown)}: not an inference setting of a {cfg.type} policy "
-                          f"(those are {', '.join(sorted(allowed))})")
+    check_inference(cfg.type, inference or {})
     try:
         cfg = replace(cfg, **(inference or {}))  # the config's own checks of the combination
     except (ValueError, NotImplementedError) as exc:  # lerobot's configs raise both for bad combinations

@@ -115,15 +115,25 @@ def _policy_class(policy: str):
     raise ValueError(f"policy must be one of {', '.join(POLICIES)}, not {policy!r}")
 
 
+def policy_config(policy: str, image_size: tuple[int, int] | None, overrides: dict, lr: float = 1e-4):
+    """The policy's configuration: its CPU-sized defaults (cpu_policy_kwargs), the overrides, lr."""
+    config_cls, _ = _policy_class(policy)
+    kwargs = {**cpu_policy_kwargs(policy, image_size), **overrides}
+    if policy == "act":
+        kwargs.setdefault("optimizer_lr_backbone", lr)  # no pretrained backbone: it learns at lr too
+    kwargs["optimizer_lr"] = lr
+    return config_cls(**kwargs)
+
+
 def check_overrides(policy: str, overrides: dict, image_size: tuple[int, int] | None, label: str = "overrides") -> None:
     """Refuse policy config fields (over cpu_policy_kwargs) that the policy's configuration does not
     take or whose network cannot be built, before any data is read or trained on (the network is
     built once on stand-in features: a state, an object state or a camera, and the action)."""
     from lerobot.configs.types import FeatureType, PolicyFeature
 
-    config_cls, policy_cls = _policy_class(policy)
+    _, policy_cls = _policy_class(policy)
     try:
-        cfg = config_cls(**{**cpu_policy_kwargs(policy, image_size), **overrides})
+        cfg = policy_config(policy, image_size, overrides)
         cfg.input_features = {STATE: PolicyFeature(FeatureType.STATE, (8,))}
         if image_size is None:
             cfg.input_features[ENVIRONMENT_STATE] = PolicyFeature(FeatureType.ENV, (21,))
@@ -145,13 +155,9 @@ def build(config: TrainConfig):
 
     info = dataset_info(config.dataset)
     cameras = resolve_cameras(info, config.cameras)
-    config_cls, policy_cls = _policy_class(config.policy)
+    _, policy_cls = _policy_class(config.policy)
     image_size = tuple(info.settings.image_size) if cameras else None
-    kwargs = {**cpu_policy_kwargs(config.policy, image_size), **config.overrides}
-    if config.policy == "act":
-        kwargs.setdefault("optimizer_lr_backbone", config.lr)  # no pretrained backbone: it learns at lr too
-    kwargs["optimizer_lr"] = config.lr
-    cfg = config_cls(**kwargs)
+    cfg = policy_config(config.policy, image_size, config.overrides, config.lr)
 
     # Features from the dataset's metadata (only the chosen cameras).
     from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata

@@ -271,12 +271,16 @@ def size_list(text: str) -> list[int]:
 
 def camera_list(text: str) -> tuple[str, ...]:
     """--cameras: comma-separated camera names of the tasks (ego, front, wrist), or none."""
-    from egoman_robot.cli.args import NO_CAMERAS
+    from egoman_robot.cli.args import camera_list as parse
     from egoman_robot.sim.interface import CAMERAS
 
-    cameras = tuple(c for c in text.split(",") if c) if text != NO_CAMERAS else ()
+    refusal = argparse.ArgumentTypeError(f"must be some of {', '.join(CAMERAS)} (comma-separated) or none, not {text!r}")
+    try:
+        cameras = parse(text)
+    except EgomanError:  # names nothing
+        raise refusal from None
     if any(c not in CAMERAS for c in cameras) or len(set(cameras)) != len(cameras):
-        raise argparse.ArgumentTypeError(f"must be some of {', '.join(CAMERAS)} (comma-separated) or none, not {text!r}")
+        raise refusal
     return cameras
 
 
@@ -312,16 +316,16 @@ def policy_run(args: argparse.Namespace, images: bool = False) -> PolicyRun:
     """The run the options name, its settings checked before any stage: --set a valid
     configuration of the policy (with images: its vision one), --inference its inference fields."""
     from policies.common import parse_fields
-    from policies.evaluate_policy import INFERENCE_FIELDS
+    from policies.evaluate_policy import check_inference
     from policies.train_policy import check_overrides
 
     run = PolicyRun(args.policy, args.steps, args.epochs, parse_fields(args.set, "--set"),
                     parse_fields(args.inference, "--inference"),
                     list(range(args.eval_seed, args.eval_seed + args.eval_episodes)), args.max_contact_n)
-    unknown = sorted(set(run.inference) - INFERENCE_FIELDS[run.policy])
-    if unknown:
-        raise EgomanError(f"--inference {', '.join(unknown)}: not an inference setting of a {run.policy} policy "
-                          f"(those are {', '.join(sorted(INFERENCE_FIELDS[run.policy]))})")
+    try:
+        check_inference(run.policy, run.inference)
+    except EgomanError as exc:
+        raise EgomanError(f"--inference {exc}") from None
     check_overrides(run.policy, run.overrides, (IMAGE_SIZE, IMAGE_SIZE) if images else None, "--set")
     return run
 
