@@ -696,7 +696,7 @@ READERS: dict[str, Reader] = {
     "calibration": Reader(gen_calibration, _read_calibration),
     "robot": Reader(gen_robot, _read_robot),
     "plan": Reader(gen_plan, _read_plan),
-    # An accepted checkpoint builds the model (twice: on the meta device, then for real): ~1.5 s here.
+    # An accepted checkpoint builds the model (within its element budget): ~0.4 s here.
     "checkpoint": Reader(gen_checkpoint, _read_checkpoint, time_bound_s=6.0, traced=False),
     "journal": Reader(gen_journal, _read_journal),
     "info": Reader(gen_info, _read_info),

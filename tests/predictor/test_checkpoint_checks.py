@@ -1,8 +1,9 @@
-"""A predictor checkpoint is checked before any model is built (issue 14): its types, its
-configuration's values against the ceilings, and, on the meta device, its weights' keys and
-shapes against the configured model. Each refusal is one line naming the bad key or value."""
+"""A predictor checkpoint is checked before its weights are loaded: its types, its configuration's
+values against the ceilings, the configured model built within an element budget and its weights'
+keys and shapes compared with it. Each refusal is one line naming the bad key or value."""
 
 import copy
+import resource
 
 import pytest
 import torch
@@ -65,25 +66,22 @@ def test_an_empty_or_foreign_checkpoint_is_refused(tmp_path):
             ck.load_predictor(_save(tmp_path, obj))
 
 
-def test_an_enormous_configuration_is_refused_before_anything_is_built(tmp_path, shipped, monkeypatch):
-    """Widths within the ceilings that do not match the weights: refused by the meta-device
-    skeleton, without allocating the model (the real build is never reached)."""
-    from egoman_robot.predictor import model as model_module
-
-    def explode(*args, **kwargs):
-        raise AssertionError("the real model was built")
-
+def test_an_enormous_configuration_is_refused_before_it_allocates(tmp_path, shipped):
+    """Widths within the ceilings that do not match the weights (a 60000-wide motion expert, 14 GB
+    a layer): refused by the build's element budget, without the process growing."""
     ckpt = _edited(shipped, lambda c: c["config"]["motion"].update(ffn_dim=60_000, hidden_dim=60_000, nhead=4))
-    real_init = model_module.EgomanModel.__init__
+    path = _save(tmp_path, ckpt)
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    with pytest.raises(EgomanError, match=r"far larger than its weights: building it needs more than [\d,]+ tensor"):
+        ck.load_predictor(path)
+    assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before < 500_000  # KiB
 
-    def guarded(self, *args, **kwargs):
-        if torch.empty(0).device.type != "meta":
-            explode()
-        real_init(self, *args, **kwargs)
 
-    monkeypatch.setattr(model_module.EgomanModel, "__init__", guarded)
-    with pytest.raises(EgomanError, match="has shape"):
-        ck.load_predictor(_save(tmp_path, ckpt))
+def test_a_mismatch_within_the_budget_is_refused_by_its_shapes(tmp_path, shipped):
+    """A configuration near the weights' size is built and compared weight by weight."""
+    path = _save(tmp_path, _edited(shipped, lambda c: c["config"]["motion"].update(ffn_dim=2 * c["config"]["motion"]["ffn_dim"])))
+    with pytest.raises(EgomanError, match=r"weight 'motion\..*' has shape"):
+        ck.load_predictor(path)
 
 
 def test_the_shipped_checkpoint_passes_the_checks():
