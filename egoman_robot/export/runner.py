@@ -37,6 +37,7 @@ from egoman_robot.stop_signals import stop_requested
 STAGES = ("predict", "plan", "simulate", "render")  # measured in the workers; "encode" in the writer
 
 
+WORKER_NICENESS = 0  # a local instance's workers, as the driver (Ray's default: 15)
 RAY_CONNECT_TIMEOUT_S = 5.0  # s a Ray cluster's port may take to answer; a whole join twice that
 
 
@@ -154,9 +155,11 @@ class RayExecutor:
                 self.capacity = workers or int(ray.cluster_resources().get("CPU", 1))
             else:
                 self.capacity = workers or 1
-                # "local": a new instance of our own, whatever RAY_ADDRESS or a stopped `ray start` left behind
+                # "local": a new instance of our own, whatever RAY_ADDRESS or a stopped `ray start` left behind.
+                # Workers at the driver's priority: Ray's default (nice 15) starves them of CPU beside any
+                # busy process, the driver's own encoding included.
                 ray.init(address="local", num_cpus=self.capacity, include_dashboard=False, log_to_driver=False,
-                         logging_level=logging.WARNING)
+                         logging_level=logging.WARNING, _system_config={"worker_niceness": WORKER_NICENESS})
         except Exception as exc:  # Ray's own errors vary (ConnectionError, RuntimeError, ...)
             raise EgomanError(f"could not {'join Ray at ' + address if address else 'start Ray'}: "
                               f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None

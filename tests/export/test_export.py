@@ -275,6 +275,20 @@ def test_ray_workers_survive_a_crash_and_a_hang(tmp_path, monkeypatch):
     assert len(kept) == 2 and min(kept) >= 2  # the faulted attempts cost themselves only (a busy machine may time out more)
 
 
+def test_local_ray_workers_run_at_the_drivers_priority(monkeypatch):
+    """Ray's default worker niceness (15) starves the workers beside any busy process (their
+    predictions took 20x as long beside two training jobs); the local instance runs them at 0."""
+    import os
+
+    monkeypatch.setenv("RAY_ADDRESS", "127.0.0.1:1")
+    executor = runner.RayExecutor(SCRIPTED, workers=1, address=None, timeout_s=60.0)
+    try:
+        worker_nice = executor.ray.get(executor.ray.remote(num_cpus=1)(lambda: os.nice(0)).remote())
+    finally:
+        executor.shutdown()
+    assert worker_nice == os.nice(0) == runner.WORKER_NICENESS
+
+
 def test_official_prediction_files_as_the_source(tmp_path, egoman_examples_dir):
     """The real EgoMAN-7B prediction of 'close the laptop', retargeted into simulated laptop scenes."""
     from egoman_robot.egoman.readers import read_predictions
