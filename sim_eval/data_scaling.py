@@ -223,6 +223,7 @@ class PolicyRun:
     inference: dict
     seeds: list[int]
     max_contact_n: float
+    images: bool = False  # a vision policy: its batch, not the low-dimensional one, sizes --epochs
 
     @property
     def base_name(self) -> str:
@@ -241,9 +242,9 @@ class PolicyRun:
         return _fields_tag(self.inference) + self.seed_tag
 
     def steps_for(self, data: Path, n: int) -> int:
-        from policies.train_policy import LOW_DIM_BATCH
+        from policies.train_policy import IMAGE_BATCH, LOW_DIM_BATCH
 
-        return training_steps(data, n, self.steps, self.epochs, LOW_DIM_BATCH)
+        return training_steps(data, n, self.steps, self.epochs, IMAGE_BATCH if self.images else LOW_DIM_BATCH)
 
 
 def train_and_evaluate(run: PolicyRun, task: str, folder: Path, data: Path, n: int, name: str | None = None) -> dict:
@@ -321,7 +322,7 @@ def policy_run(args: argparse.Namespace, images: bool = False) -> PolicyRun:
 
     run = PolicyRun(args.policy, args.steps, args.epochs, parse_fields(args.set, "--set"),
                     parse_fields(args.inference, "--inference"),
-                    list(range(args.eval_seed, args.eval_seed + args.eval_episodes)), args.max_contact_n)
+                    list(range(args.eval_seed, args.eval_seed + args.eval_episodes)), args.max_contact_n, images)
     try:
         check_inference(run.policy, run.inference)
     except EgomanError as exc:

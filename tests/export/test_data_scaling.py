@@ -19,6 +19,21 @@ def test_epochs_set_the_steps_from_the_first_episodes_frames(exported):
     assert training_steps(root, 1, 10**6, 2.0, 64) == 10**6  # never fewer than --steps
 
 
+def test_a_vision_run_counts_its_epochs_in_its_own_batches(exported):
+    import argparse
+
+    from policies.train_policy import IMAGE_BATCH, LOW_DIM_BATCH
+    from sim_eval.data_scaling import add_policy_options, policy_run
+
+    root, _ = exported
+    parser = argparse.ArgumentParser()
+    add_policy_options(parser, "act")
+    args = parser.parse_args(["--epochs", "50", "--steps", "1"])
+    low_dim, vision = policy_run(args), policy_run(args, images=True)
+    assert low_dim.steps_for(root, 2) == training_steps(root, 2, 1, 50.0, LOW_DIM_BATCH)
+    assert vision.steps_for(root, 2) == training_steps(root, 2, 1, 50.0, IMAGE_BATCH) > low_dim.steps_for(root, 2)
+
+
 def test_a_policy_trained_with_the_same_steps_is_taken_over_not_retrained(tmp_path):
     base = tmp_path / "task" / "act" / "n100"
     (base / "policy").mkdir(parents=True)
