@@ -40,10 +40,17 @@ def _load(name: str) -> dict:
 
 def predictor_rows() -> list[dict]:
     d = _load("bench_predictor.json")
-    now = d["seconds"]["full: whole prediction"]
-    base = next(v for k, v in d["seconds"].items() if "(baseline)" in k)
-    return [{"figure": f"predict K={d['samples']} ({d['steps']} {d['solver']} steps, {d['threads']} thread), s",
+    seconds = d["seconds"]
+    now = seconds["full: whole prediction"]
+    base = next(v for k, v in seconds.items() if k.startswith("full: whole prediction, the official"))
+    rows = [{"figure": f"predict K={d['samples']} ({d['steps']} {d['solver']} steps, {d['threads']} thread), s",
              "now": now, "baseline": base, "goal": "<= 1", "met": now <= 1.0}]
+    if "load the checkpoint, a fresh process" in seconds:
+        rows.append({"figure": "  load the predictor, a fresh process (baseline: meta-device check), s",
+                     "now": seconds["load the checkpoint, a fresh process"],
+                     "baseline": next(v for k, v in seconds.items() if k.startswith("load") and "(baseline)" in k),
+                     "goal": "-", "met": None})
+    return rows
 
 
 def retarget_rows() -> list[dict]:
@@ -115,7 +122,7 @@ def main() -> int:
         base = r["baseline"]
         print(f"{r['figure']:78s} {r['now']:>9.3g} "
               + (f"{base:>9.3g} {r['now'] / base:>7.2f}" if base else f"{'-':>9s} {'-':>7s}")
-              + f" {r['goal']:>9s}  {'yes' if r['met'] else 'no'}")
+              + f" {r['goal']:>9s}  {'-' if r['met'] is None else 'yes' if r['met'] else 'no'}")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     with atomic_write(args.out) as fh:
         fh.write((json.dumps({"rows": rows, "wall_s": wall, "time_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())},

@@ -1,8 +1,10 @@
 """Cost of one K=10 prediction on this CPU: the reasoning pass, the flow sampling with the
 default solver and steps beside the official sampler (150 Euler steps) measured in the same run,
 for the shipped small model and a paper-sized motion expert (768 wide, 6+6 layers, random
-weights; sampling cost does not depend on the weights), plus the static baseline. Writes the
-figures as JSON.
+weights; sampling cost does not depend on the weights), plus the static baseline; and loading
+the checkpoint in a fresh process (its checks and build within the element budget) beside the
+earlier check that built a meta-device skeleton first (its kernels import torch._dynamo and sympy),
+alternately in separate processes. Writes the figures as JSON.
 
     python sim_eval/benchmarks/bench_predictor.py [--checkpoint PATH] [--steps N] [--solver S] [--repeats 3]
         [--threads 1] [--out sim_eval/results/bench_predictor.json]
@@ -12,6 +14,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -32,6 +36,33 @@ def _best(fn, repeats: int) -> float:
         fn()
         times.append(time.perf_counter() - t)
     return min(times)
+
+
+# A fresh process loads the checkpoint (argv[1]) and prints the seconds; with argv[2] == "meta", a
+# meta-device skeleton of its configuration is built first, as the check before the element budget did.
+_LOAD = """
+import sys, time, torch
+from egoman_robot.predictor.checkpoint import load_predictor
+from egoman_robot.predictor.config import PredictorConfig
+from egoman_robot.predictor.model import EgomanModel
+torch.set_num_threads(1)
+start = time.perf_counter()
+if sys.argv[2] == "meta":
+    with torch.device("meta"):
+        EgomanModel(PredictorConfig.from_dict(torch.load(sys.argv[1], weights_only=True)["config"]))
+load_predictor(sys.argv[1])
+print(time.perf_counter() - start)
+"""
+
+
+def load_seconds(checkpoint: str, repeats: int) -> tuple[float, float]:
+    """Best of `repeats` fresh-process loads: (today's, with the meta-device skeleton first), alternately."""
+    times: dict[str, list[float]] = {"budget": [], "meta": []}
+    for _ in range(repeats):
+        for how in times:
+            out = subprocess.run([sys.executable, "-c", _LOAD, checkpoint, how], check=True, capture_output=True, text=True)
+            times[how].append(float(out.stdout.strip().splitlines()[-1]))
+    return min(times["budget"]), min(times["meta"])
 
 
 def main() -> None:
@@ -55,7 +86,10 @@ def main() -> None:
         reason_s = _best(lambda: m.reasoning(batch), args.repeats)
         tokens, out = m.reasoning(batch)
         cond = m.motion_condition(tokens, out.image_feature, batch["past"])
-    rows = {"reasoning pass (small backbone)": reason_s}
+    load_s, meta_load_s = load_seconds(str(predictor.source), args.repeats)
+    rows = {"load the checkpoint, a fresh process": load_s,
+            "load the checkpoint, a fresh process, meta-device skeleton first (baseline)": meta_load_s,
+            "reasoning pass (small backbone)": reason_s}
     for variant in ("static", "fm-base", "full"):
         rows[f"{variant}: whole prediction"] = _best(
             lambda v=variant: m.trajectories(batch, v, args.samples, args.steps, solver=args.solver), args.repeats)
@@ -77,6 +111,7 @@ def main() -> None:
     for name, s in rows.items():
         print(f"  {name:80s} {s * 1000:9.1f} ms")
     baseline = rows[f"full: whole prediction, the official {official[1]} {official[0]} steps (baseline)"]
+    print(f"  loading: the meta-device skeleton's check / today's: {meta_load_s / load_s:.1f}x")
     speedup = baseline / rows["full: whole prediction"]
     print(f"  the official sampler / this one: {speedup:.1f}x;  paper / small sampling cost: {paper_s / small_s:.1f}x;  "
           f"per network evaluation (small): {1000 * small_s / evaluations:.2f} ms for {args.samples} trajectories")
