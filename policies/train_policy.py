@@ -20,6 +20,7 @@ import sys
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Literal
 
 if __package__ in (None, ""):  # run as a script: make `policies` importable
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -80,6 +81,10 @@ def cpu_policy_kwargs(policy: str, image_size: tuple[int, int] | None) -> dict:
     raise ValueError(f"policy must be one of {', '.join(POLICIES)}, not {policy!r}")
 
 
+Device = Literal["cpu", "cuda"]
+DEVICES: tuple[Device, ...] = ("cpu", "cuda")
+
+
 @dataclass
 class TrainConfig:
     dataset: str
@@ -96,6 +101,7 @@ class TrainConfig:
     grad_clip_norm: float = 10.0
     num_workers: int = 0  # DataLoader workers (video decoding); 0: in this process
     threads: int = 1  # torch threads
+    device: Device = "cpu"  # where the policy trains ("cuda": a GPU; it is saved to load on the CPU as well)
     overrides: dict = field(default_factory=dict)  # policy config fields over cpu_policy_kwargs
     fixed_batch: bool = False  # train on one batch over and over (an overfitting check)
     progress: bool = True
@@ -158,6 +164,11 @@ def build(config: TrainConfig):
     _, policy_cls = _policy_class(config.policy)
     image_size = tuple(info.settings.image_size) if cameras else None
     cfg = policy_config(config.policy, image_size, config.overrides, config.lr)
+    if config.device not in DEVICES:
+        raise EgomanError(f"device must be one of {', '.join(DEVICES)}, not {config.device!r}")
+    if config.device == "cuda" and not torch.cuda.is_available():
+        raise EgomanError("device 'cuda': torch sees no CUDA device on this machine")
+    cfg.device = config.device  # the pre-processor moves each batch there
 
     # Features from the dataset's metadata (only the chosen cameras).
     from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
@@ -178,7 +189,7 @@ def build(config: TrainConfig):
     items = dataset
     if not cameras:  # vectors only: served from memory, as lerobot would serve them
         items = VectorWindows(dataset, [k for k in keep if k in dataset.meta.features], dataset.delta_indices)
-    policy = policy_cls(cfg)
+    policy = policy_cls(cfg).to(config.device)
     policy.train()
     preprocessor, postprocessor = make_pre_post_processors(cfg, dataset_stats=dataset.meta.stats)
     return info, cfg, policy, preprocessor, postprocessor, dataset, cameras, items
@@ -298,20 +309,22 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--dataset", required=True, help="an exported dataset folder")
     parser.add_argument("--policy", default="diffusion", choices=POLICIES)
-    parser.add_argument("--steps", type=int, default=2000)
+    parser.add_argument("--steps", type=int, default=TrainConfig.steps)
     parser.add_argument("--batch-size", type=int, default=None,
                         help=f"default {IMAGE_BATCH} with cameras, {LOW_DIM_BATCH} without")
-    parser.add_argument("--lr", type=float, default=1e-4)
+    parser.add_argument("--lr", type=float, default=TrainConfig.lr)
     parser.add_argument("--cameras", default=None, help="comma-separated subset of the dataset's cameras "
                                                          f"(default front,wrist), or {NO_CAMERAS!r}: a low-dimensional "
                                                          "policy on the state and the object state")
     parser.add_argument("--episodes", type=int, default=None, help="train on the first N episodes (default all)")
     parser.add_argument("--out", required=True)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--log-every", type=int, default=50)
+    parser.add_argument("--seed", type=int, default=TrainConfig.seed)
+    parser.add_argument("--log-every", type=int, default=TrainConfig.log_every)
     parser.add_argument("--warmup-steps", type=int, default=None)
-    parser.add_argument("--num-workers", type=int, default=0, help="DataLoader worker processes")
-    parser.add_argument("--threads", type=int, default=1, help="torch threads")
+    parser.add_argument("--num-workers", type=int, default=TrainConfig.num_workers, help="DataLoader worker processes")
+    parser.add_argument("--threads", type=int, default=TrainConfig.threads, help="torch threads")
+    parser.add_argument("--device", default=TrainConfig.device, choices=DEVICES,
+                        help="train on the CPU or a CUDA GPU (default %(default)s)")
     parser.add_argument("--set", action="append", default=[], metavar="FIELD=JSON",
                         help="override a policy config field, e.g. --set down_dims=[128,256,512]")
     parser.add_argument("--no-progress", action="store_true")
@@ -321,7 +334,7 @@ def main(argv=None) -> None:
                          batch_size=args.batch_size, lr=args.lr,
                          cameras=parse_cameras(args.cameras), episodes=args.episodes,
                          seed=args.seed, log_every=args.log_every, warmup_steps=args.warmup_steps,
-                         num_workers=args.num_workers, threads=args.threads, overrides=overrides,
+                         num_workers=args.num_workers, threads=args.threads, device=args.device, overrides=overrides,
                          progress=not args.no_progress)
     summary = train(config)
     summary.pop("losses")

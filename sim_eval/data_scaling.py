@@ -5,7 +5,7 @@ N episodes (nested subsets), each evaluated on held-out seeds next to the plan-f
     python sim_eval/data_scaling.py [--tasks open-drawer,...] [--sizes 10,30,100,300] [--steps 3000]
         [--epochs E] [--policy diffusion|act] [--set FIELD=JSON ...] [--inference FIELD=JSON ...]
         [--source model|scripted] [--mode snap|anchored|rigid] [--target-noise RAD]
-        [--cameras front,wrist [--image-size 96]] [--out out/data_scaling]
+        [--cameras front,wrist [--image-size 96]] [--device cpu|cuda] [--loader-workers W] [--out out/data_scaling]
 
 Stages, each written as it finishes and skipped on a rerun (resume), for each N (smallest first)
 and each task: OUT/TAG/TASK/data (the export, grown to N episodes; itself resumable),
@@ -22,7 +22,8 @@ them); the evaluation's are EVAL_SEED.. (held out from the export and from every
 Policies: lerobot's diffusion policy on observation.state + observation.environment_state
 (policies/train_policy.py's low-dimensional configuration), or with --cameras on the state and
 those cameras' images (its vision configuration; the export's TAG names the cameras and their
-size), one core, the same --steps for every N;
+size), one core (or --device cuda: training on a GPU, the evaluation on the CPU), the same
+--steps for every N;
 with --epochs E, at least E passes over the N episodes' frames (steps = max(--steps, E·frames/batch)),
 in the run `RUN-epochs=E`, which takes over a size's policy from RUN where its steps come out equal.
 --inference evaluates the same policies with other inference settings (evaluate_policy.py's, e.g.
@@ -39,6 +40,7 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 if __package__ in (None, ""):  # run as a script: make `policies` importable
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -50,6 +52,9 @@ from egoman_robot.cli.args import SEED, TARGET_NOISE_RAD, Ranged
 from egoman_robot.errors import EgomanError
 from egoman_robot.export.settings import DEFAULT_MAX_CONTACT_N, ExportSettings
 from egoman_robot.output_paths import check_paths
+
+if TYPE_CHECKING:
+    from policies.train_policy import Device
 
 TASKS = ("open-drawer", "open-cabinet", "pick-bottle", "close-laptop", "open-fridge")
 SIZES = (10, 30, 100, 300)
@@ -151,28 +156,30 @@ def adopt(run: Path, base: Path, steps: int, seeds: list[int], limit: float) -> 
     return True
 
 
-def policy_stage(task: str, folder: Path, data: Path, n: int, steps: int, seeds: list[int], limit: float,
-                 policy_type: str = "diffusion", overrides: dict | None = None, inference: dict | None = None,
-                 variant: str = "", name: str | None = None) -> dict:
+def policy_stage(run: PolicyRun, task: str, folder: Path, data: Path, n: int, steps: int, name: str | None = None) -> dict:
+    """FOLDER/NAME (nN by default; FOLDER is OUT/TAG/TASK/RUN): the run's policy trained on the first
+    n episodes of DATA for `steps` (unless it is there), evaluated on the run's seeds and inference
+    settings (unless that evaluation is there); its score."""
     from policies.evaluate_policy import EvalConfig, evaluate
     from policies.train_policy import TrainConfig, train
 
-    run = folder / (name or f"n{n}")  # folder: OUT/TAG/TASK/RUN
-    policy = run / "policy"
+    folder = folder / (name or f"n{n}")
+    policy = folder / "policy"
     if not (policy / "train_summary.json").exists():
         start = time.perf_counter()
-        train(TrainConfig(dataset=str(data), out=str(policy), policy=policy_type, cameras=None, episodes=n, steps=steps,
-                          log_every=500, progress=False, overrides=dict(overrides or {})),
+        train(TrainConfig(dataset=str(data), out=str(policy), policy=run.policy, cameras=None, episodes=n, steps=steps,
+                          log_every=500, progress=False, overrides=dict(run.overrides), device=run.device,
+                          num_workers=run.loader_workers),
               log=lambda m: _say(f"{task} N={n}: {m}"))
         _say(f"{task} N={n}: trained in {time.perf_counter() - start:.0f} s")
-    result_path = run / f"eval{variant}.json"
+    result_path = folder / f"eval{run.variant}.json"
     if not result_path.exists():
-        evaluate(EvalConfig(policy=str(policy), seeds=tuple(seeds), baseline=False, max_contact_n=limit,
-                            inference=dict(inference or {}), out=str(result_path), progress=False),
+        evaluate(EvalConfig(policy=str(policy), seeds=tuple(run.seeds), baseline=False, max_contact_n=run.max_contact_n,
+                            inference=dict(run.inference), out=str(result_path), progress=False),
                  log=lambda m: _say(f"{task} N={n}: {m}"))
     result = json.loads(result_path.read_text())
     training = json.loads((policy / "train_summary.json").read_text())
-    return {**_score([{**r, "success": r["task_success"]} for r in result["policy_episodes"]], limit),
+    return {**_score([{**r, "success": r["task_success"]} for r in result["policy_episodes"]], run.max_contact_n),
             "train_s": training["wall_s"], "steps": training["steps"], "frames": training["frames"]}
 
 
@@ -224,6 +231,8 @@ class PolicyRun:
     seeds: list[int]
     max_contact_n: float
     images: bool = False  # a vision policy: its batch, not the low-dimensional one, sizes --epochs
+    device: Device = "cpu"  # where it trains (not part of its name: the same policy, trained faster)
+    loader_workers: int = 0  # DataLoader processes decoding the training videos
 
     @property
     def base_name(self) -> str:
@@ -255,8 +264,7 @@ def train_and_evaluate(run: PolicyRun, task: str, folder: Path, data: Path, n: i
     if run.name != run.base_name and adopt(folder / run.name / name, folder / run.base_name / name, steps, run.seeds,
                                            run.max_contact_n):
         _say(f"{task} N={n}: {steps} steps, as {run.base_name} trained it: its policy taken over")
-    return policy_stage(task, folder / run.name, data, n, steps, run.seeds, run.max_contact_n, run.policy, run.overrides,
-                        run.inference, run.variant, name)
+    return policy_stage(run, task, folder / run.name, data, n, steps, name)
 
 
 def size_list(text: str) -> list[int]:
@@ -311,6 +319,12 @@ def add_policy_options(p: argparse.ArgumentParser, policy: str) -> None:
     p.add_argument("--eval-seed", type=SEED, default=EVAL_SEED,
                    help="first evaluation seed (default %(default)s); others confirm on scenes no run has seen")
     p.add_argument("--max-contact-n", type=Ranged(float, 0, 10**5), default=DEFAULT_MAX_CONTACT_N)
+    from policies.train_policy import DEVICES, TrainConfig
+
+    p.add_argument("--device", default=TrainConfig.device, choices=DEVICES,
+                   help="train on the CPU or a CUDA GPU (default %(default)s; evaluation runs on the CPU)")
+    p.add_argument("--loader-workers", type=Ranged(int, 0, 64), default=TrainConfig.num_workers,
+                   help="DataLoader processes decoding a vision policy's training videos (default %(default)s)")
 
 
 def policy_run(args: argparse.Namespace, images: bool = False) -> PolicyRun:
@@ -322,7 +336,8 @@ def policy_run(args: argparse.Namespace, images: bool = False) -> PolicyRun:
 
     run = PolicyRun(args.policy, args.steps, args.epochs, parse_fields(args.set, "--set"),
                     parse_fields(args.inference, "--inference"),
-                    list(range(args.eval_seed, args.eval_seed + args.eval_episodes)), args.max_contact_n, images)
+                    list(range(args.eval_seed, args.eval_seed + args.eval_episodes)), args.max_contact_n, images,
+                    args.device, args.loader_workers)
     try:
         check_inference(run.policy, run.inference)
     except EgomanError as exc:

@@ -3,6 +3,7 @@ training writes a policy that loads and acts within the action space, the evalua
 an episode end to end, and the training loss goes down on a fixed batch."""
 
 import json
+from dataclasses import replace
 
 import mujoco
 import numpy as np
@@ -123,6 +124,19 @@ def test_act_trains_saves_and_acts(exported, tmp_path):
         load_policy(tmp_path, {"chunk_size": 4})
     with pytest.raises(EgomanError, match="inference settings"):
         load_policy(tmp_path, {"temporal_ensemble_coeff": 0.01})  # ensembling needs one action a query
+
+
+def test_training_on_a_gpu_that_is_not_there_is_refused_before_it_starts(exported, tmp_path):
+    root, _ = exported
+    config = TrainConfig(dataset=str(root), out=str(tmp_path / "p"), policy="act", steps=2, cameras=(), device="cuda",
+                         progress=False)
+    if torch.cuda.is_available():
+        pytest.skip("this machine has a CUDA device")
+    with pytest.raises(EgomanError, match="^device 'cuda': torch sees no CUDA device on this machine$"):
+        train(config, log=lambda *a: None)
+    assert not (tmp_path / "p").exists()
+    with pytest.raises(EgomanError, match="device must be one of cpu, cuda, not 'tpu'"):
+        train(replace(config, device="tpu"), log=lambda *a: None)  # type: ignore[arg-type]
 
 
 def test_vector_windows_serve_what_lerobot_serves(exported):
