@@ -21,6 +21,7 @@ from egoman_robot.cli.options.retarget import (
     uses_scene,
     video_path,
 )
+from egoman_robot.cli.options.rollout import VIDEO_SIZE
 from egoman_robot.cli.simulation import simulate
 from egoman_robot.compose.config import EpisodeMode
 from egoman_robot.compose.depth_anchoring import depth_retarget_config
@@ -47,7 +48,6 @@ from egoman_robot.sim.scene import EGO_FOVY_DEG
 from egoman_robot.viz.rerun_log import write_recording
 
 EGO_IMAGE_SIZE = 448  # px, the square ego image saved beside a task plan
-ROLLOUT_VIDEO_SIZE = (360, 480)  # (height, width) of the rollout video
 
 
 def _load_prediction(args: argparse.Namespace, calibration):
@@ -165,7 +165,7 @@ def _roll_out(args: argparse.Namespace, task: SimTask, plan: Plan, staged: Stage
     """Execute the plan in the scene it was made for; video of the front camera, rerun of all three."""
     cameras = tuple(dict.fromkeys(("front",) + (tuple(task.camera_names) if args.rerun else ())))
     rrd = rollout_recording_path(args.rerun) if args.rerun else None
-    result, stages = simulate(task, plan, args.seed, cameras, ROLLOUT_VIDEO_SIZE, video_path(args), "front", rrd,
+    result, stages = simulate(task, plan, args.seed, cameras, VIDEO_SIZE, video_path(args), "front", rrd,
                               staged, args.controller)
     return result.success, stages
 

@@ -11,7 +11,8 @@ from egoman_robot.output_paths import PathKind, check_paths
 from egoman_robot.sim.interface import CAMERAS, CONTROLLERS
 from egoman_robot.sim.task_names import TASK_NAMES
 
-VIDEO_SIZE = "360x480"  # HxW of the rollout video by default
+VIDEO_SIZE = (360, 480)  # (height, width) of a rollout's video by default (`rollout`, `retarget` in a scene)
+_VIDEO_SIZE_TEXT = f"{VIDEO_SIZE[0]}x{VIDEO_SIZE[1]}"
 MAX_VIDEO_SIZE = (2160, 3840)
 
 
@@ -21,7 +22,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=SEED, default=None, help=f"scene seed, {SEED} (default: the seed the plan was made for)")
     p.add_argument("--video", type=Path, help="write an mp4 of the --video-camera view")
     p.add_argument("--video-camera", default="front", choices=CAMERAS, help="the camera the video shows (default front)")
-    p.add_argument("--video-size", default=VIDEO_SIZE, help="HxW of the video (default %(default)s)")
+    p.add_argument("--video-size", default=_VIDEO_SIZE_TEXT, help="HxW of the video (default %(default)s)")
     p.add_argument("--rerun", type=Path, help="write a rerun recording (.rrd) with all three cameras")
     p.add_argument("--controller", default=RolloutConfig.controller, choices=CONTROLLERS,
                    help="stiff joint servos (default) or compliant ones (track in free space, yield on contact, "
@@ -29,7 +30,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def video_size(args: argparse.Namespace) -> tuple[int, int]:
-    return image_size(args.video_size, "--video-size", MAX_VIDEO_SIZE, VIDEO_SIZE)
+    return image_size(args.video_size, "--video-size", MAX_VIDEO_SIZE, _VIDEO_SIZE_TEXT)
 
 
 def check(args: argparse.Namespace) -> None:
