@@ -5,7 +5,8 @@ N episodes (nested subsets), each evaluated on held-out seeds next to the plan-f
     python sim_eval/data_scaling.py [--tasks open-drawer,...] [--sizes 10,30,100,300] [--steps 3000]
         [--epochs E] [--policy diffusion|act] [--set FIELD=JSON ...] [--inference FIELD=JSON ...]
         [--source model|scripted] [--mode snap|anchored|rigid] [--target-noise RAD]
-        [--cameras front,wrist [--image-size 96]] [--device cpu|cuda] [--loader-workers W] [--out out/data_scaling]
+        [--cameras front,wrist [--image-size 96]] [--device cpu|cuda] [--loader-workers W] [--export-only]
+        [--out out/data_scaling]
 
 Stages, each written as it finishes and skipped on a rerun (resume), for each N (smallest first)
 and each task: OUT/TAG/TASK/data (the export, grown to N episodes; itself resumable),
@@ -360,6 +361,8 @@ def main(argv: list[str] | None = None) -> int:
                         "low-dimensional policies on the state and the object state)")
     p.add_argument("--image-size", type=Ranged(int, 16, 512), default=IMAGE_SIZE,
                    help="the cameras' square image size in pixels (default %(default)s)")
+    p.add_argument("--export-only", action="store_true",
+                   help="make (or grow) the exports and stop: e.g. here, before training on a GPU machine")
     p.add_argument("--out", type=Path, default=Path("out/data_scaling"))
     args = p.parse_args(argv)
     import torch
@@ -383,6 +386,8 @@ def main(argv: list[str] | None = None) -> int:
             (folder / run.name).mkdir(parents=True, exist_ok=True)
             data = export_stage(task, folder, n, args.source, args.mode, target_noise_rad=args.target_noise,
                                 cameras=args.cameras, image_size=args.image_size)
+            if args.export_only:
+                continue
             row_path = folder / run.name / f"results{variant}.json"  # one per task: runs on other tasks may share ROOT
             row = json.loads(row_path.read_text()) if row_path.exists() else {"policies": {}}
             row["baseline"] = baseline_stage(task, folder, data, seeds, run.max_contact_n, f"baseline{run.seed_tag}.json")
@@ -393,6 +398,9 @@ def main(argv: list[str] | None = None) -> int:
             with atomic_path(row_path) as tmp:
                 tmp.write_text(json.dumps(row, indent=1))
             combine(root, run.name, setup, tag, variant)
+    if args.export_only:
+        print(f"exported {', '.join(tasks)} up to {sizes[-1]} episodes under {root}; {time.perf_counter() - start:.0f} s")
+        return 0
     print(f"wrote {root / run.name / f'results{variant}.json'} and {root / run.name / f'data_scaling{variant}.png'}; "
           f"{time.perf_counter() - start:.0f} s")
     return 0

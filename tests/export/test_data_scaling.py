@@ -105,3 +105,14 @@ def test_bad_options_are_refused_before_any_stage_makes_a_folder(tmp_path):
             with pytest.raises(EgomanError, match=words):
                 script.main(["--tasks", "close-laptop", "--out", str(out), *argv])
     assert not out.exists()
+
+
+def test_export_only_makes_the_export_and_stops(tmp_path, capsys):
+    from sim_eval import data_scaling
+
+    out = tmp_path / "out"
+    assert data_scaling.main(["--tasks", "close-laptop", "--sizes", "1", "--export-only", "--out", str(out)]) == 0
+    folder = out / "predicted-snap" / "close-laptop"
+    assert dataset_info(folder / "data").seeds == (data_scaling.EXPORT_SEED,)
+    assert not (folder / "baseline.json").exists() and not list(folder.glob("*/n1"))  # no baseline, no policy
+    assert f"exported close-laptop up to 1 episodes under {out / 'predicted-snap'}" in capsys.readouterr().out
