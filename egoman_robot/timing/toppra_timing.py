@@ -36,6 +36,7 @@ Use ruckig_motion.track_reference for a jerk-limited execution.
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from collections.abc import Callable
@@ -131,6 +132,18 @@ class _Toppra:
     knot_times: np.ndarray  # (K,) time at each kept waypoint
 
 
+@functools.lru_cache(maxsize=8)
+def _kinematic_constraints(vmax: tuple[float, ...], amax: tuple[float, ...]) -> tuple:
+    """toppra's joint velocity and acceleration constraints for these bounds (rad/s, rad/s^2), built
+    once: they hold only the bounds, and toppra formats every bound into text as it builds one
+    (about 1.3 ms a pair, 5% of planning ten laptop samples)."""
+    import toppra.constraint as constraint
+
+    v, a = np.asarray(vmax), np.asarray(amax)
+    return (constraint.JointVelocityConstraint(np.column_stack([-v, v])),
+            constraint.JointAccelerationConstraint(np.column_stack([-a, a])))
+
+
 def _solve(prep: _Prepared, limits: JointLimits, margin: float, min_points: int,
            inverse_dynamics: InverseDynamics | None) -> _Toppra | None:
     import toppra
@@ -139,11 +152,7 @@ def _solve(prep: _Prepared, limits: JointLimits, margin: float, min_points: int,
 
     logging.getLogger("toppra").setLevel(logging.ERROR)  # it warns on every failure; we raise
     path = toppra.SplineInterpolator(prep.s, prep.q)
-    vmax, amax = margin * limits.qd_max, margin * limits.qdd_max
-    constraints = [
-        constraint.JointVelocityConstraint(np.column_stack([-vmax, vmax])),
-        constraint.JointAccelerationConstraint(np.column_stack([-amax, amax])),
-    ]
+    constraints = list(_kinematic_constraints(tuple(margin * limits.qd_max), tuple(margin * limits.qdd_max)))
     if inverse_dynamics is not None:
         taumax = margin * _tau_max(limits)
         constraints.append(constraint.JointTorqueConstraint(
