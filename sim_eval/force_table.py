@@ -3,14 +3,17 @@ robot contact force (median, 95th percentile, maximum) on held-out seeds, and wh
 happen (the plan segment of each episode's peak).
 
     python sim_eval/force_table.py [--tasks open-cabinet,...] [--seeds 20] [--first-seed 3000]
-        [--controller stiff|compliant] --out out/force_table_stiff.jsonl
+        [--controller stiff|compliant] [--solve-every N]
+        --out out/force_table_stiff.jsonl
 
 Predictions: the built-in predictor with `snap` retargeting in our MuJoCo tasks and the kitchen
 (its five objects in turn), the scripted human demonstrations with `anchored` retargeting in the
 robosuite tasks (the predictor was trained on our scenes only). The sample executed is the
 export's default (`first`: medoid first, the first clean plan). One JSON line per episode is
-appended to --out as it finishes; a rerun skips the episodes already there (resume), then prints
-the table and writes it beside --out as .json and a box plot .png.
+appended to --out as it finishes (with the plan's duration and the planning's wall time); a rerun
+skips the episodes already there (resume), then prints the table and writes it beside --out as
+.json and a box plot .png. --solve-every plans with IK solves every N control steps instead of
+IKConfig.solve_every.
 """
 
 from __future__ import annotations
@@ -25,7 +28,9 @@ import numpy as np
 
 from egoman_robot.compose.config import RolloutConfig
 from egoman_robot.compose.episodes import EpisodeConfig, run_episode
+from egoman_robot.compose.planning import PlanningConfig
 from egoman_robot.errors import EgomanError
+from egoman_robot.ik.config import IKConfig
 from egoman_robot.plan.plan_file import SEGMENT_NAMES
 from egoman_robot.sim.registry import MUJOCO_TASKS, ROBOSUITE_TASKS, make_task
 
@@ -34,7 +39,8 @@ TASKS = ("open-cabinet", "open-drawer", "close-laptop", "open-fridge", "pick-bot
 FIRST_SEED = 3000  # held out: the predictor's records used seeds 0-59, the evaluations 0-49 and 1000+
 
 
-def _episode_row(name: str, target: str | None, seed: int, controller: str, predictor) -> dict:
+def _episode_row(name: str, target: str | None, seed: int, controller: str, predictor,
+                 planning: PlanningConfig = PlanningConfig()) -> dict:
     from egoman_robot.compose.scene_prediction import person_view_task, predict_in_scene
 
     mujoco = name in MUJOCO_TASKS
@@ -43,7 +49,7 @@ def _episode_row(name: str, target: str | None, seed: int, controller: str, pred
         if target is not None:
             task.set_target(target)
         prediction = predict_in_scene(predictor, task, seed).prediction if mujoco else None
-        config = EpisodeConfig(mode="snap" if mujoco else "anchored", selection="first",
+        config = EpisodeConfig(mode="snap" if mujoco else "anchored", selection="first", planning=planning,
                                rollout=RolloutConfig(controller=controller))
         start = time.perf_counter()
         try:
@@ -61,7 +67,8 @@ def _episode_row(name: str, target: str | None, seed: int, controller: str, pred
                 "tracking_max_mm": round(1000 * run.tracking_error()["max_m"], 2),
                 "free_tracking_mean_mm": round(1000 * free["mean_m"], 2),
                 "free_tracking_max_mm": round(1000 * free["max_m"], 2),
-                "wall_s": round(time.perf_counter() - start, 2)}
+                "plan_duration_s": round(float(episode.planned.plan.feasibility["duration_s"]), 3),
+                "plan_wall_s": round(episode.plan_s, 3), "wall_s": round(time.perf_counter() - start, 2)}
     finally:
         task.close()
 
@@ -149,6 +156,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seeds", type=int, default=20)
     p.add_argument("--first-seed", type=int, default=FIRST_SEED)
     p.add_argument("--controller", default=RolloutConfig.controller, choices=("stiff", "compliant"))
+    p.add_argument("--solve-every", type=int, default=IKConfig.solve_every, help="IKConfig.solve_every")
     p.add_argument("--out", type=Path, required=True, help="JSON lines, one per episode (appended; resumes)")
     p.add_argument("--before", type=Path, help="another run's JSON lines (e.g. the stiff controller's): shown beside it")
     args = p.parse_args(argv)
@@ -157,6 +165,10 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         print(f"error: unknown task {unknown[0]!r}", file=sys.stderr)
         return 2
+    if args.solve_every < 1:
+        print(f"error: --solve-every must be at least 1, not {args.solve_every}", file=sys.stderr)
+        return 2
+    planning = PlanningConfig(ik=IKConfig(solve_every=args.solve_every))
     import torch
 
     from egoman_robot.predictor.predict import Predictor
@@ -169,8 +181,8 @@ def main(argv: list[str] | None = None) -> int:
     jobs = [j for j in _jobs(tasks, seeds) if (j[0], j[2]) not in done]
     start = time.perf_counter()
     for n, (name, target, seed) in enumerate(jobs, 1):
-        row = _episode_row(name, target, seed, args.controller, predictor)
-        row["controller"] = args.controller
+        row = _episode_row(name, target, seed, args.controller, predictor, planning)
+        row.update(controller=args.controller, solve_every=args.solve_every)
         with args.out.open("a") as fh:
             fh.write(json.dumps(row) + "\n")
         print(f"[{n}/{len(jobs)}] {name}{':' + target if target else ''} seed {seed}: "

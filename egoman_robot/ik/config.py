@@ -27,8 +27,8 @@ class IKConfig:
     # IK solves every this many control steps (the 10 Hz targets are smooth between), step by step
     # where such a solve does not converge or ends near the table; the steps between are a cubic in
     # joint space, each checked by FK and solved itself where it misses by more than the converged
-    # tolerances. 1 (every step solved) by default: at 4, the scripted robosuite-door plan no longer
-    # opens the door (tests/cli/test_every_task.py), which the benchmark's figures at 4 do not show.
+    # tolerances. 1 (every step solved) by default: at 4, the ten plans of the laptop example take
+    # 36% fewer solves but about 10% less IK time (the checks between cost too) and track less exactly.
     solve_every: int = 1
     converged_position_m: float = 5e-4
     converged_rotation_deg: float = 0.5
