@@ -66,7 +66,7 @@ def _first_line(e: BaseException) -> str:
 
 
 def _check_weights(weights: object, path: Path, key: str) -> dict[str, torch.Tensor]:
-    """A non-empty state dict of finite tensors."""
+    """A non-empty state dict of finite tensors, each within its own storage's bytes."""
     if not isinstance(weights, dict) or not weights:
         kind = "an empty mapping" if isinstance(weights, dict) else f"a {type(weights).__name__}"
         raise EgomanError(f"{path}: '{key}' must be a state dict of tensors, not {kind}")
@@ -75,9 +75,23 @@ def _check_weights(weights: object, path: Path, key: str) -> dict[str, torch.Ten
             raise EgomanError(f"{path}: '{key}' entry {shown(name)} is a {type(tensor).__name__}, not a tensor")
         if tensor.is_complex():
             raise EgomanError(f"{path}: weight {shown(name)} is complex")
+        holds = tensor.untyped_storage().nbytes() // tensor.element_size()
+        if tensor.numel() > holds - tensor.storage_offset():  # expanded or overlapping: more than its bytes
+            raise EgomanError(f"{path}: weight {shown(name)} claims {tensor.numel():,} elements on a storage of "
+                              f"{holds:,} (an expanded view, not a weight)")
         if tensor.is_floating_point() and not _all_finite(tensor):
             raise EgomanError(f"{path}: weight {shown(name)} contains NaN or inf")
     return weights
+
+
+def _stored_elements(weights: dict[str, torch.Tensor]) -> int:
+    """The elements the weights' distinct storages hold: what the file really carries, however
+    many weights view one storage."""
+    storages: dict[int, int] = {}
+    for tensor in weights.values():
+        storage = tensor.untyped_storage()
+        storages[storage.data_ptr()] = max(storages.get(storage.data_ptr(), 0), storage.nbytes() // tensor.element_size())
+    return sum(storages.values())
 
 
 def _all_finite(tensor: torch.Tensor) -> bool:
@@ -181,7 +195,7 @@ def load_predictor(path: str | Path):
     if cfg.qwen_path and not Path(cfg.qwen_path).is_dir():  # before transformers is imported (seconds)
         raise EgomanError(f"{path}: its Qwen-VL backbone folder {shown(cfg.qwen_path)} does not exist here")
     # A Qwen backbone's size comes from its local folder, not from this file: no budget for it.
-    budget = None if cfg.qwen_path else BUILD_BUDGET_FACTOR * sum(w.numel() for w in weights.values()) + BUILD_BUDGET_SLACK
+    budget = None if cfg.qwen_path else BUILD_BUDGET_FACTOR * _stored_elements(weights) + BUILD_BUDGET_SLACK
     try:
         with ElementBudget(budget) if budget is not None else contextlib.nullcontext(), warnings.catch_warnings():
             warnings.simplefilter("ignore")  # e.g. torch on zero-width layers: the shapes below refuse them

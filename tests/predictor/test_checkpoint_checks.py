@@ -3,7 +3,9 @@ values against the ceilings, the configured model built within an element budget
 keys and shapes compared with it. Each refusal is one line naming the bad key or value."""
 
 import copy
-import resource
+import re
+import subprocess
+import sys
 
 import pytest
 import torch
@@ -51,6 +53,8 @@ def _edited(shipped, edit):
      "is torch.int64, its configuration gives"),
     (lambda c: c["config"].update(qwen_path=1e-320), "qwen_path must be a string or null, not 1e-320"),
     (lambda c: c["config"].update(qwen_path="/no/such/qwen"), "Qwen-VL backbone folder '/no/such/qwen' does not exist"),
+    (lambda c: c["weights"].update({"motion.big": torch.zeros(1, dtype=torch.bool).expand(2**40)}),
+     r"weight 'motion\.big' claims 1,099,511,627,776 elements on a storage of 1 \(an expanded view"),
 ])
 def test_bad_checkpoints_are_refused_in_one_line(tmp_path, shipped, edit, message):
     path = _save(tmp_path, _edited(shipped, edit))
@@ -71,10 +75,17 @@ def test_an_enormous_configuration_is_refused_before_it_allocates(tmp_path, ship
     a layer): refused by the build's element budget, without the process growing."""
     ckpt = _edited(shipped, lambda c: c["config"]["motion"].update(ffn_dim=60_000, hidden_dim=60_000, nhead=4))
     path = _save(tmp_path, ckpt)
-    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    with pytest.raises(EgomanError, match=r"far larger than its weights: building it needs more than [\d,]+ tensor"):
-        ck.load_predictor(path)
-    assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before < 500_000  # KiB
+    # A fresh process, so that its peak memory is this load's, not an earlier test's.
+    script = ("import resource, sys\n"
+              "from egoman_robot.errors import EgomanError\n"
+              "from egoman_robot.predictor.checkpoint import load_predictor\n"
+              "before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
+              "try:\n    load_predictor(sys.argv[1])\nexcept EgomanError as e:\n    print(e)\n"
+              "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before)\n")
+    run = subprocess.run([sys.executable, "-c", script, str(path)], capture_output=True, text=True, timeout=120)
+    refusal, growth_kib = run.stdout.strip().splitlines()
+    assert re.search(r"far larger than its weights: building it needs more than [\d,]+ tensor", refusal), run.stdout + run.stderr
+    assert int(growth_kib) < 500_000
 
 
 def test_a_mismatch_within_the_budget_is_refused_by_its_shapes(tmp_path, shipped):
@@ -87,3 +98,9 @@ def test_a_mismatch_within_the_budget_is_refused_by_its_shapes(tmp_path, shipped
 def test_the_shipped_checkpoint_passes_the_checks():
     model = ck.load_predictor(ASSET_CHECKPOINT)
     assert model.training_info["data"]["train_records"] >= 1000
+
+
+def test_weights_viewing_one_storage_count_once_in_the_budget():
+    """The budget follows the bytes the file carries: aliases of one weight add nothing."""
+    w = torch.zeros(6, 5)
+    assert ck._stored_elements({"a": w, "b": w.view(-1), "c": w[1:], "d": torch.zeros(7)}) == 30 + 7
