@@ -121,7 +121,7 @@ def _policy_class(policy: str):
     raise ValueError(f"policy must be one of {', '.join(POLICIES)}, not {policy!r}")
 
 
-def policy_config(policy: str, image_size: tuple[int, int] | None, overrides: dict, lr: float = 1e-4):
+def policy_config(policy: str, image_size: tuple[int, int] | None, overrides: dict, lr: float = TrainConfig.lr):
     """The policy's configuration: its CPU-sized defaults (cpu_policy_kwargs), the overrides, lr."""
     config_cls, _ = _policy_class(policy)
     kwargs = {**cpu_policy_kwargs(policy, image_size), **overrides}
@@ -138,6 +138,8 @@ def check_overrides(policy: str, overrides: dict, image_size: tuple[int, int] | 
     from lerobot.configs.types import FeatureType, PolicyFeature
 
     _, policy_cls = _policy_class(policy)
+    if "device" in overrides:  # where it trains is TrainConfig.device, not a policy field
+        raise EgomanError(f"{label} device={overrides['device']!r}: the training device has a setting of its own")
     try:
         cfg = policy_config(policy, image_size, overrides)
         cfg.input_features = {STATE: PolicyFeature(FeatureType.STATE, (8,))}
@@ -149,6 +151,14 @@ def check_overrides(policy: str, overrides: dict, image_size: tuple[int, int] | 
         policy_cls(cfg)
     except (TypeError, ValueError, AssertionError, NotImplementedError, RuntimeError) as exc:  # lerobot and torch checks
         raise EgomanError(f"{label} {overrides}: not a valid {policy} configuration ({exc})") from None
+
+
+def check_device(device: str) -> None:
+    """Refuse a training device this machine does not have."""
+    if device not in DEVICES:
+        raise EgomanError(f"device must be one of {', '.join(DEVICES)}, not {device!r}")
+    if device == "cuda" and not torch.cuda.is_available():
+        raise EgomanError("device 'cuda': torch sees no CUDA device on this machine")
 
 
 def build(config: TrainConfig):
@@ -164,10 +174,7 @@ def build(config: TrainConfig):
     _, policy_cls = _policy_class(config.policy)
     image_size = tuple(info.settings.image_size) if cameras else None
     cfg = policy_config(config.policy, image_size, config.overrides, config.lr)
-    if config.device not in DEVICES:
-        raise EgomanError(f"device must be one of {', '.join(DEVICES)}, not {config.device!r}")
-    if config.device == "cuda" and not torch.cuda.is_available():
-        raise EgomanError("device 'cuda': torch sees no CUDA device on this machine")
+    check_device(config.device)
     cfg.device = config.device  # the pre-processor moves each batch there
 
     # Features from the dataset's metadata (only the chosen cameras).
@@ -286,7 +293,8 @@ def train(config: TrainConfig, log=print) -> dict:
         "cameras": list(cameras), "image_size": list(info.settings.image_size), "fps": info.fps,
         "episodes": dataset.num_episodes, "frames": dataset.num_frames, "dataset_seeds": list(info.seeds[:dataset.num_episodes]),
         "parameters": params, "steps": config.steps, "batch_size": config.batch_size, "lr": config.lr,
-        "seed": config.seed, "wall_s": round(wall, 2), "s_per_step": round(wall / max(1, config.steps), 4),
+        "seed": config.seed, "device": config.device, "wall_s": round(wall, 2),
+        "s_per_step": round(wall / max(1, config.steps), 4),
         "data_s_per_step": round(data_s / max(1, config.steps), 4),
         "compute_s_per_step": round(step_s / max(1, config.steps), 4),
         "first_loss": losses[0] if losses else None, "final_loss": float(np.mean(tail)) if losses else None,
@@ -308,7 +316,7 @@ def train(config: TrainConfig, log=print) -> dict:
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--dataset", required=True, help="an exported dataset folder")
-    parser.add_argument("--policy", default="diffusion", choices=POLICIES)
+    parser.add_argument("--policy", default=TrainConfig.policy, choices=POLICIES)
     parser.add_argument("--steps", type=int, default=TrainConfig.steps)
     parser.add_argument("--batch-size", type=int, default=None,
                         help=f"default {IMAGE_BATCH} with cameras, {LOW_DIM_BATCH} without")

@@ -3,7 +3,7 @@ on new scenes lift a policy trained on a handful of demonstrations?
 
     python sim_eval/augmentation.py [--tasks open-drawer,...] [--sources 10] [--added 200] [--steps 3000]
         [--epochs E] [--policy act|diffusion] [--set FIELD=JSON ...] [--inference FIELD=JSON ...]
-        [--eval-seed S] [--device cpu|cuda] [--out out/augmentation] [--scaling out/data_scaling]
+        [--eval-seed S] [--device cpu|cuda] [--loader-workers N] [--out out/augmentation] [--scaling out/data_scaling]
 
 Per task: SOURCES scripted human demonstrations (the stand-in for the few a lab collects; scenes
 from SOURCE_SEED on, which no export, training or evaluation uses) as their own export; the

@@ -328,12 +328,13 @@ def add_policy_options(p: argparse.ArgumentParser, policy: str) -> None:
                    help="DataLoader processes decoding a vision policy's training videos (default %(default)s)")
 
 
-def policy_run(args: argparse.Namespace, images: bool = False) -> PolicyRun:
+def policy_run(args: argparse.Namespace, images: bool = False, trains: bool = True) -> PolicyRun:
     """The run the options name, its settings checked before any stage: --set a valid
-    configuration of the policy (with images: its vision one), --inference its inference fields."""
+    configuration of the policy (with images: its vision one), --inference its inference fields,
+    and where it trains, --device one this machine has."""
     from policies.common import parse_fields
     from policies.evaluate_policy import check_inference
-    from policies.train_policy import check_overrides
+    from policies.train_policy import check_device, check_overrides
 
     run = PolicyRun(args.policy, args.steps, args.epochs, parse_fields(args.set, "--set"),
                     parse_fields(args.inference, "--inference"),
@@ -344,6 +345,11 @@ def policy_run(args: argparse.Namespace, images: bool = False) -> PolicyRun:
     except EgomanError as exc:
         raise EgomanError(f"--inference {exc}") from None
     check_overrides(run.policy, run.overrides, (IMAGE_SIZE, IMAGE_SIZE) if images else None, "--set")
+    if trains:  # the training device must be on this machine
+        try:
+            check_device(run.device)
+        except EgomanError as exc:
+            raise EgomanError(f"--device: {exc}") from None
     return run
 
 
@@ -370,7 +376,7 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
     tasks, sizes = args.tasks, sorted(args.sizes)
     check_paths({"--out": (args.out, "folder")})
-    run = policy_run(args, images=bool(args.cameras))
+    run = policy_run(args, images=bool(args.cameras), trains=not args.export_only)
     tag = data_tag(args.source, args.mode, args.target_noise, args.cameras, args.image_size)
     root = args.out / tag
     seeds, variant = run.seeds, run.variant
@@ -383,11 +389,12 @@ def main(argv: list[str] | None = None) -> int:
     for n in sizes:
         for task in tasks:
             folder = root / task
-            (folder / run.name).mkdir(parents=True, exist_ok=True)
+            folder.mkdir(parents=True, exist_ok=True)
             data = export_stage(task, folder, n, args.source, args.mode, target_noise_rad=args.target_noise,
                                 cameras=args.cameras, image_size=args.image_size)
             if args.export_only:
                 continue
+            (folder / run.name).mkdir(exist_ok=True)
             row_path = folder / run.name / f"results{variant}.json"  # one per task: runs on other tasks may share ROOT
             row = json.loads(row_path.read_text()) if row_path.exists() else {"policies": {}}
             row["baseline"] = baseline_stage(task, folder, data, seeds, run.max_contact_n, f"baseline{run.seed_tag}.json")

@@ -10,10 +10,10 @@ Predictions: the built-in predictor with `snap` retargeting in our MuJoCo tasks 
 (its five objects in turn), the scripted human demonstrations with `anchored` retargeting in the
 robosuite tasks (the predictor was trained on our scenes only). The sample executed is the
 export's default (`first`: medoid first, the first clean plan). One JSON line per episode is
-appended to --out as it finishes (with the plan's duration and the planning's wall time); a rerun
-skips the episodes already there (resume), then prints the table and writes it beside --out as
-.json and a box plot .png. --solve-every plans with IK solves every N control steps instead of
-IKConfig.solve_every.
+appended to --out as it finishes (with the plan's duration and the wall time of the scene reset
+and planning); a rerun skips the episodes already there with the same --solve-every (resume),
+then prints the table and writes it beside --out as .json and a box plot .png. --solve-every
+plans with IK solves every N control steps instead of IKConfig.solve_every.
 """
 
 from __future__ import annotations
@@ -177,7 +177,7 @@ def main(argv: list[str] | None = None) -> int:
     predictor = Predictor.load()
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    done = {(r["task"], r["seed"]) for r in _read(args.out)}
+    done = {(r["task"], r["seed"]) for r in _read(args.out) if r.get("solve_every", IKConfig.solve_every) == args.solve_every}
     jobs = [j for j in _jobs(tasks, seeds) if (j[0], j[2]) not in done]
     start = time.perf_counter()
     for n, (name, target, seed) in enumerate(jobs, 1):
@@ -189,12 +189,13 @@ def main(argv: list[str] | None = None) -> int:
               f"{'success' if row['success'] else 'failure'}, peak {row.get('peak_contact_force_n', '-')} N "
               f"({row.get('peak_segment', row.get('reason', ''))}), {time.perf_counter() - start:.0f} s", flush=True)
     def ours(path: Path) -> list[dict]:
-        return [r for r in _read(path) if r["task"] in tasks and r["seed"] in seeds]
+        return [r for r in _read(path) if r["task"] in tasks and r["seed"] in seeds
+                and (path != args.out or r.get("solve_every", IKConfig.solve_every) == args.solve_every)]
 
     rows = ours(args.out)
     table = summarize(rows, tasks)
     runs = {f"{args.controller} (this run)": rows}
-    result = {"controller": args.controller, "seeds": seeds, "table": table}
+    result = {"controller": args.controller, "solve_every": args.solve_every, "seeds": seeds, "table": table}
     if args.before:
         before = ours(args.before)
         print_table(summarize(before, tasks), f"{before[0]['controller'] if before else '?'} ({args.before.name})")

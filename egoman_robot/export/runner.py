@@ -37,7 +37,7 @@ from egoman_robot.stop_signals import stop_requested
 STAGES = ("predict", "plan", "simulate", "render")  # measured in the workers; "encode" in the writer
 
 
-WORKER_NICENESS = 0  # a local instance's workers, as the driver (Ray's default: 15)
+WORKER_NICENESS = 0  # added to the niceness a local instance's workers inherit: the driver's (Ray's default: 15)
 RAY_CONNECT_TIMEOUT_S = 5.0  # s a Ray cluster's port may take to answer; a whole join twice that
 
 

@@ -27,8 +27,9 @@ class IKConfig:
     # IK solves every this many control steps (the 10 Hz targets are smooth between), step by step
     # where such a solve does not converge or ends near the table; the steps between are a cubic in
     # joint space, each checked by FK and solved itself where it misses by more than the converged
-    # tolerances. 1 (every step solved) by default: at 4, the ten plans of the laptop example take
-    # 36% fewer solves but about 10% less IK time (the checks between cost too) and track less exactly.
+    # tolerances. 1 (every step solved) by default: at 4, the scripted robosuite-door plans, timed
+    # faster, no longer open the door under the compliant controller, and the laptop example's ten
+    # plans take 36% fewer solves but only about 10% less IK time (the checks between cost too).
     solve_every: int = 1
     converged_position_m: float = 5e-4
     converged_rotation_deg: float = 0.5

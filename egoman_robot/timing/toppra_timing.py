@@ -136,7 +136,7 @@ class _Toppra:
 def _kinematic_constraints(vmax: tuple[float, ...], amax: tuple[float, ...]) -> tuple:
     """toppra's joint velocity and acceleration constraints for these bounds (rad/s, rad/s^2), built
     once: they hold only the bounds, and toppra formats every bound into text as it builds one
-    (about 1.3 ms a pair, 5% of planning ten laptop samples)."""
+    (about 1.9 ms a pair, 5% of planning ten laptop samples)."""
     import toppra.constraint as constraint
 
     v, a = np.asarray(vmax), np.asarray(amax)

@@ -99,7 +99,12 @@ def test_bad_options_are_refused_before_any_stage_makes_a_folder(tmp_path):
     refusals = [(["--out", str(tmp_path / "file")], "is a file"),
                 (["--policy", "act", "--set", "dim_modl=256"], "not a valid act configuration"),
                 (["--policy", "act", "--set", "dim_model=-3"], "not a valid act configuration"),
-                (["--policy", "act", "--inference", "num_inference_steps=5"], "not an inference setting of a act")]
+                (["--policy", "act", "--inference", "num_inference_steps=5"], "not an inference setting of a act"),
+                (["--policy", "act", "--set", 'device="cuda"'], "the training device has a setting of its own")]
+    import torch
+
+    if not torch.cuda.is_available():  # refused before the export, not when the first policy trains
+        refusals.append((["--device", "cuda"], "--device: device 'cuda': torch sees no CUDA device"))
     for argv, words in refusals:
         for script in (data_scaling, augmentation):
             with pytest.raises(EgomanError, match=words):
@@ -114,5 +119,5 @@ def test_export_only_makes_the_export_and_stops(tmp_path, capsys):
     assert data_scaling.main(["--tasks", "close-laptop", "--sizes", "1", "--export-only", "--out", str(out)]) == 0
     folder = out / "predicted-snap" / "close-laptop"
     assert dataset_info(folder / "data").seeds == (data_scaling.EXPORT_SEED,)
-    assert not (folder / "baseline.json").exists() and not list(folder.glob("*/n1"))  # no baseline, no policy
+    assert [p.name for p in folder.iterdir()] == ["data"]  # no baseline, no policy folder
     assert f"exported close-laptop up to 1 episodes under {out / 'predicted-snap'}" in capsys.readouterr().out

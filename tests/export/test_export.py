@@ -277,7 +277,8 @@ def test_ray_workers_survive_a_crash_and_a_hang(tmp_path, monkeypatch):
 
 def test_local_ray_workers_run_at_the_drivers_priority(monkeypatch):
     """Ray's default worker niceness (15) starves the workers beside any busy process (their
-    predictions took 20x as long beside two training jobs); the local instance runs them at 0."""
+    predictions took 20x as long beside two training jobs); the local instance runs them at the
+    driver's (Ray adds its worker niceness to the niceness they inherit)."""
     import os
 
     monkeypatch.setenv("RAY_ADDRESS", "127.0.0.1:1")
@@ -286,7 +287,7 @@ def test_local_ray_workers_run_at_the_drivers_priority(monkeypatch):
         worker_nice = executor.ray.get(executor.ray.remote(num_cpus=1)(lambda: os.nice(0)).remote())
     finally:
         executor.shutdown()
-    assert worker_nice == os.nice(0) == runner.WORKER_NICENESS
+    assert runner.WORKER_NICENESS == 0 and worker_nice == os.nice(0)
 
 
 def test_official_prediction_files_as_the_source(tmp_path, egoman_examples_dir):
