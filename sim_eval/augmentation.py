@@ -81,9 +81,10 @@ def plot(results: dict, path: Path) -> None:
         values = [results["tasks"][t][key]["successes"] / max(results["tasks"][t][key]["episodes"], 1) for t in tasks]
         ax.bar(x + (i - 1) * 0.27, values, 0.27, label=label)
     ax.set_xticks(x, tasks, fontsize=8)
-    ax.set_ylim(0, 1.05)
+    ax.set_ylim(0, 1.25)  # room above the bars for the legend
+    ax.set_yticks([0, 0.2, 0.4, 0.6, 0.8, 1.0])
     ax.set_ylabel("force-limited success, held-out seeds")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, ncol=3, loc="upper center")
     steps = f"{results['steps']} steps" + (f" or {results['epochs']:g} epochs" if results.get("epochs") else "")
     seeds = results["eval_seeds"]
     shown = "".join(f", {k}={v}" for k, v in {**results.get("policy_overrides", {}), **results.get("inference", {})}.items())
