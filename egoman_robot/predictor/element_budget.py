@@ -152,26 +152,16 @@ def planned_numel(func, args: tuple, kwargs: dict) -> int | None:
     return None
 
 
-def _storage_ptrs(tensors: list[torch.Tensor]) -> set[int]:
-    ptrs = set()
-    for t in tensors:
-        try:
-            ptrs.add(t.untyped_storage().data_ptr())
-        except (RuntimeError, NotImplementedError):  # no storage of its own (sparse, nested)
-            continue
-    return ptrs
+def _storage_ptr(t: torch.Tensor) -> int | None:
+    try:
+        return t.untyped_storage().data_ptr()
+    except (RuntimeError, NotImplementedError):  # no storage of its own (sparse, nested)
+        return None
 
 
-def made_numel(result: object, inputs: set[int]) -> int:
+def _made_numel(result: object, inputs: set[int | None]) -> int:
     """The elements of `result`'s tensors whose storage none of the inputs (storage pointers) has."""
-    n = 0
-    for t in _tensors((result,)):
-        try:
-            shared = t.untyped_storage().data_ptr() in inputs
-        except (RuntimeError, NotImplementedError):
-            shared = False
-        n += 0 if shared else t.numel()
-    return n
+    return sum(t.numel() for t in _tensors((result,)) if (ptr := _storage_ptr(t)) is None or ptr not in inputs)
 
 
 class ElementBudget(TorchFunctionMode):
@@ -194,7 +184,7 @@ class ElementBudget(TorchFunctionMode):
         if planned is not None:
             self._charge(planned)
             return func(*args, **kwargs)
-        inputs = _storage_ptrs(_tensors((*args, *kwargs.values())))
+        inputs = {_storage_ptr(t) for t in _tensors((*args, *kwargs.values()))}
         result = func(*args, **kwargs)
-        self._charge(made_numel(result, inputs))
+        self._charge(_made_numel(result, inputs))
         return result
