@@ -26,11 +26,13 @@ from pathlib import Path
 
 import numpy as np
 
+from egoman_robot.cli.args import Ranged
 from egoman_robot.compose.config import RolloutConfig
 from egoman_robot.compose.episodes import EpisodeConfig, run_episode
 from egoman_robot.compose.planning import PlanningConfig
 from egoman_robot.errors import EgomanError
 from egoman_robot.ik.config import IKConfig
+from egoman_robot.output_paths import check_paths
 from egoman_robot.plan.plan_file import SEGMENT_NAMES
 from egoman_robot.sim.registry import MUJOCO_TASKS, ROBOSUITE_TASKS, make_task
 
@@ -156,7 +158,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seeds", type=int, default=20)
     p.add_argument("--first-seed", type=int, default=FIRST_SEED)
     p.add_argument("--controller", default=RolloutConfig.controller, choices=("stiff", "compliant"))
-    p.add_argument("--solve-every", type=int, default=IKConfig.solve_every, help="IKConfig.solve_every")
+    p.add_argument("--solve-every", type=Ranged(int, 1, 10**6), default=IKConfig.solve_every, help="IKConfig.solve_every")
     p.add_argument("--out", type=Path, required=True, help="JSON lines, one per episode (appended; resumes)")
     p.add_argument("--before", type=Path, help="another run's JSON lines (e.g. the stiff controller's): shown beside it")
     args = p.parse_args(argv)
@@ -165,8 +167,11 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         print(f"error: unknown task {unknown[0]!r}", file=sys.stderr)
         return 2
-    if args.solve_every < 1:
-        print(f"error: --solve-every must be at least 1, not {args.solve_every}", file=sys.stderr)
+    try:  # before the predictor loads: the lines, the table (.json) and the plot (.png)
+        check_paths({"--out": (args.out, "file"), "--out's table": (args.out.with_suffix(".json"), "file"),
+                     "--out's plot": (args.out.with_suffix(".png"), "file")})
+    except EgomanError as exc:
+        print(f"error: {exc}", file=sys.stderr)
         return 2
     planning = PlanningConfig(ik=IKConfig(solve_every=args.solve_every))
     import torch
@@ -177,7 +182,10 @@ def main(argv: list[str] | None = None) -> int:
     predictor = Predictor.load()
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    done = {(r["task"], r["seed"]) for r in _read(args.out) if r.get("solve_every", IKConfig.solve_every) == args.solve_every}
+    def this_run(row: dict) -> bool:  # rows of earlier runs with other IK settings share no episode with this one
+        return row.get("solve_every", IKConfig.solve_every) == args.solve_every
+
+    done = {(r["task"], r["seed"]) for r in _read(args.out) if this_run(r)}
     jobs = [j for j in _jobs(tasks, seeds) if (j[0], j[2]) not in done]
     start = time.perf_counter()
     for n, (name, target, seed) in enumerate(jobs, 1):
@@ -190,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
               f"({row.get('peak_segment', row.get('reason', ''))}), {time.perf_counter() - start:.0f} s", flush=True)
     def ours(path: Path) -> list[dict]:
         return [r for r in _read(path) if r["task"] in tasks and r["seed"] in seeds
-                and (path != args.out or r.get("solve_every", IKConfig.solve_every) == args.solve_every)]
+                and (path != args.out or this_run(r))]
 
     rows = ours(args.out)
     table = summarize(rows, tasks)
