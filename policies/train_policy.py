@@ -42,7 +42,7 @@ from policies.common import (
     run_script,
 )
 from policies.common import TRAIN_SUMMARY as SUMMARY
-from policies.vector_windows import VectorWindows
+from policies.memory_windows import FRAME_MEMORY_BYTES, MemoryWindows, frame_bytes
 
 POLICIES = ("diffusion", "act")
 IMAGE_BATCH, LOW_DIM_BATCH = 8, 64  # default batch sizes: low-dimensional steps are cheap
@@ -100,6 +100,7 @@ class TrainConfig:
     warmup_steps: int | None = None  # default min(500, steps // 10)
     grad_clip_norm: float = 10.0
     num_workers: int = 0  # DataLoader workers (video decoding); 0: in this process
+    frames_in_memory: bool = True  # decode the camera frames once into memory (when they fit FRAME_MEMORY_BYTES)
     threads: int = 1  # torch threads
     device: Device = "cpu"  # where the policy trains ("cuda": a GPU; it is saved to load on the CPU as well)
     overrides: dict = field(default_factory=dict)  # policy config fields over cpu_policy_kwargs
@@ -161,9 +162,10 @@ def check_device(device: str) -> None:
         raise EgomanError("device 'cuda': torch sees no CUDA device on this machine")
 
 
-def build(config: TrainConfig):
+def build(config: TrainConfig, log=print):
     """(dataset info, policy config, policy, preprocessor, postprocessor, dataset, cameras, the
-    training items: the dataset, or for a low-dimensional policy its VectorWindows)."""
+    training items: the dataset's MemoryWindows, or the dataset itself where its frames are not to be
+    or do not fit in memory)."""
     from lerobot.configs.types import FeatureType
     from lerobot.datasets.factory import resolve_delta_timestamps
     from lerobot.datasets.utils import dataset_to_policy_features
@@ -194,12 +196,42 @@ def build(config: TrainConfig):
 
     dataset = open_dataset(info, cameras, resolve_delta_timestamps(cfg, meta), episodes=config.episodes)
     items = dataset
-    if not cameras:  # vectors only: served from memory, as lerobot would serve them
-        items = VectorWindows(dataset, [k for k in keep if k in dataset.meta.features], dataset.delta_indices)
+    keys = [k for k in keep if k in dataset.meta.features]
+    video_keys = [k for k in keys if k in dataset.meta.video_keys]
+    needed = frame_bytes(dataset, video_keys)
+    if not video_keys or (config.frames_in_memory and needed <= FRAME_MEMORY_BYTES):
+        # Served from memory as lerobot would serve them; the frames decoded once.
+        start = time.perf_counter()
+        items = MemoryWindows(dataset, keys, dataset.delta_indices, progress=_decode_progress(config.progress)
+                              if video_keys else None)
+        if video_keys:
+            log(f"decoded {dataset.num_frames} frames of {', '.join(cameras)} into memory "
+                f"({needed / 2**30:.2f} GiB) in {time.perf_counter() - start:.1f} s")
+    elif config.frames_in_memory:
+        log(f"frames read through lerobot, item by item: they need {needed / 2**30:.1f} GiB, "
+            f"more than the {FRAME_MEMORY_BYTES / 2**30:.0f} GiB kept in memory")
     policy = policy_cls(cfg).to(config.device)
     policy.train()
     preprocessor, postprocessor = make_pre_post_processors(cfg, dataset_stats=dataset.meta.stats)
     return info, cfg, policy, preprocessor, postprocessor, dataset, cameras, items
+
+
+def _decode_progress(show: bool):
+    """A progress callback for MemoryWindows' decoding: a bar over the episodes, or none."""
+    if not show:
+        return None
+    from tqdm import tqdm
+
+    bar = None
+
+    def update(done: int, total: int) -> None:
+        nonlocal bar
+        if bar is None:
+            bar = tqdm(total=total, desc="decode", unit="episode", dynamic_ncols=True)
+        bar.update(1)
+        if done == total:
+            bar.close()
+    return update
 
 
 def _loader(config: TrainConfig, cfg, dataset, items):
@@ -239,7 +271,7 @@ def train(config: TrainConfig, log=print) -> dict:
     torch.set_num_threads(config.threads)
     torch.manual_seed(config.seed)
     np.random.seed(config.seed)
-    info, cfg, policy, preprocessor, postprocessor, dataset, cameras, items = build(config)
+    info, cfg, policy, preprocessor, postprocessor, dataset, cameras, items = build(config, log)
     if config.batch_size is None:
         config = replace(config, batch_size=IMAGE_BATCH if cameras else LOW_DIM_BATCH)
     params = sum(p.numel() for p in policy.parameters())
@@ -293,7 +325,8 @@ def train(config: TrainConfig, log=print) -> dict:
         "cameras": list(cameras), "image_size": list(info.settings.image_size), "fps": info.fps,
         "episodes": dataset.num_episodes, "frames": dataset.num_frames, "dataset_seeds": list(info.seeds[:dataset.num_episodes]),
         "parameters": params, "steps": config.steps, "batch_size": config.batch_size, "lr": config.lr,
-        "seed": config.seed, "device": config.device, "wall_s": round(wall, 2),
+        "seed": config.seed, "device": config.device, "frames_from": "lerobot" if items is dataset else "memory",
+        "wall_s": round(wall, 2),
         "s_per_step": round(wall / max(1, config.steps), 4),
         "data_s_per_step": round(data_s / max(1, config.steps), 4),
         "compute_s_per_step": round(step_s / max(1, config.steps), 4),
@@ -330,6 +363,9 @@ def main(argv=None) -> None:
     parser.add_argument("--log-every", type=int, default=TrainConfig.log_every)
     parser.add_argument("--warmup-steps", type=int, default=None)
     parser.add_argument("--num-workers", type=int, default=TrainConfig.num_workers, help="DataLoader worker processes")
+    parser.add_argument("--no-frame-memory", action="store_true",
+                        help="read the camera frames through lerobot, item by item, instead of decoding them once "
+                             "into memory")
     parser.add_argument("--threads", type=int, default=TrainConfig.threads, help="torch threads")
     parser.add_argument("--device", default=TrainConfig.device, choices=DEVICES,
                         help="train on the CPU or a CUDA GPU (default %(default)s)")
@@ -342,7 +378,8 @@ def main(argv=None) -> None:
                          batch_size=args.batch_size, lr=args.lr,
                          cameras=parse_cameras(args.cameras), episodes=args.episodes,
                          seed=args.seed, log_every=args.log_every, warmup_steps=args.warmup_steps,
-                         num_workers=args.num_workers, threads=args.threads, device=args.device, overrides=overrides,
+                         num_workers=args.num_workers,
+                         frames_in_memory=not args.no_frame_memory, threads=args.threads, device=args.device, overrides=overrides,
                          progress=not args.no_progress)
     summary = train(config)
     summary.pop("losses")

@@ -139,29 +139,38 @@ def test_training_on_a_gpu_that_is_not_there_is_refused_before_it_starts(exporte
         train(replace(config, device="tpu"), log=lambda *a: None)  # type: ignore[arg-type]
 
 
-def test_vector_windows_serve_what_lerobot_serves(exported):
-    """The in-memory items of a low-dimensional policy equal LeRobotDataset's own with the same
-    delta timestamps: windows clamped at the episode's ends, and the same padding masks."""
+def test_memory_windows_serve_what_lerobot_serves(exported):
+    """The in-memory items equal LeRobotDataset's own with the same delta timestamps: windows
+    clamped at the episode's ends, the same padding masks, and the camera frames, decoded once per
+    episode, equal to the frames lerobot decodes item by item, to the bit."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    from egoman_robot.export.keys import ACTION, ENVIRONMENT_STATE, STATE
-    from policies.vector_windows import VectorWindows
+    from egoman_robot.export.keys import ACTION, ENVIRONMENT_STATE, IMAGE_PREFIX, STATE
+    from policies.memory_windows import MemoryWindows, frame_bytes
 
     root, _ = exported
     info = dataset_info(root)
     fps = info.fps
-    deltas = {STATE: [-1, 0], ENVIRONMENT_STATE: [-1, 0], ACTION: list(range(-1, 15))}
+    front = IMAGE_PREFIX + "front"
+    deltas = {STATE: [-1, 0], ENVIRONMENT_STATE: [-1, 0], ACTION: list(range(-1, 15)), front: [-1, 0]}
     reference = LeRobotDataset(info.repo_id, root=root, delta_timestamps={k: [d / fps for d in v] for k, v in deltas.items()})
-    windows = VectorWindows(reference, list(deltas), reference.delta_indices)
+    decoded = []
+    windows = MemoryWindows(reference, list(deltas), reference.delta_indices, progress=lambda *a: decoded.append(a))
+    assert decoded == [(1, 2), (2, 2)]  # one call per episode
     assert len(windows) == reference.num_frames
+    h, w = info.settings.image_size
+    assert windows.frames[front].shape == (reference.num_frames, 3, h, w) and windows.frames[front].dtype == torch.uint8
+    assert frame_bytes(reference, [front]) == windows.frames[front].numel()
     ends = [int(i) for i in reference.meta.episodes["dataset_to_index"]]
-    for i in sorted({0, 1, ends[0] - 3, ends[0] - 1, ends[0], ends[-1] - 1}):
+    for i in sorted({0, 1, ends[0] - 3, ends[0] - 1, ends[0], ends[0] + 1, ends[-1] - 1}):
         ours, theirs = windows[i], reference[i]
         assert ours["task"] == theirs["task"]
         for key in deltas:
-            torch.testing.assert_close(ours[key], theirs[key])
+            assert ours[key].dtype == theirs[key].dtype and torch.equal(ours[key], theirs[key]), (i, key)
             assert torch.equal(ours[f"{key}_is_pad"], theirs[f"{key}_is_pad"]), (i, key)
     assert windows[ends[0] - 1][f"{ACTION}_is_pad"].sum() == 14  # the episode's last frame: 14 steps past its end
+    assert windows[ends[0]][f"{front}_is_pad"].tolist() == [True, False]  # the second episode's first frame
+    assert not torch.equal(windows[0][front][1], windows[ends[0] - 1][front][1])  # the frames move
 
 
 def test_a_camera_less_export_trains_a_low_dimensional_policy_that_acts(tmp_path):
