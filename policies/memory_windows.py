@@ -11,9 +11,15 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
-# Decoded frames kept in memory at most (bytes, uint8); a dataset whose frames need more is read
-# through lerobot, frame by frame, instead (check with frame_bytes first).
-FRAME_MEMORY_BYTES = 8 * 2**30
+FRAME_MEMORY_SHARE = 0.25  # of this machine's memory, at most, for decoded frames (training needs the rest)
+
+
+def frame_memory_bytes() -> int:
+    """Bytes of decoded frames that may be kept in memory here; a dataset whose frames need more
+    is read through lerobot, item by item, instead (compare frame_bytes)."""
+    import os
+
+    return int(FRAME_MEMORY_SHARE * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
 
 
 def frame_bytes(dataset, video_keys: list[str]) -> int:
@@ -21,16 +27,22 @@ def frame_bytes(dataset, video_keys: list[str]) -> int:
     return sum(dataset.num_frames * int(np.prod(dataset.meta.features[key]["shape"])) for key in video_keys)
 
 
-def _decode_episode(dataset, key: str, episode: int, timestamps: np.ndarray) -> torch.Tensor:
-    """One episode's frames of video `key` as uint8 (T, C, H, W), decoded as LeRobotDataset decodes
-    them (its video file, the episode's offset in it, its tolerance and backend)."""
+DECODE_CHUNK = 256  # frames per decoder call: what one call holds in float32 stays small
+
+
+def _decode_episode(dataset, key: str, episode: int, timestamps: np.ndarray, out: torch.Tensor) -> None:
+    """One episode's frames of video `key` into `out` (uint8, T x C x H x W), decoded as
+    LeRobotDataset decodes them (its video file, the episode's offset in it, its tolerance and
+    backend)."""
     from lerobot.datasets.video_utils import decode_video_frames
 
     offset = dataset.meta.episodes[episode][f"videos/{key}/from_timestamp"]
     path = dataset.root / dataset.meta.get_video_file_path(episode, key)
-    frames = decode_video_frames(path, [offset + float(t) for t in timestamps], dataset.tolerance_s, dataset.video_backend)
-    # lerobot's frames are uint8 / 255 in float32: the uint8 value comes back exactly.
-    return (frames * 255).round().to(torch.uint8)
+    for a in range(0, len(timestamps), DECODE_CHUNK):
+        stamps = [offset + float(t) for t in timestamps[a:a + DECODE_CHUNK]]
+        frames = decode_video_frames(path, stamps, dataset.tolerance_s, dataset.video_backend)
+        # lerobot's frames are uint8 / 255 in float32: the uint8 value comes back exactly.
+        out[a:a + len(stamps)] = frames.mul_(255).round_().to(torch.uint8)
 
 
 class MemoryWindows(torch.utils.data.Dataset):
@@ -43,14 +55,21 @@ class MemoryWindows(torch.utils.data.Dataset):
     def __init__(self, dataset, keys: list[str], delta_indices: dict[str, list[int]] | None,
                  progress: Callable[[int, int], None] | None = None):
         table = dataset.hf_dataset.with_format("numpy")
+        index = np.asarray(table["index"])
+        if not np.array_equal(index, np.arange(len(index))):
+            raise ValueError(f"MemoryWindows needs the dataset's first episodes (frame indices 0, 1, ...), not "
+                             f"episodes {dataset.episodes} (first frame index {int(index[0]) if len(index) else None})")
+        stored_images = [key for key in keys if key in dataset.meta.image_keys]
+        if stored_images:
+            raise ValueError(f"MemoryWindows serves vectors and videos, not image features {', '.join(stored_images)}")
         video_keys = [key for key in keys if key in dataset.meta.video_keys]
+        if video_keys and dataset.image_transforms is not None:
+            raise ValueError(f"MemoryWindows serves the frames as decoded, without image transforms "
+                             f"({dataset.image_transforms!r})")
         self.columns = {key: torch.from_numpy(np.stack(table[key]).astype(np.float32))
                         for key in keys if key not in video_keys}
         self.delta = {key: torch.tensor(d, dtype=torch.long) for key, d in (delta_indices or {}).items() if key in keys}
         episodes = np.asarray(table["episode_index"])
-        index = np.asarray(table["index"])
-        if not np.array_equal(index, np.arange(len(index))):
-            raise ValueError("MemoryWindows needs the dataset's first episodes (frame indices 0, 1, ...)")
         # Each frame's episode bounds [start, end) in frame indices.
         starts = np.searchsorted(episodes, episodes, side="left")
         ends = np.searchsorted(episodes, episodes, side="right")
@@ -62,16 +81,14 @@ class MemoryWindows(torch.utils.data.Dataset):
         self.frames: dict[str, torch.Tensor] = {}
         if video_keys:
             timestamps = np.asarray(table["timestamp"], dtype=np.float64)
-            bounds = np.flatnonzero(np.diff(episodes)) + 1
-            first = np.concatenate([[0], bounds])
-            last = np.concatenate([bounds, [len(episodes)]])
-            # Features store video shapes as (H, W, C); frames come back (C, H, W).
-            for key in video_keys:
+            first = np.flatnonzero(np.r_[True, np.diff(episodes) != 0])
+            last = np.r_[first[1:], len(episodes)]
+            for key in video_keys:  # features hold video shapes as (H, W, C); frames come (C, H, W)
                 h, w, c = dataset.meta.features[key]["shape"]
                 self.frames[key] = torch.empty((len(episodes), c, h, w), dtype=torch.uint8)
             for done, (a, b) in enumerate(zip(first, last), start=1):
                 for key in video_keys:
-                    self.frames[key][a:b] = _decode_episode(dataset, key, int(episodes[a]), timestamps[a:b])
+                    _decode_episode(dataset, key, int(episodes[a]), timestamps[a:b], self.frames[key][a:b])
                 if progress is not None:
                     progress(done, len(first))
 
@@ -90,7 +107,11 @@ class MemoryWindows(torch.utils.data.Dataset):
         for key, column in [*self.columns.items(), *self.frames.items()]:
             rows, pad = self._rows(key, i)
             value = column[rows]
-            item[key] = value.to(torch.float32) / 255 if key in self.frames else value
+            if key in self.frames:
+                value = value.to(torch.float32) / 255
+                if pad is not None and len(pad) == 1:
+                    value = value.squeeze(0)  # as lerobot's video query squeezes a one-frame window
+            item[key] = value
             if pad is not None:
                 item[f"{key}_is_pad"] = pad
         item["task"] = self.tasks[int(self.task_index[i])]

@@ -42,7 +42,7 @@ from policies.common import (
     run_script,
 )
 from policies.common import TRAIN_SUMMARY as SUMMARY
-from policies.memory_windows import FRAME_MEMORY_BYTES, MemoryWindows, frame_bytes
+from policies.memory_windows import MemoryWindows, frame_bytes, frame_memory_bytes
 
 POLICIES = ("diffusion", "act")
 IMAGE_BATCH, LOW_DIM_BATCH = 8, 64  # default batch sizes: low-dimensional steps are cheap
@@ -99,8 +99,8 @@ class TrainConfig:
     log_every: int = 50
     warmup_steps: int | None = None  # default min(500, steps // 10)
     grad_clip_norm: float = 10.0
-    num_workers: int = 0  # DataLoader workers (video decoding); 0: in this process
-    frames_in_memory: bool = True  # decode the camera frames once into memory (when they fit FRAME_MEMORY_BYTES)
+    num_workers: int = 0  # DataLoader workers (batch assembly; video decoding where frames are not in memory)
+    frames_in_memory: bool = True  # decode the camera frames once into memory (when they fit frame_memory_bytes())
     threads: int = 1  # torch threads
     device: Device = "cpu"  # where the policy trains ("cuda": a GPU; it is saved to load on the CPU as well)
     overrides: dict = field(default_factory=dict)  # policy config fields over cpu_policy_kwargs
@@ -198,40 +198,29 @@ def build(config: TrainConfig, log=print):
     items = dataset
     keys = [k for k in keep if k in dataset.meta.features]
     video_keys = [k for k in keys if k in dataset.meta.video_keys]
-    needed = frame_bytes(dataset, video_keys)
-    if not video_keys or (config.frames_in_memory and needed <= FRAME_MEMORY_BYTES):
-        # Served from memory as lerobot would serve them; the frames decoded once.
+    needed, limit = frame_bytes(dataset, video_keys), frame_memory_bytes()
+    if not video_keys:  # vectors only: served from memory, as lerobot would serve them
+        items = MemoryWindows(dataset, keys, dataset.delta_indices)
+    elif config.frames_in_memory and needed <= limit:  # and the frames, decoded once
         start = time.perf_counter()
-        items = MemoryWindows(dataset, keys, dataset.delta_indices, progress=_decode_progress(config.progress)
-                              if video_keys else None)
-        if video_keys:
-            log(f"decoded {dataset.num_frames} frames of {', '.join(cameras)} into memory "
-                f"({needed / 2**30:.2f} GiB) in {time.perf_counter() - start:.1f} s")
+        items = _decoded_windows(dataset, keys, config.progress)
+        log(f"decoded {dataset.num_frames} frames of {', '.join(cameras)} into memory "
+            f"({needed / 2**30:.2f} GiB) in {time.perf_counter() - start:.1f} s")
     elif config.frames_in_memory:
-        log(f"frames read through lerobot, item by item: they need {needed / 2**30:.1f} GiB, "
-            f"more than the {FRAME_MEMORY_BYTES / 2**30:.0f} GiB kept in memory")
+        log(f"frames read through lerobot, item by item: they need {needed / 2**30:.2f} GiB, "
+            f"more than the {limit / 2**30:.2f} GiB kept in memory here")
     policy = policy_cls(cfg).to(config.device)
     policy.train()
     preprocessor, postprocessor = make_pre_post_processors(cfg, dataset_stats=dataset.meta.stats)
     return info, cfg, policy, preprocessor, postprocessor, dataset, cameras, items
 
 
-def _decode_progress(show: bool):
-    """A progress callback for MemoryWindows' decoding: a bar over the episodes, or none."""
-    if not show:
-        return None
+def _decoded_windows(dataset, keys: list[str], progress: bool) -> MemoryWindows:
+    """MemoryWindows with the camera frames, a bar over the episodes as they are decoded."""
     from tqdm import tqdm
 
-    bar = None
-
-    def update(done: int, total: int) -> None:
-        nonlocal bar
-        if bar is None:
-            bar = tqdm(total=total, desc="decode", unit="episode", dynamic_ncols=True)
-        bar.update(1)
-        if done == total:
-            bar.close()
-    return update
+    with tqdm(total=dataset.num_episodes, desc="decode", unit="episode", dynamic_ncols=True, disable=not progress) as bar:
+        return MemoryWindows(dataset, keys, dataset.delta_indices, progress=lambda done, total: bar.update(1))
 
 
 def _loader(config: TrainConfig, cfg, dataset, items):
@@ -325,7 +314,8 @@ def train(config: TrainConfig, log=print) -> dict:
         "cameras": list(cameras), "image_size": list(info.settings.image_size), "fps": info.fps,
         "episodes": dataset.num_episodes, "frames": dataset.num_frames, "dataset_seeds": list(info.seeds[:dataset.num_episodes]),
         "parameters": params, "steps": config.steps, "batch_size": config.batch_size, "lr": config.lr,
-        "seed": config.seed, "device": config.device, "frames_from": "lerobot" if items is dataset else "memory",
+        "seed": config.seed, "device": config.device,
+        "frames_from": ("lerobot" if items is dataset else "memory") if cameras else None,
         "wall_s": round(wall, 2),
         "s_per_step": round(wall / max(1, config.steps), 4),
         "data_s_per_step": round(data_s / max(1, config.steps), 4),

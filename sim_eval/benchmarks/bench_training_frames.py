@@ -22,6 +22,7 @@ if __package__ in (None, ""):  # run as a script: make `policies` importable
 
 from egoman_robot.atomic_write import atomic_path
 from egoman_robot.cli.args import Ranged
+from egoman_robot.errors import EgomanError
 from egoman_robot.output_paths import check_paths
 
 
@@ -42,6 +43,9 @@ def main(argv=None) -> int:
         config = TrainConfig(dataset=str(args.dataset), policy=args.policy, steps=args.steps, episodes=args.episodes,
                              frames_in_memory=in_memory, log_every=0, progress=False)
         summary = train(config, log=lines.append)
+        if summary["frames_from"] != source:
+            raise EgomanError(f"dataset {args.dataset}: its frames came from {summary['frames_from']}, not {source} "
+                              f"({'; '.join(lines[:1])}): nothing to compare")
         rows[source] = summary
         logs[source] = lines
         print(f"frames from {source}: {summary['data_s_per_step']:.3f} s/step getting the batch, "

@@ -156,10 +156,12 @@ def test_memory_windows_serve_what_lerobot_serves(exported):
     reference = LeRobotDataset(info.repo_id, root=root, delta_timestamps={k: [d / fps for d in v] for k, v in deltas.items()})
     decoded = []
     windows = MemoryWindows(reference, list(deltas), reference.delta_indices, progress=lambda *a: decoded.append(a))
-    assert decoded == [(1, 2), (2, 2)]  # one call per episode
+    episodes = reference.num_episodes
+    assert decoded == [(k, episodes) for k in range(1, episodes + 1)]  # one call per episode
     assert len(windows) == reference.num_frames
-    h, w = info.settings.image_size
-    assert windows.frames[front].shape == (reference.num_frames, 3, h, w) and windows.frames[front].dtype == torch.uint8
+    h, w, c = reference.meta.features[front]["shape"]
+    assert reference.meta.features[front]["names"][:2] == ["height", "width"]
+    assert windows.frames[front].shape == (reference.num_frames, c, h, w) and windows.frames[front].dtype == torch.uint8
     assert frame_bytes(reference, [front]) == windows.frames[front].numel()
     ends = [int(i) for i in reference.meta.episodes["dataset_to_index"]]
     for i in sorted({0, 1, ends[0] - 3, ends[0] - 1, ends[0], ends[0] + 1, ends[-1] - 1}):
@@ -171,6 +173,23 @@ def test_memory_windows_serve_what_lerobot_serves(exported):
     assert windows[ends[0] - 1][f"{ACTION}_is_pad"].sum() == 14  # the episode's last frame: 14 steps past its end
     assert windows[ends[0]][f"{front}_is_pad"].tolist() == [True, False]  # the second episode's first frame
     assert not torch.equal(windows[0][front][1], windows[ends[0] - 1][front][1])  # the frames move
+
+    # A camera without a window (ACT's) and with a one-frame window: both (C, H, W), as lerobot's.
+    for camera_deltas in ({}, {front: [0]}):
+        reference = LeRobotDataset(info.repo_id, root=root,
+                                   delta_timestamps={k: [d / fps for d in v] for k, v in camera_deltas.items()} or None)
+        windows = MemoryWindows(reference, [front, STATE], reference.delta_indices)
+        for i in (0, ends[0]):
+            assert windows[i][front].shape == reference[i][front].shape == (c, h, w)
+            assert torch.equal(windows[i][front], reference[i][front]) and torch.equal(windows[i][STATE], reference[i][STATE])
+
+    # What it cannot serve as lerobot would, it refuses, naming it.
+    transformed = LeRobotDataset(info.repo_id, root=root, image_transforms=torch.nn.Identity())
+    with pytest.raises(ValueError, match="without image transforms"):
+        MemoryWindows(transformed, [front], None)
+    later = LeRobotDataset(info.repo_id, root=root, episodes=[1])
+    with pytest.raises(ValueError, match=r"first episodes .*not episodes \[1\] \(first frame index [1-9]"):
+        MemoryWindows(later, [STATE], None)
 
 
 def test_a_camera_less_export_trains_a_low_dimensional_policy_that_acts(tmp_path):
