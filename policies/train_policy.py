@@ -94,6 +94,9 @@ class TrainConfig:
     batch_size: int | None = None  # default 8 with images, LOW_DIM_BATCH without
     lr: float = 1e-4
     cameras: tuple[str, ...] | None = None  # default front + wrist; (): low-dimensional (state + object state)
+    # Whether the policy reads observation.environment_state; None: only without cameras. With
+    # cameras it is privileged information (the simulator's object pose): a diagnostic of perception.
+    object_state: bool | None = None
     episodes: int | None = None  # train on the dataset's first that many episodes (default all)
     seed: int = 0
     log_every: int = 50
@@ -183,13 +186,16 @@ def build(config: TrainConfig, log=print):
     from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
 
     meta = LeRobotDatasetMetadata(info.repo_id, root=info.root)
-    if not cameras and ENVIRONMENT_STATE not in meta.features:
-        raise EgomanError(f"dataset {info.root} has no {ENVIRONMENT_STATE}: a low-dimensional policy needs it "
+    reads_object_state = not cameras if config.object_state is None else config.object_state
+    if not cameras and not reads_object_state:
+        raise EgomanError("a policy without cameras reads the object state: it has nothing else to see")
+    if reads_object_state and ENVIRONMENT_STATE not in meta.features:
+        raise EgomanError(f"dataset {info.root} has no {ENVIRONMENT_STATE}: a policy that reads the object state needs it "
                           "(export it again with this version)")
     features = dataset_to_policy_features(meta.features)
-    # Inputs: the state, and the chosen cameras or (low-dimensional) the object state. Not the
-    # contact force: a policy acts on what a robot measures before it touches.
-    keep = {STATE, "action", *(IMAGE_PREFIX + c for c in cameras)} | (set() if cameras else {ENVIRONMENT_STATE})
+    # Inputs: the state, the chosen cameras and (low-dimensional, or asked for) the object state.
+    # Not the contact force: a policy acts on what a robot measures before it touches.
+    keep = {STATE, "action", *(IMAGE_PREFIX + c for c in cameras)} | ({ENVIRONMENT_STATE} if reads_object_state else set())
     features = {k: f for k, f in features.items() if k in keep}
     cfg.output_features = {k: f for k, f in features.items() if f.type is FeatureType.ACTION}
     cfg.input_features = {k: f for k, f in features.items() if k not in cfg.output_features}
@@ -264,7 +270,8 @@ def train(config: TrainConfig, log=print) -> dict:
     if config.batch_size is None:
         config = replace(config, batch_size=IMAGE_BATCH if cameras else LOW_DIM_BATCH)
     params = sum(p.numel() for p in policy.parameters())
-    seen = f"cameras {', '.join(cameras)}, {tuple(info.settings.image_size)} images" if cameras else "state + object state"
+    seen = f"cameras {', '.join(cameras)}, {tuple(info.settings.image_size)} images" if cameras else "state"
+    seen += " + object state" if ENVIRONMENT_STATE in cfg.input_features else ""
     log(f"{config.policy} policy, {params / 1e6:.2f} M parameters; dataset {info.root}: {dataset.num_episodes} episodes, "
         f"{dataset.num_frames} frames, {seen}")
 
@@ -311,7 +318,8 @@ def train(config: TrainConfig, log=print) -> dict:
     tail = losses[-max(1, min(len(losses), config.log_every or 10)):]
     summary = {
         "dataset": str(Path(config.dataset).resolve()), "task": info.settings.task, "policy": config.policy,
-        "cameras": list(cameras), "image_size": list(info.settings.image_size), "fps": info.fps,
+        "cameras": list(cameras), "object_state": ENVIRONMENT_STATE in cfg.input_features,
+        "image_size": list(info.settings.image_size), "fps": info.fps,
         "episodes": dataset.num_episodes, "frames": dataset.num_frames, "dataset_seeds": list(info.seeds[:dataset.num_episodes]),
         "parameters": params, "steps": config.steps, "batch_size": config.batch_size, "lr": config.lr,
         "seed": config.seed, "device": config.device,
@@ -347,6 +355,9 @@ def main(argv=None) -> None:
     parser.add_argument("--cameras", default=None, help="comma-separated subset of the dataset's cameras "
                                                          f"(default front,wrist), or {NO_CAMERAS!r}: a low-dimensional "
                                                          "policy on the state and the object state")
+    parser.add_argument("--object-state", action="store_true",
+                        help="with cameras, the object state too (the simulator's: privileged, a diagnostic of "
+                             "what perception costs)")
     parser.add_argument("--episodes", type=int, default=None, help="train on the first N episodes (default all)")
     parser.add_argument("--out", required=True)
     parser.add_argument("--seed", type=int, default=TrainConfig.seed)
@@ -366,7 +377,8 @@ def main(argv=None) -> None:
     overrides = parse_fields(args.set, "--set")
     config = TrainConfig(dataset=args.dataset, out=args.out, policy=args.policy, steps=args.steps,
                          batch_size=args.batch_size, lr=args.lr,
-                         cameras=parse_cameras(args.cameras), episodes=args.episodes,
+                         cameras=parse_cameras(args.cameras), object_state=True if args.object_state else None,
+                         episodes=args.episodes,
                          seed=args.seed, log_every=args.log_every, warmup_steps=args.warmup_steps,
                          num_workers=args.num_workers,
                          frames_in_memory=not args.no_frame_memory, threads=args.threads, device=args.device, overrides=overrides,

@@ -1,4 +1,4 @@
-"""Where a trained low-dimensional policy pushes: per control step of its episodes, the largest
+"""Where a trained policy (low-dimensional or vision) pushes: per control step of its episodes, the largest
 robot contact force and the two geoms that make it, the task's progress, the gripper, and how far
 the grasp site is from the tool centre point. For policies that succeed by the task rule but fail
 the contact-force limit.
@@ -50,7 +50,7 @@ def strongest_contact(task, robot_geom: np.ndarray) -> tuple[float, str]:
     return best, pair
 
 
-def trace_episode(env, loaded, seed: int, stride: int) -> dict:
+def trace_episode(env, loaded, seed: int, stride: int, cameras: tuple[str, ...] = ()) -> dict:
     from policies.evaluate_policy import run_policy_episode
 
     policy, preprocessor, postprocessor = loaded
@@ -69,7 +69,7 @@ def trace_episode(env, loaded, seed: int, stride: int) -> dict:
         series["grasp_distance_m"].append(round(float(np.linalg.norm(in_tool)), 4))
         series["pair"].append(strongest_contact(task, robot_geom)[1] if task.step_contact_force() > 1.0 else "")
 
-    result = run_policy_episode(env, policy, preprocessor, postprocessor, (), seed, stride, on_step=record)
+    result = run_policy_episode(env, policy, preprocessor, postprocessor, cameras, seed, stride, on_step=record)
     return {**result, "series": series}
 
 
@@ -120,19 +120,20 @@ def main(argv: list[str] | None = None) -> int:
 
     from egoman_robot.compose.recording import stride_for
     from policies.common import dataset_info, make_env, parse_fields
-    from policies.evaluate_policy import load_policy
+    from policies.evaluate_policy import load_policy, policy_cameras
 
     torch.set_num_threads(1)
     check_paths({"--out": (args.out, "folder")})  # before the episodes, not after them
     start = time.perf_counter()
     policy, preprocessor, postprocessor, summary = load_policy(args.policy, parse_fields(args.inference, "--inference"))
     info = dataset_info(summary["dataset"])
-    env = make_env(info, (), max(8.0, 1.5 * info.longest_episode_s))
+    cameras = policy_cameras(policy)
+    env = make_env(info, cameras, max(8.0, 1.5 * info.longest_episode_s))
     stride = stride_for(info.fps, env.unwrapped.task.control_dt)
     episodes = []
     try:
         for seed in args.seeds:
-            e = trace_episode(env, (policy, preprocessor, postprocessor), seed, stride)
+            e = trace_episode(env, (policy, preprocessor, postprocessor), seed, stride, cameras)
             s = e["series"]
             over = Counter(pair for pair, f in zip(s["pair"], s["force_n"]) if f > args.max_contact_n)
             e["pairs_over_limit"] = dict(over.most_common())
