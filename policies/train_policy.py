@@ -6,7 +6,8 @@ from scratch (no pretrained weights).
 The policy sees `observation.state` (7 joint positions + gripper) and the images of --cameras
 (default front + wrist), and predicts `action` chunks (absolute joint targets + gripper) at the
 dataset's rate. `--cameras none` trains a low-dimensional policy instead: `observation.state`
-and `observation.environment_state` (the object's pose, progress, grasp site and the tool's pose), no images.
+and `observation.environment_state` (the object's pose, progress, grasp site and the tool's pose), no images;
+`--object-state` gives a vision policy the object state too (privileged: what perception costs).
 OUT gets the policy and its pre/post processors (lerobot's save_pretrained; load them with
 policies/evaluate_policy.py) and train_summary.json.
 """

@@ -245,6 +245,27 @@ def test_a_camera_less_export_trains_a_low_dimensional_policy_that_acts(tmp_path
     np.testing.assert_allclose(state[in_tool:in_tool + 3], R.reshape(3, 3).T @ (grasp - tool), atol=1e-9)
 
 
+def test_a_vision_policy_may_read_the_object_state_too(exported, tmp_path):
+    """--object-state: the images, the state and the simulator's object state in, served by the
+    env in evaluation; a camera-less policy that would see nothing is refused."""
+    from egoman_robot.export.keys import ENVIRONMENT_STATE, IMAGE_PREFIX
+
+    root, _ = exported
+    tiny = {"chunk_size": 8, "n_action_steps": 4, "dim_model": 32, "n_heads": 2, "dim_feedforward": 64,
+            "n_encoder_layers": 1, "n_vae_encoder_layers": 1, "latent_dim": 8}
+    config = TrainConfig(dataset=str(root), out=str(tmp_path / "p"), policy="act", cameras=("front",), object_state=True,
+                         steps=2, batch_size=2, overrides=tiny, log_every=0, progress=False)
+    summary = train(config, log=lambda *a: None)
+    assert summary["object_state"] and summary["cameras"] == ["front"] and summary["frames_from"] == "memory"
+    policy, _, _, _ = load_policy(tmp_path / "p")
+    assert set(policy.config.input_features) == {"observation.state", ENVIRONMENT_STATE, IMAGE_PREFIX + "front"}
+    result = evaluate(EvalConfig(policy=str(tmp_path / "p"), episodes=1, max_steps=10, baseline=False,
+                                 out=str(tmp_path / "eval.json"), progress=False), log=lambda *a: None)
+    assert result["policy_episodes"][0]["control_steps"] == 10 and result["cameras"] == ["front"]
+    with pytest.raises(EgomanError, match="^a policy without cameras reads the object state"):
+        train(replace(config, cameras=(), object_state=False, out=None), log=lambda *a: None)
+
+
 def test_lerobot_eval_runs_a_trained_policy_in_our_task(exported, tmp_path):
     """`lerobot-eval` itself, offline: its plugin discovery finds the `egoman` env type, builds
     the task and runs a low-dimensional policy trained by policies/train_policy.py."""
