@@ -81,8 +81,8 @@ class MemoryWindows(torch.utils.data.Dataset):
         self.frames: dict[str, torch.Tensor] = {}
         if video_keys:
             timestamps = np.asarray(table["timestamp"], dtype=np.float64)
-            first = np.flatnonzero(np.r_[True, np.diff(episodes) != 0])
-            last = np.r_[first[1:], len(episodes)]
+            first = np.unique(starts)  # each episode's frames: [first, last)
+            last = ends[first]
             for key in video_keys:  # features hold video shapes as (H, W, C); frames come (C, H, W)
                 h, w, c = dataset.meta.features[key]["shape"]
                 self.frames[key] = torch.empty((len(episodes), c, h, w), dtype=torch.uint8)

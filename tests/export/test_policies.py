@@ -26,6 +26,9 @@ from policies.train_policy import TrainConfig, train
 # A tiny diffusion policy: one camera, a short horizon, narrow U-Net, few keypoints.
 TINY = {"horizon": 8, "n_action_steps": 4, "drop_n_last_frames": 3, "down_dims": (16, 32), "diffusion_step_embed_dim": 16,
             "spatial_softmax_num_keypoints": 8, "num_inference_steps": 2}
+# A tiny ACT: short chunks, a narrow transformer of one layer each.
+TINY_ACT = {"chunk_size": 8, "n_action_steps": 4, "dim_model": 32, "n_heads": 2, "dim_feedforward": 64, "n_encoder_layers": 1,
+            "n_vae_encoder_layers": 1, "latent_dim": 8}
 
 
 @pytest.fixture(scope="module")
@@ -96,10 +99,8 @@ def test_loss_goes_down_on_a_fixed_batch(exported):
 
 def test_act_trains_saves_and_acts(exported, tmp_path):
     root, _ = exported
-    tiny_act = {"chunk_size": 8, "n_action_steps": 4, "dim_model": 32, "n_heads": 2, "dim_feedforward": 64, "n_encoder_layers": 1,
-                    "n_vae_encoder_layers": 1, "latent_dim": 8}
     summary = train(TrainConfig(dataset=str(root), out=str(tmp_path), policy="act", steps=2, batch_size=2,
-                                cameras=("wrist",), overrides=tiny_act, log_every=0, progress=False), log=lambda *a: None)
+                                cameras=("wrist",), overrides=TINY_ACT, log_every=0, progress=False), log=lambda *a: None)
     assert summary["policy"] == "act" and np.isfinite(summary["final_loss"])
     policy, preprocessor, postprocessor, _ = load_policy(tmp_path)
     assert policy.config.type == "act" and policy.config.pretrained_backbone_weights is None
@@ -251,10 +252,8 @@ def test_a_vision_policy_may_read_the_object_state_too(exported, tmp_path):
     from egoman_robot.export.keys import ENVIRONMENT_STATE, IMAGE_PREFIX
 
     root, _ = exported
-    tiny = {"chunk_size": 8, "n_action_steps": 4, "dim_model": 32, "n_heads": 2, "dim_feedforward": 64,
-            "n_encoder_layers": 1, "n_vae_encoder_layers": 1, "latent_dim": 8}
     config = TrainConfig(dataset=str(root), out=str(tmp_path / "p"), policy="act", cameras=("front",), object_state=True,
-                         steps=2, batch_size=2, overrides=tiny, log_every=0, progress=False)
+                         steps=2, batch_size=2, overrides=TINY_ACT, log_every=0, progress=False)
     summary = train(config, log=lambda *a: None)
     assert summary["object_state"] and summary["cameras"] == ["front"] and summary["frames_from"] == "memory"
     policy, _, _, _ = load_policy(tmp_path / "p")
@@ -274,9 +273,7 @@ def test_lerobot_eval_runs_a_trained_policy_in_our_task(exported, tmp_path):
 
     root, _ = exported
     policy = tmp_path / "act"
-    tiny = {"chunk_size": 8, "n_action_steps": 4, "dim_model": 32, "n_heads": 2, "dim_feedforward": 64,
-            "n_encoder_layers": 1, "n_vae_encoder_layers": 1, "latent_dim": 8}
-    train(TrainConfig(dataset=str(root), out=str(policy), policy="act", cameras=(), steps=2, overrides=tiny,
+    train(TrainConfig(dataset=str(root), out=str(policy), policy="act", cameras=(), steps=2, overrides=TINY_ACT,
                       log_every=0, progress=False), log=lambda *a: None)
     out = tmp_path / "eval"
     command = [sys.executable, "-m", "lerobot.scripts.lerobot_eval", f"--policy.path={policy}", "--policy.device=cpu",
