@@ -30,6 +30,7 @@ import numpy as np
 import torch
 
 from egoman_robot.errors import EgomanError
+from egoman_robot.output_paths import check_paths
 from policies.common import (
     ENVIRONMENT_STATE,
     IMAGE_PREFIX,
@@ -376,6 +377,8 @@ def main(argv=None) -> None:
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
     overrides = parse_fields(args.set, "--set")
+    # Before the training, not after it; the dataset is its input, never to be written over.
+    check_paths({"--out": (Path(args.out), "folder")}, {"--dataset": Path(args.dataset)})
     config = TrainConfig(dataset=args.dataset, out=args.out, policy=args.policy, steps=args.steps,
                          batch_size=args.batch_size, lr=args.lr,
                          cameras=parse_cameras(args.cameras), object_state=True if args.object_state else None,

@@ -27,6 +27,7 @@ from egoman_robot.output_paths import check_paths
 
 
 def main(argv=None) -> int:
+    from policies.common import dataset_info
     from policies.train_policy import POLICIES, TrainConfig, train
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -37,6 +38,8 @@ def main(argv=None) -> int:
     p.add_argument("--out", type=Path, default=Path("sim_eval/results/bench_training_frames.json"))
     args = p.parse_args(argv)
     check_paths({"--out": (args.out, "file")})
+    if not dataset_info(args.dataset).cameras:  # before two trainings, not after the first
+        raise EgomanError(f"dataset {args.dataset} has no cameras: no frames to compare")
     rows, logs = {}, {}
     for source, in_memory in (("lerobot", False), ("memory", True)):
         lines: list[str] = []
