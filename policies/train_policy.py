@@ -7,7 +7,9 @@ The policy sees `observation.state` (7 joint positions + gripper) and the images
 (default front + wrist), and predicts `action` chunks (absolute joint targets + gripper) at the
 dataset's rate. `--cameras none` trains a low-dimensional policy instead: `observation.state`
 and `observation.environment_state` (the object's pose, progress, grasp site and the tool's pose), no images;
-`--object-state` gives a vision policy the object state too (privileged: what perception costs).
+`--object-state` gives a vision policy the object state too (privileged: what perception costs);
+`--image-augment` transforms its training frames (policies/image_augment.py); `--init-from` starts
+from a saved policy's weights (more steps, or fine-tuning on other data).
 OUT gets the policy and its pre/post processors (lerobot's save_pretrained; load them with
 policies/evaluate_policy.py) and train_summary.json.
 """
@@ -44,6 +46,7 @@ from policies.common import (
     run_script,
 )
 from policies.common import TRAIN_SUMMARY as SUMMARY
+from policies.image_augment import IMAGE_AUGMENTS, AugmentedItems, ImageAugment, image_transforms
 from policies.memory_windows import MemoryWindows, frame_bytes, frame_memory_bytes
 
 POLICIES = ("diffusion", "act")
@@ -106,6 +109,8 @@ class TrainConfig:
     grad_clip_norm: float = 10.0
     num_workers: int = 0  # DataLoader workers (batch assembly; video decoding where frames are not in memory)
     frames_in_memory: bool = True  # decode the camera frames once into memory (when they fit frame_memory_bytes())
+    image_augment: ImageAugment = "none"  # transforms of the training frames (policies/image_augment.py)
+    init_from: str | None = None  # a saved policy of the same type and shapes whose weights training starts from
     threads: int = 1  # torch threads
     device: Device = "cpu"  # where the policy trains ("cuda": a GPU; it is saved to load on the CPU as well)
     overrides: dict = field(default_factory=dict)  # policy config fields over cpu_policy_kwargs
@@ -167,6 +172,41 @@ def check_device(device: str) -> None:
         raise EgomanError("device 'cuda': torch sees no CUDA device on this machine")
 
 
+def load_weights(policy, folder: Path, policy_type: str) -> None:
+    """Load into `policy` the weights of the policy saved in `folder` (by train: config.json and
+    model.safetensors); refused, naming the folder, unless it is a `policy_type` policy whose every
+    tensor has the same name and shape."""
+    from safetensors import SafetensorError
+    from safetensors.torch import load_file
+
+    config_path, weights = folder / "config.json", folder / "model.safetensors"
+    if not config_path.is_file() or not weights.is_file():
+        raise EgomanError(f"{folder}: not a saved policy (it needs config.json and model.safetensors)")
+    try:
+        saved_type = json.loads(config_path.read_text()).get("type")
+    except (json.JSONDecodeError, UnicodeDecodeError, AttributeError) as exc:
+        raise EgomanError(f"{config_path}: not a policy configuration ({exc})") from None
+    if saved_type != policy_type:
+        raise EgomanError(f"{folder} holds a {saved_type!r} policy, not a {policy_type!r} one")
+    try:
+        state = load_file(weights)
+    except (SafetensorError, OSError) as exc:
+        raise EgomanError(f"{weights}: unreadable weights ({exc})") from None
+    own = policy.state_dict()
+    differ = sorted(k for k in own.keys() | state.keys()
+                    if k not in state or k not in own or state[k].shape != own[k].shape)
+    if differ:
+        raise EgomanError(f"{folder}: its weights do not fit this policy's configuration ({len(differ)} tensors differ "
+                          f"in name or shape, the first {differ[0]})")
+    policy.load_state_dict(state)
+
+
+def _frames_from(items, dataset) -> str:
+    """Where the training frames come from: "memory" (MemoryWindows) or "lerobot" (the dataset)."""
+    base = items.items if isinstance(items, AugmentedItems) else items
+    return "lerobot" if base is dataset else "memory"
+
+
 def build(config: TrainConfig, log=print):
     """(dataset info, policy config, policy, preprocessor, postprocessor, dataset, cameras, the
     training items: the dataset's MemoryWindows, or the dataset itself where its frames are not to be
@@ -201,6 +241,10 @@ def build(config: TrainConfig, log=print):
     features = {k: f for k, f in features.items() if k in keep}
     cfg.output_features = {k: f for k, f in features.items() if f.type is FeatureType.ACTION}
     cfg.input_features = {k: f for k, f in features.items() if k not in cfg.output_features}
+    policy = policy_cls(cfg)  # before the frames are decoded: weights that do not fit are refused at once
+    if config.init_from:
+        load_weights(policy, Path(config.init_from), config.policy)
+        log(f"weights from {config.init_from}")
 
     dataset = open_dataset(info, cameras, resolve_delta_timestamps(cfg, meta), episodes=config.episodes)
     items = dataset
@@ -217,7 +261,12 @@ def build(config: TrainConfig, log=print):
     elif config.frames_in_memory:
         log(f"frames read through lerobot, item by item: they need {needed / 2**30:.2f} GiB, "
             f"more than the {limit / 2**30:.2f} GiB kept in memory here")
-    policy = policy_cls(cfg).to(config.device)
+    transform = image_transforms(config.image_augment)
+    if transform is not None:
+        if not video_keys:
+            raise EgomanError(f"image augmentation {config.image_augment!r}: a policy without cameras has no images")
+        items = AugmentedItems(items, video_keys, transform)
+    policy = policy.to(config.device)
     policy.train()
     preprocessor, postprocessor = make_pre_post_processors(cfg, dataset_stats=dataset.meta.stats)
     return info, cfg, policy, preprocessor, postprocessor, dataset, cameras, items
@@ -325,7 +374,9 @@ def train(config: TrainConfig, log=print) -> dict:
         "episodes": dataset.num_episodes, "frames": dataset.num_frames, "dataset_seeds": list(info.seeds[:dataset.num_episodes]),
         "parameters": params, "steps": config.steps, "batch_size": config.batch_size, "lr": config.lr,
         "seed": config.seed, "device": config.device,
-        "frames_from": ("lerobot" if items is dataset else "memory") if cameras else None,
+        "frames_from": _frames_from(items, dataset) if cameras else None,
+        "image_augment": config.image_augment,
+        "init_from": str(Path(config.init_from).resolve()) if config.init_from else None,
         "wall_s": round(wall, 2),
         "s_per_step": round(wall / max(1, config.steps), 4),
         "data_s_per_step": round(data_s / max(1, config.steps), 4),
@@ -369,6 +420,11 @@ def main(argv=None) -> None:
     parser.add_argument("--no-frame-memory", action="store_true",
                         help="read the camera frames through lerobot, item by item, instead of decoding them once "
                              "into memory")
+    parser.add_argument("--image-augment", default=TrainConfig.image_augment, choices=IMAGE_AUGMENTS,
+                        help="transforms of the training frames: lerobot's random affine (shift and rotation), its "
+                             "default set, or none (default %(default)s)")
+    parser.add_argument("--init-from", default=None, metavar="POLICY",
+                        help="start from the weights of a policy saved by this script (same type and configuration)")
     parser.add_argument("--threads", type=int, default=TrainConfig.threads, help="torch threads")
     parser.add_argument("--device", default=TrainConfig.device, choices=DEVICES,
                         help="train on the CPU or a CUDA GPU (default %(default)s)")
@@ -378,14 +434,16 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     overrides = parse_fields(args.set, "--set")
     # Before the training, not after it; the dataset is its input, never to be written over.
-    check_paths({"--out": (Path(args.out), "folder")}, {"--dataset": Path(args.dataset)})
+    check_paths({"--out": (Path(args.out), "folder")},
+                {"--dataset": Path(args.dataset), "--init-from": Path(args.init_from) if args.init_from else None})
     config = TrainConfig(dataset=args.dataset, out=args.out, policy=args.policy, steps=args.steps,
                          batch_size=args.batch_size, lr=args.lr,
                          cameras=parse_cameras(args.cameras), object_state=True if args.object_state else None,
                          episodes=args.episodes,
                          seed=args.seed, log_every=args.log_every, warmup_steps=args.warmup_steps,
                          num_workers=args.num_workers,
-                         frames_in_memory=not args.no_frame_memory, threads=args.threads, device=args.device, overrides=overrides,
+                         frames_in_memory=not args.no_frame_memory, image_augment=args.image_augment,
+                         init_from=args.init_from, threads=args.threads, device=args.device, overrides=overrides,
                          progress=not args.no_progress)
     summary = train(config)
     summary.pop("losses")

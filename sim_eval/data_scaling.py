@@ -55,6 +55,7 @@ from egoman_robot.export.settings import DEFAULT_MAX_CONTACT_N, ExportSettings
 from egoman_robot.output_paths import check_paths
 
 if TYPE_CHECKING:
+    from policies.image_augment import ImageAugment
     from policies.train_policy import Device
 
 TASKS = ("open-drawer", "open-cabinet", "pick-bottle", "close-laptop", "open-fridge")
@@ -170,7 +171,7 @@ def policy_stage(run: PolicyRun, task: str, folder: Path, data: Path, n: int, st
         start = time.perf_counter()
         train(TrainConfig(dataset=str(data), out=str(policy), policy=run.policy, cameras=None, episodes=n, steps=steps,
                           log_every=500, progress=False, overrides=dict(run.overrides), device=run.device,
-                          num_workers=run.loader_workers),
+                          num_workers=run.loader_workers, image_augment=run.image_augment),
               log=lambda m: _say(f"{task} N={n}: {m}"))
         _say(f"{task} N={n}: trained in {time.perf_counter() - start:.0f} s")
     result_path = folder / f"eval{run.variant}.json"
@@ -234,10 +235,12 @@ class PolicyRun:
     images: bool = False  # a vision policy: its batch, not the low-dimensional one, sizes --epochs
     device: Device = "cpu"  # where it trains (not part of its name: the same policy, trained faster)
     loader_workers: int = 0  # DataLoader processes decoding the training videos
+    image_augment: ImageAugment = "none"  # transforms of a vision policy's training frames
 
     @property
     def base_name(self) -> str:
-        return self.policy + _fields_tag(self.overrides)
+        augment = "" if self.image_augment == "none" else f"-augment={self.image_augment}"
+        return self.policy + _fields_tag(self.overrides) + augment
 
     @property
     def name(self) -> str:
@@ -320,12 +323,15 @@ def add_policy_options(p: argparse.ArgumentParser, policy: str) -> None:
     p.add_argument("--eval-seed", type=SEED, default=EVAL_SEED,
                    help="first evaluation seed (default %(default)s); others confirm on scenes no run has seen")
     p.add_argument("--max-contact-n", type=Ranged(float, 0, 10**5), default=DEFAULT_MAX_CONTACT_N)
+    from policies.image_augment import IMAGE_AUGMENTS
     from policies.train_policy import DEVICES, TrainConfig
 
     p.add_argument("--device", default=TrainConfig.device, choices=DEVICES,
                    help="train on the CPU or a CUDA GPU (default %(default)s; evaluation runs on the CPU)")
     p.add_argument("--loader-workers", type=Ranged(int, 0, 64), default=TrainConfig.num_workers,
                    help="DataLoader processes decoding a vision policy's training videos (default %(default)s)")
+    p.add_argument("--image-augment", default=TrainConfig.image_augment, choices=IMAGE_AUGMENTS,
+                   help="transforms of a vision policy's training frames (train_policy.py's; default %(default)s)")
 
 
 def policy_run(args: argparse.Namespace, images: bool = False, trains: bool = True) -> PolicyRun:
@@ -339,7 +345,9 @@ def policy_run(args: argparse.Namespace, images: bool = False, trains: bool = Tr
     run = PolicyRun(args.policy, args.steps, args.epochs, parse_fields(args.set, "--set"),
                     parse_fields(args.inference, "--inference"),
                     list(range(args.eval_seed, args.eval_seed + args.eval_episodes)), args.max_contact_n, images,
-                    args.device, args.loader_workers)
+                    args.device, args.loader_workers, args.image_augment)
+    if run.image_augment != "none" and not images:
+        raise EgomanError(f"--image-augment {run.image_augment}: these policies see no images")
     try:
         check_inference(run.policy, run.inference)
     except EgomanError as exc:
