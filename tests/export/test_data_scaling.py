@@ -64,6 +64,8 @@ def test_a_policy_run_names_its_folder_and_evaluation_variant_by_its_settings():
     assert run.variant == "-n_action_steps=1-seeds6000" and run.seeds == list(range(6000, 6020))
     plain = policy_run(parser.parse_args([]))
     assert (plain.name, plain.base_name, plain.variant, plain.seeds[0]) == ("act", "act", "", EVAL_SEED)
+    augmented = policy_run(parser.parse_args(["--image-augment", "affine", "--steps", "6000"]), images=True)
+    assert augmented.name == augmented.base_name == "act-augment=affine" and augmented.image_augment == "affine"
 
 
 def test_an_export_with_cameras_is_its_own_data_and_resumes_only_with_them(exported):
@@ -100,7 +102,8 @@ def test_bad_options_are_refused_before_any_stage_makes_a_folder(tmp_path):
                 (["--policy", "act", "--set", "dim_modl=256"], "not a valid act configuration"),
                 (["--policy", "act", "--set", "dim_model=-3"], "not a valid act configuration"),
                 (["--policy", "act", "--inference", "num_inference_steps=5"], "not an inference setting of a act"),
-                (["--policy", "act", "--set", 'device="cuda"'], "the training device has a setting of its own")]
+                (["--policy", "act", "--set", 'device="cuda"'], "the training device has a setting of its own"),
+                (["--image-augment", "affine"], "--image-augment affine: these policies see no images")]
     import torch
 
     if not torch.cuda.is_available():  # refused before the export, not when the first policy trains

@@ -286,3 +286,100 @@ def test_lerobot_eval_runs_a_trained_policy_in_our_task(exported, tmp_path):
     overall = info["overall"]
     assert overall["n_episodes"] == 1 and overall["pc_success"] == 0.0  # half a second does not close a laptop
     assert np.isfinite(overall["avg_sum_reward"])
+
+
+def test_augmented_frames_are_lerobots_transform_of_the_same_frames(exported):
+    """AugmentedItems applies lerobot's transforms to the camera frames only: seeded alike, the
+    memory-served and the lerobot-read items come out equal to the bit; the affine augmentation
+    moves the pixels, keeps the shape and the range, and leaves the vectors untouched."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from egoman_robot.export.keys import IMAGE_PREFIX, STATE
+    from policies.image_augment import AugmentedItems, image_transforms
+    from policies.memory_windows import MemoryWindows
+
+    root, _ = exported
+    info = dataset_info(root)
+    front, wrist = IMAGE_PREFIX + "front", IMAGE_PREFIX + "wrist"
+    reference = LeRobotDataset(info.repo_id, root=root)
+    plain = MemoryWindows(reference, [front, wrist, STATE], None)
+    assert image_transforms("none") is None
+    with pytest.raises(ValueError, match="must be one of none, affine, lerobot, not 'crop'"):
+        image_transforms("crop")  # type: ignore[arg-type]
+    for augment in ("affine", "lerobot"):
+        transform = image_transforms(augment)
+        ours, theirs = AugmentedItems(plain, [front, wrist], transform), AugmentedItems(reference, [front, wrist], transform)
+        assert len(ours) == len(plain)
+        for i in (0, len(plain) - 1):
+            torch.manual_seed(i)
+            a = ours[i]
+            torch.manual_seed(i)
+            b = theirs[i]
+            for key in (front, wrist, STATE):
+                assert torch.equal(a[key], b[key]), (augment, i, key)
+    affine = AugmentedItems(plain, [front], image_transforms("affine"))
+    moved = 0
+    for i in range(0, len(plain), max(1, len(plain) // 8)):
+        item, original = affine[i], plain[i]
+        assert item[front].shape == original[front].shape and 0 <= item[front].min() and item[front].max() <= 1
+        assert torch.equal(item[wrist], original[wrist]) and torch.equal(item[STATE], original[STATE])
+        moved += int(not torch.equal(item[front], original[front]))
+    assert moved >= 6  # a draw of zero shift and zero rotation is rare
+
+
+def test_training_starts_from_a_saved_policys_weights(exported, tmp_path):
+    """--init-from: the saved weights are where training starts (with no learning rate they are
+    what it saves again); another policy type, other shapes or a folder without a policy are
+    refused before any frame is decoded; an augmented vision training records its augmentation."""
+    from safetensors.torch import load_file
+
+    root, _ = exported
+    first = tmp_path / "first"
+    config = TrainConfig(dataset=str(root), out=str(first), policy="act", cameras=("front",), steps=2, batch_size=2,
+                         overrides=TINY_ACT, image_augment="affine", log_every=0, progress=False)
+    summary = train(config, log=lambda *a: None)
+    assert summary["image_augment"] == "affine" and summary["frames_from"] == "memory" and summary["init_from"] is None
+    again = tmp_path / "again"
+    summary = train(replace(config, out=str(again), init_from=str(first), lr=0.0), log=lambda *a: None)
+    assert summary["init_from"] == str(first.resolve())
+    saved, resaved = load_file(first / "model.safetensors"), load_file(again / "model.safetensors")
+    assert saved.keys() == resaved.keys() and all(torch.equal(saved[k], resaved[k]) for k in saved)
+    fresh = train(replace(config, out=str(tmp_path / "fresh"), lr=0.0, seed=1), log=lambda *a: None)
+    assert fresh["init_from"] is None
+    assert not all(torch.equal(saved[k], v) for k, v in load_file(tmp_path / "fresh" / "model.safetensors").items())
+
+    decoded = []
+    with pytest.raises(EgomanError, match="holds a 'act' policy, not a 'diffusion' one"):
+        train(replace(config, out=None, policy="diffusion", overrides=TINY, init_from=str(first)), log=decoded.append)
+    with pytest.raises(EgomanError, match=r"do not fit this policy's configuration \(\d+ tensors differ"):
+        train(replace(config, out=None, overrides={**TINY_ACT, "dim_model": 16}, init_from=str(first)),
+              log=decoded.append)
+    with pytest.raises(EgomanError, match="not a saved policy"):
+        train(replace(config, out=None, init_from=str(tmp_path)), log=decoded.append)
+    assert not any("decoded" in m for m in decoded)  # refused before the frames were decoded
+    with pytest.raises(EgomanError, match="a policy without cameras has no images"):
+        train(replace(config, out=None, cameras=(), image_augment="affine"), log=lambda *a: None)
+
+
+def test_train_policy_refuses_outputs_that_would_destroy_its_inputs(exported, tmp_path):
+    """The script, as a user runs it: --out on the dataset or on the policy it starts from, or
+    where nothing can be written, is one line and exit 2, before any training; nothing is written."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root, _ = exported
+    script = Path(__file__).resolve().parents[2] / "policies" / "train_policy.py"
+    policy = tmp_path / "policy"
+    policy.mkdir()
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    before = sorted(p.name for p in root.rglob("*"))
+    for extra, message in (([f"--out={root}"], "is also --dataset"),
+                           ([f"--out={policy}", f"--init-from={policy}"], "is also --init-from"),
+                           ([f"--out={blocker / 'p'}"], str(blocker))):
+        run = subprocess.run([sys.executable, str(script), f"--dataset={root}", "--steps=1", *extra],
+                             capture_output=True, text=True, timeout=120)
+        lines = run.stderr.strip().splitlines()
+        assert run.returncode == 2 and len(lines) == 1 and message in lines[0], (extra, run.stderr[-1000:])
+    assert sorted(p.name for p in root.rglob("*")) == before and not any(policy.iterdir())
