@@ -5,8 +5,11 @@ the camera frames of each training item (memory-served or read through lerobot a
 - "affine": lerobot's RandomAffine alone on every frame (rotation within ±5°, shift within ±5% of
   the image: ±4.8 px at 96×96), the random-shift augmentation that image-based control uses so
   that a policy does not key on exact pixel positions.
-- "lerobot": lerobot's default set (ImageTransformsConfig: up to 3 of brightness, contrast,
-  saturation, hue, sharpness and affine, drawn per frame).
+- "lerobot": lerobot's default set (ImageTransformsConfig: 3 of brightness, contrast, saturation,
+  hue, sharpness and affine).
+
+Each camera of an item gets one draw, shared by the frames of its observation window, as
+LeRobotDataset applies its image_transforms.
 """
 
 from __future__ import annotations
@@ -35,12 +38,11 @@ def image_transforms(augment: ImageAugment) -> Callable[[torch.Tensor], torch.Te
 
 
 class AugmentedItems(torch.utils.data.Dataset):
-    """The items of `items` with `transform` applied to the frames of each of `keys` (a key's
-    window of frames shares one draw, as lerobot's dataset applies its transforms); the other
-    features as they are."""
+    """The items of `items` with `transform` applied to the frames of each of `keys`, in that order
+    (LeRobotDataset's: its camera_keys), one draw a key; the other features as they are."""
 
     def __init__(self, items: torch.utils.data.Dataset, keys: list[str], transform: Callable[[torch.Tensor], torch.Tensor]):
-        self.items, self.keys, self.transform = items, sorted(keys), transform
+        self.items, self.keys, self.transform = items, list(keys), transform
 
     def __len__(self) -> int:
         return len(self.items)

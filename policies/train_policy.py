@@ -172,10 +172,20 @@ def check_device(device: str) -> None:
         raise EgomanError("device 'cuda': torch sees no CUDA device on this machine")
 
 
-def load_weights(policy, folder: Path, policy_type: str) -> None:
-    """Load into `policy` the weights of the policy saved in `folder` (by train: config.json and
-    model.safetensors); refused, naming the folder, unless it is a `policy_type` policy whose every
-    tensor has the same name and shape."""
+def _features(features: dict) -> dict[str, tuple[str, tuple[int, ...]]]:
+    """name -> (type, shape) of a policy config's input or output features, as config.json holds them."""
+    out = {}
+    for name, f in features.items():
+        kind, shape = (f["type"], f["shape"]) if isinstance(f, dict) else (f.type.value, f.shape)
+        out[name] = (str(kind), tuple(int(n) for n in shape))
+    return out
+
+
+def load_weights(policy, folder: Path, policy_type: str, cfg) -> None:
+    """Load into `policy` (configured by `cfg`) the weights of the policy saved in `folder` (by
+    train: config.json and model.safetensors); refused, naming the folder, unless it is a
+    `policy_type` policy with the same input and output features (names, types, shapes) whose
+    every tensor has the same name and shape."""
     from safetensors import SafetensorError
     from safetensors.torch import load_file
 
@@ -183,11 +193,19 @@ def load_weights(policy, folder: Path, policy_type: str) -> None:
     if not config_path.is_file() or not weights.is_file():
         raise EgomanError(f"{folder}: not a saved policy (it needs config.json and model.safetensors)")
     try:
-        saved_type = json.loads(config_path.read_text()).get("type")
-    except (json.JSONDecodeError, UnicodeDecodeError, AttributeError) as exc:
+        saved = json.loads(config_path.read_text())
+        saved_type = saved.get("type")
+        saved_features = {side: _features(saved.get(side) or {}) for side in ("input_features", "output_features")}
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError, AttributeError, KeyError, TypeError, ValueError) as exc:
         raise EgomanError(f"{config_path}: not a policy configuration ({exc})") from None
     if saved_type != policy_type:
         raise EgomanError(f"{folder} holds a {saved_type!r} policy, not a {policy_type!r} one")
+    for side in ("input_features", "output_features"):
+        theirs, ours = saved_features[side], _features(getattr(cfg, side))
+        if theirs != ours:
+            first = sorted(k for k in theirs.keys() | ours.keys() if theirs.get(k) != ours.get(k))[0]
+            raise EgomanError(f"{folder}: its {side.replace('_', ' ')} differ from this training's: {first} is "
+                              f"{theirs.get(first, 'absent')} there, {ours.get(first, 'absent')} here")
     try:
         state = load_file(weights)
     except (SafetensorError, OSError) as exc:
@@ -223,6 +241,12 @@ def build(config: TrainConfig, log=print):
     cfg = policy_config(config.policy, image_size, config.overrides, config.lr)
     check_device(config.device)
     cfg.device = config.device  # the pre-processor moves each batch there
+    try:
+        transform = image_transforms(config.image_augment)
+    except ValueError as exc:
+        raise EgomanError(str(exc)) from None
+    if transform is not None and not cameras:
+        raise EgomanError(f"image augmentation {config.image_augment!r}: a policy without cameras has no images")
 
     # Features from the dataset's metadata (only the chosen cameras).
     from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
@@ -243,13 +267,13 @@ def build(config: TrainConfig, log=print):
     cfg.input_features = {k: f for k, f in features.items() if k not in cfg.output_features}
     policy = policy_cls(cfg)  # before the frames are decoded: weights that do not fit are refused at once
     if config.init_from:
-        load_weights(policy, Path(config.init_from), config.policy)
+        load_weights(policy, Path(config.init_from), config.policy, cfg)
         log(f"weights from {config.init_from}")
 
     dataset = open_dataset(info, cameras, resolve_delta_timestamps(cfg, meta), episodes=config.episodes)
     items = dataset
     keys = [k for k in keep if k in dataset.meta.features]
-    video_keys = [k for k in keys if k in dataset.meta.video_keys]
+    video_keys = [k for k in dataset.meta.video_keys if k in keys]  # lerobot's camera order: its transforms' draws
     needed, limit = frame_bytes(dataset, video_keys), frame_memory_bytes()
     if not video_keys:  # vectors only: served from memory, as lerobot would serve them
         items = MemoryWindows(dataset, keys, dataset.delta_indices)
@@ -261,10 +285,7 @@ def build(config: TrainConfig, log=print):
     elif config.frames_in_memory:
         log(f"frames read through lerobot, item by item: they need {needed / 2**30:.2f} GiB, "
             f"more than the {limit / 2**30:.2f} GiB kept in memory here")
-    transform = image_transforms(config.image_augment)
     if transform is not None:
-        if not video_keys:
-            raise EgomanError(f"image augmentation {config.image_augment!r}: a policy without cameras has no images")
         items = AugmentedItems(items, video_keys, transform)
     policy = policy.to(config.device)
     policy.train()

@@ -99,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--tasks", type=task_list, default=list(TASKS))
     p.add_argument("--sources", type=Ranged(int, 1, 10**5), default=SOURCES)
     p.add_argument("--added", type=Ranged(int, 1, 10**5), default=ADDED)
-    add_policy_options(p, "act")
+    add_policy_options(p, "act", images=False)
     p.add_argument("--out", type=Path, default=Path("out/augmentation"))
     p.add_argument("--scaling", type=Path, default=Path("out/data_scaling"), help="data_scaling.py's --out")
     args = p.parse_args(argv)

@@ -5,15 +5,17 @@ N episodes (nested subsets), each evaluated on held-out seeds next to the plan-f
     python sim_eval/data_scaling.py [--tasks open-drawer,...] [--sizes 10,30,100,300] [--steps 3000]
         [--epochs E] [--policy diffusion|act] [--set FIELD=JSON ...] [--inference FIELD=JSON ...]
         [--source model|scripted] [--mode snap|anchored|rigid] [--target-noise RAD]
-        [--cameras front,wrist [--image-size 96]] [--device cpu|cuda] [--loader-workers W] [--export-only]
+        [--cameras front,wrist [--image-size 96] [--image-augment none|affine|lerobot]] [--device cpu|cuda]
+        [--loader-workers W] [--export-only]
         [--out out/data_scaling]
 
 Stages, each written as it finishes and skipped on a rerun (resume), for each N (smallest first)
 and each task: OUT/TAG/TASK/data (the export, grown to N episodes; itself resumable),
 OUT/TAG/TASK/baseline.json (the export's pipeline on the evaluation seeds), and
 OUT/TAG/TASK/RUN/nN/{policy, eval.json}. TAG names the data source (`predicted-snap` by default),
-RUN the policy configuration (`diffusion`, `act`, `diffusion-prediction_type=sample`, ...): runs
-of several configurations share the exports. After each stage: OUT/TAG/TASK/RUN/results.json,
+RUN the policy configuration (`diffusion`, `act`, `diffusion-prediction_type=sample`, ...; a
+vision run's image augmentation ends it: `act-augment=affine`): runs of several configurations
+share the exports. After each stage: OUT/TAG/TASK/RUN/results.json,
 and from all tasks' OUT/TAG/RUN/results.json (per task and N: success by the task rule and under
 the contact force limit, mean and maximum peak force, the baseline's) and OUT/TAG/RUN/data_scaling.png.
 Runs on disjoint --tasks may share OUT (one per core).
@@ -308,8 +310,9 @@ def task_list(text: str) -> list[str]:
     return tasks
 
 
-def add_policy_options(p: argparse.ArgumentParser, policy: str) -> None:
-    """The options of a policy run (PolicyRun), shared by the experiments that train and evaluate."""
+def add_policy_options(p: argparse.ArgumentParser, policy: str, images: bool = True) -> None:
+    """The options of a policy run (PolicyRun), shared by the experiments that train and evaluate;
+    `images`: the experiment may train vision policies (it takes --image-augment)."""
     p.add_argument("--steps", type=Ranged(int, 1, 10**7), default=3000,
                    help="training steps for every N (default %(default)s)")
     p.add_argument("--epochs", type=Ranged(float, 0, 10**4, above=True), default=None,
@@ -330,8 +333,11 @@ def add_policy_options(p: argparse.ArgumentParser, policy: str) -> None:
                    help="train on the CPU or a CUDA GPU (default %(default)s; evaluation runs on the CPU)")
     p.add_argument("--loader-workers", type=Ranged(int, 0, 64), default=TrainConfig.num_workers,
                    help="DataLoader processes decoding a vision policy's training videos (default %(default)s)")
-    p.add_argument("--image-augment", default=TrainConfig.image_augment, choices=IMAGE_AUGMENTS,
-                   help="transforms of a vision policy's training frames (train_policy.py's; default %(default)s)")
+    if images:
+        p.add_argument("--image-augment", default=TrainConfig.image_augment, choices=IMAGE_AUGMENTS,
+                       help="transforms of a vision policy's training frames (train_policy.py's; default %(default)s)")
+    else:
+        p.set_defaults(image_augment=TrainConfig.image_augment)
 
 
 def policy_run(args: argparse.Namespace, images: bool = False, trains: bool = True) -> PolicyRun:

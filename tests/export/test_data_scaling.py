@@ -103,7 +103,7 @@ def test_bad_options_are_refused_before_any_stage_makes_a_folder(tmp_path):
                 (["--policy", "act", "--set", "dim_model=-3"], "not a valid act configuration"),
                 (["--policy", "act", "--inference", "num_inference_steps=5"], "not an inference setting of a act"),
                 (["--policy", "act", "--set", 'device="cuda"'], "the training device has a setting of its own"),
-                (["--image-augment", "affine"], "--image-augment affine: these policies see no images")]
+]
     import torch
 
     if not torch.cuda.is_available():  # refused before the export, not when the first policy trains
@@ -112,6 +112,10 @@ def test_bad_options_are_refused_before_any_stage_makes_a_folder(tmp_path):
         for script in (data_scaling, augmentation):
             with pytest.raises(EgomanError, match=words):
                 script.main(["--tasks", "close-laptop", "--out", str(out), *argv])
+    with pytest.raises(EgomanError, match="--image-augment affine: these policies see no images"):
+        data_scaling.main(["--tasks", "close-laptop", "--out", str(out), "--image-augment", "affine"])
+    with pytest.raises(SystemExit):  # the augmentation experiment's policies never see images
+        augmentation.main(["--tasks", "close-laptop", "--out", str(out), "--image-augment", "affine"])
     assert not out.exists()
 
 

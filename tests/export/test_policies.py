@@ -288,10 +288,11 @@ def test_lerobot_eval_runs_a_trained_policy_in_our_task(exported, tmp_path):
     assert np.isfinite(overall["avg_sum_reward"])
 
 
-def test_augmented_frames_are_lerobots_transform_of_the_same_frames(exported):
-    """AugmentedItems applies lerobot's transforms to the camera frames only: seeded alike, the
-    memory-served and the lerobot-read items come out equal to the bit; the affine augmentation
-    moves the pixels, keeps the shape and the range, and leaves the vectors untouched."""
+def test_augmented_frames_are_what_lerobots_dataset_serves_with_the_same_transforms(exported):
+    """AugmentedItems over the memory-served items equals LeRobotDataset with those
+    image_transforms, seeded alike, to the bit: every camera transformed in lerobot's order, one
+    draw per camera shared by its 2-frame window. The affine augmentation moves the pixels, keeps
+    the shape and the range, and leaves the vectors untouched."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     from egoman_robot.export.keys import IMAGE_PREFIX, STATE
@@ -301,22 +302,29 @@ def test_augmented_frames_are_lerobots_transform_of_the_same_frames(exported):
     root, _ = exported
     info = dataset_info(root)
     front, wrist = IMAGE_PREFIX + "front", IMAGE_PREFIX + "wrist"
-    reference = LeRobotDataset(info.repo_id, root=root)
-    plain = MemoryWindows(reference, [front, wrist, STATE], None)
+    cameras = LeRobotDataset(info.repo_id, root=root).meta.camera_keys
+    assert {front, wrist} <= set(cameras)
+    deltas = {key: [-1 / info.fps, 0.0] for key in cameras}
     assert image_transforms("none") is None
     with pytest.raises(ValueError, match="must be one of none, affine, lerobot, not 'crop'"):
         image_transforms("crop")  # type: ignore[arg-type]
+    source = LeRobotDataset(info.repo_id, root=root, delta_timestamps=deltas)
+    windows = MemoryWindows(source, [*cameras, STATE], source.delta_indices)
     for augment in ("affine", "lerobot"):
         transform = image_transforms(augment)
-        ours, theirs = AugmentedItems(plain, [front, wrist], transform), AugmentedItems(reference, [front, wrist], transform)
-        assert len(ours) == len(plain)
-        for i in (0, len(plain) - 1):
+        reference = LeRobotDataset(info.repo_id, root=root, delta_timestamps=deltas, image_transforms=transform)
+        ours = AugmentedItems(windows, cameras, transform)
+        assert len(ours) == len(reference)
+        for i in (1, len(reference) // 3, len(reference) - 1):
             torch.manual_seed(i)
             a = ours[i]
             torch.manual_seed(i)
-            b = theirs[i]
-            for key in (front, wrist, STATE):
+            b = reference[i]
+            for key in (*cameras, STATE):
                 assert torch.equal(a[key], b[key]), (augment, i, key)
+            assert a[front].shape[0] == 2  # a window of two frames
+    reference = LeRobotDataset(info.repo_id, root=root)
+    plain = MemoryWindows(reference, [front, wrist, STATE], None)
     affine = AugmentedItems(plain, [front], image_transforms("affine"))
     moved = 0
     for i in range(0, len(plain), max(1, len(plain) // 8)):
@@ -354,6 +362,9 @@ def test_training_starts_from_a_saved_policys_weights(exported, tmp_path):
     with pytest.raises(EgomanError, match=r"do not fit this policy's configuration \(\d+ tensors differ"):
         train(replace(config, out=None, overrides={**TINY_ACT, "dim_model": 16}, init_from=str(first)),
               log=decoded.append)
+    with pytest.raises(EgomanError, match=r"input features differ from this training's: observation.images.front is "
+                                          r"\('VISUAL', \(3, 64, 64\)\) there, absent here"):
+        train(replace(config, out=None, cameras=("wrist",), init_from=str(first)), log=decoded.append)  # same shapes
     with pytest.raises(EgomanError, match="not a saved policy"):
         train(replace(config, out=None, init_from=str(tmp_path)), log=decoded.append)
     assert not any("decoded" in m for m in decoded)  # refused before the frames were decoded
