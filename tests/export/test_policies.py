@@ -394,3 +394,36 @@ def test_train_policy_refuses_outputs_that_would_destroy_its_inputs(exported, tm
         lines = run.stderr.strip().splitlines()
         assert run.returncode == 2 and len(lines) == 1 and message in lines[0], (extra, run.stderr[-1000:])
     assert sorted(p.name for p in root.rglob("*")) == before and not any(policy.iterdir())
+
+
+def test_evaluations_compare_side_by_side_and_bad_files_are_one_line(trained, tmp_path):
+    """sim_eval/compare_evaluations.py over a real evaluation: the row's counts are the
+    evaluation's, the plot and its table are written; a file that is not an evaluation, or a
+    missing one, is refused in one line (exit 2) before anything is written."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    _, out, _ = trained
+    result = evaluate(EvalConfig(policy=str(out), episodes=2, max_steps=10, baseline=False,
+                                 out=str(tmp_path / "eval.json"), progress=False), log=lambda *a: None)
+    script = Path(__file__).resolve().parents[2] / "sim_eval" / "compare_evaluations.py"
+    plot = tmp_path / "cmp.png"
+    run = subprocess.run([sys.executable, str(script), "--out", str(plot), f"={tmp_path / 'eval.json'}"],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 2 and "must be LABEL=EVAL.json" in run.stderr  # an empty label
+    run = subprocess.run([sys.executable, str(script), "--out", str(plot), f"tiny={tmp_path / 'eval.json'}"],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr[-1000:]
+    (row,) = json.loads(plot.with_suffix(".json").read_text())["rows"]
+    assert row["episodes"] == 2 and row["successes"] == result["policy_successes"]
+    assert [e["seed"] for e in row["per_episode"]] == result["seeds"] and plot.stat().st_size > 0
+    (tmp_path / "not.json").write_text('{"seeds": [1]}')
+    for bad, words in ((tmp_path / "not.json", "not an evaluate_policy.py result (KeyError"),
+                       (tmp_path / "missing.json", "cannot be read")):
+        target = tmp_path / "other.png"
+        run = subprocess.run([sys.executable, str(script), "--out", str(target), f"x={bad}"],
+                             capture_output=True, text=True, timeout=120)
+        lines = run.stderr.strip().splitlines()
+        assert run.returncode == 2 and len(lines) == 1 and words in lines[0], run.stderr[-1000:]
+        assert not target.exists() and not target.with_suffix(".json").exists()
