@@ -110,7 +110,7 @@ class TrainConfig:
     num_workers: int = 0  # DataLoader workers (batch assembly; video decoding where frames are not in memory)
     frames_in_memory: bool = True  # decode the camera frames once into memory (when they fit frame_memory_bytes())
     image_augment: ImageAugment = "none"  # transforms of the training frames (policies/image_augment.py)
-    init_from: str | None = None  # a saved policy of the same type and shapes whose weights training starts from
+    init_from: str | None = None  # a saved policy (same type, features and tensor shapes) whose weights training starts from
     threads: int = 1  # torch threads
     device: Device = "cpu"  # where the policy trains ("cuda": a GPU; it is saved to load on the CPU as well)
     overrides: dict = field(default_factory=dict)  # policy config fields over cpu_policy_kwargs
@@ -445,7 +445,8 @@ def main(argv=None) -> None:
                         help="transforms of the training frames: lerobot's random affine (shift and rotation), its "
                              "default set, or none (default %(default)s)")
     parser.add_argument("--init-from", default=None, metavar="POLICY",
-                        help="start from the weights of a policy saved by this script (same type and configuration)")
+                        help="start from the weights of a policy saved by this script (the same type, input and output "
+                             "features and tensor shapes)")
     parser.add_argument("--threads", type=int, default=TrainConfig.threads, help="torch threads")
     parser.add_argument("--device", default=TrainConfig.device, choices=DEVICES,
                         help="train on the CPU or a CUDA GPU (default %(default)s)")

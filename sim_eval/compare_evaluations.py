@@ -58,7 +58,7 @@ def plot(rows: list[dict], path: Path, title: str) -> None:
     seed_sets = list(dict.fromkeys(r["seeds"] for r in rows))
     labels = list(dict.fromkeys(r["label"] for r in rows))
     width = 0.8 / len(labels)
-    fig, ax = plt.subplots(figsize=(max(5.0, 1.6 * len(seed_sets) * len(labels) * 0.5 + 2), 3.6))
+    fig, ax = plt.subplots(figsize=(max(5.0, 0.8 * len(seed_sets) * len(labels) + 2), 3.6))
     for k, label in enumerate(labels):
         for g, seeds in enumerate(seed_sets):
             row = next((r for r in rows if r["label"] == label and r["seeds"] == seeds), None)
