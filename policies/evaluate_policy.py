@@ -47,6 +47,7 @@ from policies.common import TRAIN_SUMMARY as SUMMARY
 RESULT = "eval.json"
 # Policy config fields that change how trained weights act, not the weights (load_policy's `inference`).
 INFERENCE_FIELDS = {"act": {"n_action_steps", "temporal_ensemble_coeff"},
+                    "egoman_act": {"n_action_steps", "temporal_ensemble_coeff"},
                     "diffusion": {"n_action_steps", "num_inference_steps"}}
 
 
@@ -87,6 +88,8 @@ def load_policy(folder: str | Path, inference: dict | None = None):
     temporal_ensemble_coeff, diffusion's n_action_steps and num_inference_steps)."""
     from lerobot.configs.policies import PreTrainedConfig
     from lerobot.policies.factory import get_policy_class, make_pre_post_processors
+
+    import egoman_robot.lerobot_policies  # noqa: F401  (registers our policy types with lerobot)
 
     folder = Path(folder)
     if not (folder / "config.json").is_file():  # lerobot would take the path for a Hub repo id

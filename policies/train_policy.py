@@ -80,7 +80,7 @@ def cpu_policy_kwargs(policy: str, image_size: tuple[int, int] | None) -> dict:
                     "num_inference_steps": 10, "device": "cpu", "push_to_hub": False}
     if policy == "act":
         return {"n_obs_steps": 1, "chunk_size": 20, "n_action_steps": 10, "vision_backbone": "resnet18",
-                    "pretrained_backbone_weights": None, "dim_model": 256, "n_heads": 8, "dim_feedforward": 1024,
+                    "pretrained_backbone_weights": None, "backbone_norm": "group", "dim_model": 256, "n_heads": 8, "dim_feedforward": 1024,
                     "n_encoder_layers": 4, "n_decoder_layers": 1, "n_vae_encoder_layers": 4, "use_vae": True,
                     "device": "cpu", "push_to_hub": False}
     raise ValueError(f"policy must be one of {', '.join(POLICIES)}, not {policy!r}")
@@ -118,12 +118,17 @@ class TrainConfig:
     progress: bool = True
 
 
-def _policy_class(policy: str):
+def _policy_class(policy: str, images: bool):
+    """(config class, policy class) of a policy type; `images`: the policy has a vision backbone."""
     if policy == "diffusion":
         from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
         from lerobot.policies.diffusion.modeling_diffusion import DiffusionPolicy
 
         return DiffusionConfig, DiffusionPolicy
+    if policy == "act" and images:  # its ResNet learns from scratch: its normalization is chosen
+        from egoman_robot.lerobot_policies import EgomanACTConfig, EgomanACTPolicy
+
+        return EgomanACTConfig, EgomanACTPolicy
     if policy == "act":
         from lerobot.policies.act.configuration_act import ACTConfig
         from lerobot.policies.act.modeling_act import ACTPolicy
@@ -134,7 +139,7 @@ def _policy_class(policy: str):
 
 def policy_config(policy: str, image_size: tuple[int, int] | None, overrides: dict, lr: float = TrainConfig.lr):
     """The policy's configuration: its CPU-sized defaults (cpu_policy_kwargs), the overrides, lr."""
-    config_cls, _ = _policy_class(policy)
+    config_cls, _ = _policy_class(policy, image_size is not None)
     kwargs = {**cpu_policy_kwargs(policy, image_size), **overrides}
     if policy == "act":
         kwargs.setdefault("optimizer_lr_backbone", lr)  # no pretrained backbone: it learns at lr too
@@ -148,7 +153,7 @@ def check_overrides(policy: str, overrides: dict, image_size: tuple[int, int] | 
     built once on stand-in features: a state, an object state or a camera, and the action)."""
     from lerobot.configs.types import FeatureType, PolicyFeature
 
-    _, policy_cls = _policy_class(policy)
+    _, policy_cls = _policy_class(policy, image_size is not None)
     if "device" in overrides:  # where it trains is TrainConfig.device, not a policy field
         raise EgomanError(f"{label} device={overrides['device']!r}: the training device has a setting of its own")
     try:
@@ -236,8 +241,8 @@ def build(config: TrainConfig, log=print):
 
     info = dataset_info(config.dataset)
     cameras = resolve_cameras(info, config.cameras)
-    _, policy_cls = _policy_class(config.policy)
     image_size = tuple(info.settings.image_size) if cameras else None
+    _, policy_cls = _policy_class(config.policy, image_size is not None)
     cfg = policy_config(config.policy, image_size, config.overrides, config.lr)
     check_device(config.device)
     cfg.device = config.device  # the pre-processor moves each batch there
@@ -267,7 +272,7 @@ def build(config: TrainConfig, log=print):
     cfg.input_features = {k: f for k, f in features.items() if k not in cfg.output_features}
     policy = policy_cls(cfg)  # before the frames are decoded: weights that do not fit are refused at once
     if config.init_from:
-        load_weights(policy, Path(config.init_from), config.policy, cfg)
+        load_weights(policy, Path(config.init_from), cfg.type, cfg)
         log(f"weights from {config.init_from}")
 
     dataset = open_dataset(info, cameras, resolve_delta_timestamps(cfg, meta), episodes=config.episodes)

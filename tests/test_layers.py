@@ -23,7 +23,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("ik",),  # mink differential IK
     ("timing",),  # TOPPRA, Ruckig, human pacing
     ("plan",),  # pieces -> one timed plan, plan files
-    ("sim", "predictor"),  # simulated tasks; the EgoMAN model
+    ("sim", "predictor", "lerobot_policies"),  # simulated tasks; the EgoMAN model; our policy types for lerobot
     ("scripted",),  # scripted human demonstrations of a task's interaction
     ("compose",),  # the only place where the stages meet
     ("viz", "envs", "export"),  # recordings and videos; gymnasium; LeRobot datasets

@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 import torch
+from safetensors.torch import load_file
 
 from egoman_robot.errors import EgomanError
 from egoman_robot.sim.environment_state import ENVIRONMENT_STATE_NAMES
@@ -103,7 +104,13 @@ def test_act_trains_saves_and_acts(exported, tmp_path):
                                 cameras=("wrist",), overrides=TINY_ACT, log_every=0, progress=False), log=lambda *a: None)
     assert summary["policy"] == "act" and np.isfinite(summary["final_loss"])
     policy, preprocessor, postprocessor, _ = load_policy(tmp_path)
-    assert policy.config.type == "act" and policy.config.pretrained_backbone_weights is None
+    # A vision ACT from scratch: its ResNet normalizes with GroupNorm, none of lerobot's frozen
+    # batch norms (the identity without pretrained statistics) left; saved and loaded as such.
+    assert policy.config.type == "egoman_act" and policy.config.pretrained_backbone_weights is None
+    norms = [type(m).__name__ for m in policy.model.backbone.modules() if "Norm" in type(m).__name__]
+    assert norms == ["GroupNorm"] * 20  # resnet18: the stem, 2 per block, 3 downsamples
+    saved = load_file(tmp_path / "model.safetensors")
+    assert "model.backbone.bn1.running_mean" not in saved and "model.backbone.bn1.weight" in saved
     info = dataset_info(root)
     env = make_env(info, ("wrist",), max_episode_s=1.0)
     try:
@@ -121,7 +128,7 @@ def test_act_trains_saves_and_acts(exported, tmp_path):
     assert ensembled.config.temporal_ensemble_coeff == 0.01 and ensembled.temporal_ensembler is not None
     for name, value in policy.state_dict().items():
         assert torch.equal(ensembled.state_dict()[name], value)
-    with pytest.raises(EgomanError, match="chunk_size: not an inference setting of a act policy"):
+    with pytest.raises(EgomanError, match="chunk_size: not an inference setting of a egoman_act policy"):
         load_policy(tmp_path, {"chunk_size": 4})
     with pytest.raises(EgomanError, match="inference settings"):
         load_policy(tmp_path, {"temporal_ensemble_coeff": 0.01})  # ensembling needs one action a query
@@ -265,21 +272,27 @@ def test_a_vision_policy_may_read_the_object_state_too(exported, tmp_path):
         train(replace(config, cameras=(), object_state=False, out=None), log=lambda *a: None)
 
 
-def test_lerobot_eval_runs_a_trained_policy_in_our_task(exported, tmp_path):
+@pytest.mark.parametrize("cameras", [(), ("wrist",)], ids=["low-dimensional", "vision"])
+def test_lerobot_eval_runs_a_trained_policy_in_our_task(exported, tmp_path, cameras):
     """`lerobot-eval` itself, offline: its plugin discovery finds the `egoman` env type, builds
-    the task and runs a low-dimensional policy trained by policies/train_policy.py."""
+    the task and runs a policy trained by policies/train_policy.py: lerobot's ACT
+    (low-dimensional) or our `egoman_act` (vision; its type registered by the same discovery)."""
     import subprocess
     import sys
 
     root, _ = exported
     policy = tmp_path / "act"
-    train(TrainConfig(dataset=str(root), out=str(policy), policy="act", cameras=(), steps=2, overrides=TINY_ACT,
-                      log_every=0, progress=False), log=lambda *a: None)
+    train(TrainConfig(dataset=str(root), out=str(policy), policy="act", cameras=cameras, steps=2, batch_size=2,
+                      overrides=TINY_ACT, log_every=0, progress=False), log=lambda *a: None)
+    assert json.loads((policy / "config.json").read_text())["type"] == ("egoman_act" if cameras else "act")
     out = tmp_path / "eval"
     command = [sys.executable, "-m", "lerobot.scripts.lerobot_eval", f"--policy.path={policy}", "--policy.device=cpu",
                "--env.discover_packages_path=egoman_robot.envs.lerobot", "--env.type=egoman", "--env.task=close-laptop",
                "--env.episode_length_s=0.5", "--seed=1000", "--eval.n_episodes=1", "--eval.batch_size=1",
                f"--output_dir={out}"]
+    if cameras:
+        h, w = dataset_info(root).settings.image_size
+        command += [f"--env.cameras={','.join(cameras)}", f"--env.image_height={h}", f"--env.image_width={w}"]
     run = subprocess.run(command, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr[-2000:]
     info = json.loads((out / "eval_info.json").read_text())
