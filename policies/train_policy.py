@@ -80,7 +80,8 @@ def cpu_policy_kwargs(policy: str, image_size: tuple[int, int] | None) -> dict:
                     "num_inference_steps": 10, "device": "cpu", "push_to_hub": False}
     if policy == "act":
         return {"n_obs_steps": 1, "chunk_size": 20, "n_action_steps": 10, "vision_backbone": "resnet18",
-                    "pretrained_backbone_weights": None, "backbone_norm": "group", "dim_model": 256, "n_heads": 8, "dim_feedforward": 1024,
+                    "pretrained_backbone_weights": None, "backbone_norm": "group",
+                    "dim_model": 256, "n_heads": 8, "dim_feedforward": 1024,
                     "n_encoder_layers": 4, "n_decoder_layers": 1, "n_vae_encoder_layers": 4, "use_vae": True,
                     "device": "cpu", "push_to_hub": False}
     raise ValueError(f"policy must be one of {', '.join(POLICIES)}, not {policy!r}")

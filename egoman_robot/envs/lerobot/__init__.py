@@ -10,7 +10,6 @@ discovery path serves both: lerobot reads the policy's type before it builds the
 """
 
 import egoman_robot.lerobot_policies  # noqa: F401  (registers the policy types)
-
 from egoman_robot.envs.lerobot.config import EgomanEnvConfig
 from egoman_robot.envs.lerobot.env import LEROBOT_ENV_IDS, LeRobotTaskEnv
 
