@@ -101,7 +101,7 @@ def load_policy(folder: str | Path, inference: dict | None = None):
     except (ValueError, NotImplementedError) as exc:  # lerobot's configs raise both for bad combinations
         raise EgomanError(f"inference settings {inference}: {exc}") from None
     cfg.device = "cpu"
-    policy = get_policy_class(cfg.type).from_pretrained(folder, config=cfg)
+    policy = get_policy_class(cfg.type).from_pretrained(folder, config=cfg, strict=True)  # every tensor, as saved
     policy.eval()
     preprocessor, postprocessor = make_pre_post_processors(
         cfg, pretrained_path=str(folder), preprocessor_overrides={"device_processor": {"device": "cpu"}})

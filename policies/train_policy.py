@@ -187,6 +187,18 @@ def _features(features: dict) -> dict[str, tuple[str, tuple[int, ...]]]:
     return out
 
 
+def loads_into(saved_type: str | None, saved_norm: str | None, cfg) -> bool:
+    """Whether weights saved as a `saved_type` policy (with `saved_norm`, its backbone_norm if it has
+    one) are this configuration's tensors: the same type and norm, or lerobot's ACT into an
+    egoman_act that keeps lerobot's frozen batch norms."""
+    from egoman_robot.lerobot_policies import EgomanACTConfig
+
+    if isinstance(cfg, EgomanACTConfig):
+        return ((saved_type == cfg.type and saved_norm == cfg.backbone_norm)
+                or (saved_type == "act" and cfg.backbone_norm == "frozen_batch"))
+    return saved_type == cfg.type
+
+
 def load_weights(policy, folder: Path, policy_type: str, cfg) -> None:
     """Load into `policy` (configured by `cfg`) the weights of the policy saved in `folder` (by
     train: config.json and model.safetensors); refused, naming the folder, unless it is a
@@ -204,8 +216,16 @@ def load_weights(policy, folder: Path, policy_type: str, cfg) -> None:
         saved_features = {side: _features(saved.get(side) or {}) for side in ("input_features", "output_features")}
     except (OSError, json.JSONDecodeError, UnicodeDecodeError, AttributeError, KeyError, TypeError, ValueError) as exc:
         raise EgomanError(f"{config_path}: not a policy configuration ({exc})") from None
-    if saved_type != policy_type:
-        raise EgomanError(f"{folder} holds a {saved_type!r} policy, not a {policy_type!r} one")
+    saved_norm = saved.get("backbone_norm")
+    if not loads_into(saved_type, saved_norm, cfg):
+        from egoman_robot.lerobot_policies import EgomanACTConfig
+
+        norms = saved_type == policy_type and isinstance(cfg, EgomanACTConfig)  # the same type: the norm differs
+        theirs = f"{saved_type!r}" + (f" ({saved_norm} backbone norm)" if norms else "")
+        wanted = f"{policy_type!r}" + (f" ({cfg.backbone_norm} backbone norm)" if norms else "")
+        hint = ("; lerobot's own ACT: continue it with the backbone_norm \"frozen_batch\" override"
+                if saved_type == "act" and policy_type == "egoman_act" else "")
+        raise EgomanError(f"{folder} holds a {theirs} policy, not a {wanted} one{hint}")
     for side in ("input_features", "output_features"):
         theirs, ours = saved_features[side], _features(getattr(cfg, side))
         if theirs != ours:
@@ -399,7 +419,7 @@ def train(config: TrainConfig, log=print) -> dict:
         "cameras": list(cameras), "object_state": ENVIRONMENT_STATE in cfg.input_features,
         "image_size": list(info.settings.image_size), "fps": info.fps,
         "episodes": dataset.num_episodes, "frames": dataset.num_frames, "dataset_seeds": list(info.seeds[:dataset.num_episodes]),
-        "parameters": params, "steps": config.steps, "batch_size": config.batch_size, "lr": config.lr,
+        "policy_type": cfg.type, "parameters": params, "steps": config.steps, "batch_size": config.batch_size, "lr": config.lr,
         "seed": config.seed, "device": config.device,
         "frames_from": _frames_from(items, dataset) if cameras else None,
         "image_augment": config.image_augment,

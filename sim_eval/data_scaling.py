@@ -160,6 +160,23 @@ def adopt(run: Path, base: Path, steps: int, seeds: list[int], limit: float) -> 
     return True
 
 
+def check_saved_policy(policy: Path, run: PolicyRun, data: Path) -> None:
+    """Refuse to reuse a policy saved by an earlier version as another type or backbone norm than
+    the run's configuration now trains (a vision ACT was lerobot's own before egoman_act)."""
+    from egoman_robot.lerobot_policies import EgomanACTConfig
+    from policies.common import dataset_info
+    from policies.train_policy import policy_config
+
+    settings = dataset_info(data).settings
+    want = policy_config(run.policy, tuple(settings.image_size) if settings.cameras else None, dict(run.overrides))
+    saved = json.loads((policy / "config.json").read_text())
+    norm = want.backbone_norm if isinstance(want, EgomanACTConfig) else None
+    if saved.get("type") != want.type or saved.get("backbone_norm") != norm:
+        raise EgomanError(f"{policy}: a {saved.get('type')!r} policy (backbone norm {saved.get('backbone_norm')}) from "
+                          f"an earlier version, where this run now trains {want.type!r} (backbone norm {norm}): "
+                          f"move it away to train it again")
+
+
 def policy_stage(run: PolicyRun, task: str, folder: Path, data: Path, n: int, steps: int, name: str | None = None) -> dict:
     """FOLDER/NAME (nN by default; FOLDER is OUT/TAG/TASK/RUN): the run's policy trained on the first
     n episodes of DATA for `steps` (unless it is there), evaluated on the run's seeds and inference
@@ -169,7 +186,9 @@ def policy_stage(run: PolicyRun, task: str, folder: Path, data: Path, n: int, st
 
     folder = folder / (name or f"n{n}")
     policy = folder / "policy"
-    if not (policy / "train_summary.json").exists():
+    if (policy / "train_summary.json").exists():
+        check_saved_policy(policy, run, data)
+    else:
         start = time.perf_counter()
         train(TrainConfig(dataset=str(data), out=str(policy), policy=run.policy, cameras=None, episodes=n, steps=steps,
                           log_every=500, progress=False, overrides=dict(run.overrides), device=run.device,

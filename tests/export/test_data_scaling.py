@@ -128,3 +128,31 @@ def test_export_only_makes_the_export_and_stops(tmp_path, capsys):
     assert dataset_info(folder / "data").seeds == (data_scaling.EXPORT_SEED,)
     assert [p.name for p in folder.iterdir()] == ["data"]  # no baseline, no policy folder
     assert f"exported close-laptop up to 1 episodes under {out / 'predicted-snap'}" in capsys.readouterr().out
+
+
+def test_a_saved_policy_of_another_type_or_norm_is_not_reused(exported, tmp_path):
+    """A vision ACT saved before egoman_act (lerobot's ACT, type "act") or with the other backbone
+    norm is refused in one line, not evaluated as if it were the run's configuration."""
+    import argparse
+
+    import pytest
+
+    from egoman_robot.errors import EgomanError
+    from sim_eval.data_scaling import add_policy_options, check_saved_policy, policy_run
+
+    root, _ = exported  # it has cameras: the run trains a vision ACT, an egoman_act with GroupNorm
+    parser = argparse.ArgumentParser()
+    add_policy_options(parser, "act")
+    run = policy_run(parser.parse_args([]), images=True)
+    policy = tmp_path / "policy"
+    policy.mkdir()
+    (policy / "config.json").write_text(json.dumps({"type": "egoman_act", "backbone_norm": "group"}))
+    check_saved_policy(policy, run, root)
+    (policy / "config.json").write_text(json.dumps({"type": "act"}))
+    with pytest.raises(EgomanError, match=r"a 'act' policy \(backbone norm None\) from an earlier version, where this "
+                                          r"run now trains 'egoman_act' \(backbone norm group\)"):
+        check_saved_policy(policy, run, root)
+    frozen = policy_run(parser.parse_args(["--set", 'backbone_norm="frozen_batch"']), images=True)
+    (policy / "config.json").write_text(json.dumps({"type": "egoman_act", "backbone_norm": "group"}))
+    with pytest.raises(EgomanError, match="where this run now trains 'egoman_act' \\(backbone norm frozen_batch\\)"):
+        check_saved_policy(policy, frozen, root)

@@ -370,7 +370,7 @@ def test_training_starts_from_a_saved_policys_weights(exported, tmp_path):
     assert not all(torch.equal(saved[k], v) for k, v in load_file(tmp_path / "fresh" / "model.safetensors").items())
 
     decoded = []
-    with pytest.raises(EgomanError, match="holds a 'act' policy, not a 'diffusion' one"):
+    with pytest.raises(EgomanError, match="holds a 'egoman_act' policy, not a 'diffusion' one"):
         train(replace(config, out=None, policy="diffusion", overrides=TINY, init_from=str(first)), log=decoded.append)
     with pytest.raises(EgomanError, match=r"do not fit this policy's configuration \(\d+ tensors differ"):
         train(replace(config, out=None, overrides={**TINY_ACT, "dim_model": 16}, init_from=str(first)),
@@ -380,7 +380,27 @@ def test_training_starts_from_a_saved_policys_weights(exported, tmp_path):
         train(replace(config, out=None, cameras=("wrist",), init_from=str(first)), log=decoded.append)  # same shapes
     with pytest.raises(EgomanError, match="not a saved policy"):
         train(replace(config, out=None, init_from=str(tmp_path)), log=decoded.append)
+    frozen = {**TINY_ACT, "backbone_norm": "frozen_batch"}
+    with pytest.raises(EgomanError, match=r"holds a 'egoman_act' \(group backbone norm\) policy, not a 'egoman_act' "
+                                          r"\(frozen_batch backbone norm\) one$"):
+        train(replace(config, out=None, overrides=frozen, init_from=str(first)), log=decoded.append)
     assert not any("decoded" in m for m in decoded)  # refused before the frames were decoded
+
+    # lerobot's own ACT (a vision ACT saved as type "act") continues as an egoman_act that keeps its
+    # frozen batch norms, tensor for tensor, and is refused, with the way to do it, as a GroupNorm one.
+    lerobots = tmp_path / "lerobots_act"
+    train(replace(config, out=str(lerobots), overrides=frozen), log=lambda *a: None)
+    saved_config = json.loads((lerobots / "config.json").read_text())
+    del saved_config["backbone_norm"]
+    (lerobots / "config.json").write_text(json.dumps({**saved_config, "type": "act"}))
+    assert type(load_policy(lerobots)[0]).__name__ == "ACTPolicy"
+    with pytest.raises(EgomanError, match="holds a 'act' policy, not a 'egoman_act' one; lerobot's own ACT: continue it "
+                                          'with the backbone_norm "frozen_batch" override'):
+        train(replace(config, out=None, init_from=str(lerobots)), log=lambda *a: None)
+    continued = tmp_path / "continued"
+    train(replace(config, out=str(continued), overrides=frozen, lr=0.0, init_from=str(lerobots)), log=lambda *a: None)
+    before, after = load_file(lerobots / "model.safetensors"), load_file(continued / "model.safetensors")
+    assert before.keys() == after.keys() and all(torch.equal(before[k], after[k]) for k in before)
     with pytest.raises(EgomanError, match="a policy without cameras has no images"):
         train(replace(config, out=None, cameras=(), image_augment="affine"), log=lambda *a: None)
 
