@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 from egoman_robot.atomic_write import atomic_path
@@ -41,12 +42,14 @@ def read_evaluation(label: str, path: Path) -> dict:
     return row
 
 
-def labelled(text: str) -> tuple[str, Path]:
-    """LABEL=PATH."""
-    label, sep, path = text.partition("=")
-    if not sep or not label or not path:
-        raise argparse.ArgumentTypeError(f"must be LABEL=EVAL.json, not {text!r}")
-    return label, Path(path)
+def labelled(what: str) -> Callable[[str], tuple[str, Path]]:
+    """An argparse type for LABEL=PATH arguments; `what` names the file in its error."""
+    def parse(text: str) -> tuple[str, Path]:
+        label, sep, path = text.partition("=")
+        if not sep or not label or not path:
+            raise argparse.ArgumentTypeError(f"must be LABEL={what}, not {text!r}")
+        return label, Path(path)
+    return parse
 
 
 def plot(rows: list[dict], path: Path, title: str) -> None:
@@ -80,7 +83,7 @@ def plot(rows: list[dict], path: Path, title: str) -> None:
 
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("evaluations", nargs="+", type=labelled, metavar="LABEL=EVAL.json")
+    p.add_argument("evaluations", nargs="+", type=labelled("EVAL.json"), metavar="LABEL=EVAL.json")
     p.add_argument("--out", type=Path, required=True, help="the plot (.png); the rows go beside it as .json")
     p.add_argument("--title", default="policy evaluations")
     args = p.parse_args(argv)

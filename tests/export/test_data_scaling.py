@@ -156,3 +156,41 @@ def test_a_saved_policy_of_another_type_or_norm_is_not_reused(exported, tmp_path
     (policy / "config.json").write_text(json.dumps({"type": "egoman_act", "backbone_norm": "group"}))
     with pytest.raises(EgomanError, match="where this run now trains 'egoman_act' \\(backbone norm frozen_batch\\)"):
         check_saved_policy(policy, frozen, root)
+
+
+def test_sources_are_compared_per_task_from_data_scaling_results(tmp_path):
+    """sim_eval/compare_sources.py: one row per task and label with the policy's counts at N and its
+    source's baseline, as the results hold them; a file that is no result, or has no policy at N,
+    is one line."""
+    from pathlib import Path
+
+    import pytest
+
+    from egoman_robot.errors import EgomanError
+    from sim_eval.compare_sources import main, read_rows
+
+    results = {"max_contact_n": 150.0, "tasks": {
+        "open-drawer": {"policies": {"100": {"episodes": 20, "successes": 17, "task_successes": 18, "mean_peak_n": 39.1,
+                                             "max_peak_n": 127.1}, "10": {"episodes": 20, "successes": 3,
+                                             "task_successes": 3, "mean_peak_n": 1.0, "max_peak_n": 2.0}},
+                        "baseline": {"episodes": 20, "successes": 12}},
+        "close-laptop": {"policies": {"10": {"episodes": 20, "successes": 20, "task_successes": 20, "mean_peak_n": 9.0,
+                                             "max_peak_n": 11.0}}, "baseline": {"episodes": 20, "successes": 20}}}}
+    path = tmp_path / "results.json"
+    path.write_text(json.dumps(results))
+    rows = read_rows("rigid", path, 100)
+    assert [(r["task"], r["successes"], r["task_successes"], r["baseline_successes"]) for r in rows] == [
+        ("open-drawer", 17, 18, 12)]  # the laptop has no policy at N = 100
+    out = tmp_path / "sources.png"
+    main(["--n", "10", "--out", str(out), f"a={path}", f"b={path}"])
+    table = json.loads(out.with_suffix(".json").read_text())
+    assert [(r["label"], r["task"], r["successes"]) for r in table["rows"]] == [
+        ("a", "open-drawer", 3), ("a", "close-laptop", 20), ("b", "open-drawer", 3), ("b", "close-laptop", 20)]
+    assert out.stat().st_size > 0
+    with pytest.raises(EgomanError, match="no policy trained on N = 300"):
+        read_rows("rigid", path, 300)
+    (tmp_path / "eval.json").write_text(json.dumps({"policy_episodes": []}))
+    with pytest.raises(EgomanError, match="not a data_scaling.py result"):
+        read_rows("x", tmp_path / "eval.json", 100)
+    with pytest.raises(EgomanError, match="cannot be read"):
+        read_rows("x", Path(tmp_path / "absent.json"), 100)
