@@ -52,28 +52,42 @@ def labelled(what: str) -> Callable[[str], tuple[str, Path]]:
     return parse
 
 
+def success_bars(ax, rows: list[dict], group_key: str, fontsize: float = 7) -> tuple[list[str], float]:
+    """One bar per row: its force-limited successes (filled, the label's colour) and its task-rule
+    successes (outline), grouped by row[group_key] along x, one colour per label; each row's bar
+    centre goes into row["x"]. Returns the groups in order and the bar width."""
+    groups = list(dict.fromkeys(r[group_key] for r in rows))
+    labels = list(dict.fromkeys(r["label"] for r in rows))
+    width = 0.8 / len(labels)
+    for row in rows:
+        k, g = labels.index(row["label"]), groups.index(row[group_key])
+        x = row["x"] = g + (k - (len(labels) - 1) / 2) * width
+        first = next(r for r in rows if r["label"] == row["label"]) is row
+        ax.bar(x, row["task_successes"], width * 0.9, fill=False, edgecolor=f"C{k}")
+        ax.bar(x, row["successes"], width * 0.9, color=f"C{k}", label=row["label"] if first else None)
+        ax.text(x, row["successes"] + 0.2, str(row["successes"]), ha="center", fontsize=fontsize)
+    return groups, width
+
+
 def plot(rows: list[dict], path: Path, title: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    seed_sets = list(dict.fromkeys(r["seeds"] for r in rows))
-    labels = list(dict.fromkeys(r["label"] for r in rows))
-    width = 0.8 / len(labels)
-    fig, ax = plt.subplots(figsize=(max(5.0, 0.8 * len(seed_sets) * len(labels) + 2), 3.6))
-    for k, label in enumerate(labels):
-        for g, seeds in enumerate(seed_sets):
-            row = next((r for r in rows if r["label"] == label and r["seeds"] == seeds), None)
-            if row is None:
-                continue
-            x = g + (k - (len(labels) - 1) / 2) * width
-            ax.bar(x, row["task_successes"], width * 0.9, fill=False, edgecolor=f"C{k}")
-            ax.bar(x, row["successes"], width * 0.9, color=f"C{k}", label=label if g == 0 else None)
-            ax.text(x, row["successes"] + 0.2, str(row["successes"]), ha="center", fontsize=7)
+    n_sets, n_labels = len({r["seeds"] for r in rows}), len({r["label"] for r in rows})
+    fig, ax = plt.subplots(figsize=(max(5.0, 0.8 * n_sets * n_labels + 2), 3.6))
+    seed_sets, _ = success_bars(ax, [dict(r) for r in rows], "seeds")
     ax.set_xticks(range(len(seed_sets)), [f"seeds {s}" for s in seed_sets])
     ax.set_ylabel("successes (force-limited; outline: task rule)")
-    ax.set_ylim(0, max(r["episodes"] for r in rows) + 1)
+    save_bars(fig, ax, path, title, max(r["episodes"] for r in rows))
+
+
+def save_bars(fig, ax, path: Path, title: str, top: int) -> None:
+    """The y range up to `top` episodes, the legend beside the bars, the title; saved and closed."""
+    import matplotlib.pyplot as plt
+
+    ax.set_ylim(0, top + 1)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
     ax.set_title(title, fontsize=9)
     fig.tight_layout()

@@ -24,7 +24,7 @@ if __package__ in (None, ""):  # run as a script: make `sim_eval` importable
 from egoman_robot.atomic_write import atomic_path
 from egoman_robot.errors import EgomanError, exit_code
 from egoman_robot.output_paths import check_paths
-from sim_eval.compare_evaluations import labelled
+from sim_eval.compare_evaluations import labelled, save_bars, success_bars
 
 
 def read_rows(label: str, path: Path, n: int) -> list[dict]:
@@ -57,29 +57,16 @@ def plot(rows: list[dict], path: Path, title: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    tasks = list(dict.fromkeys(r["task"] for r in rows))
-    labels = list(dict.fromkeys(r["label"] for r in rows))
-    width = 0.8 / len(labels)
-    fig, ax = plt.subplots(figsize=(max(6.0, 0.3 * len(tasks) * len(labels) + 2.5), 3.6))
-    for k, label in enumerate(labels):
-        for g, task in enumerate(tasks):
-            row = next((r for r in rows if r["label"] == label and r["task"] == task), None)
-            if row is None:
-                continue
-            x = g + (k - (len(labels) - 1) / 2) * width
-            ax.bar(x, row["task_successes"], width * 0.9, fill=False, edgecolor=f"C{k}")
-            ax.bar(x, row["successes"], width * 0.9, color=f"C{k}", label=label if g == 0 else None)
-            ax.plot([x - width * 0.45, x + width * 0.45], [row["baseline_successes"]] * 2, color="black", lw=1.2)
-            ax.text(x, row["successes"] + 0.2, str(row["successes"]), ha="center", fontsize=6)
+    n_tasks, n_labels = len({r["task"] for r in rows}), len({r["label"] for r in rows})
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.3 * n_tasks * n_labels + 2.5), 3.6))
+    drawn = [dict(r) for r in rows]
+    tasks, width = success_bars(ax, drawn, "task", fontsize=6)
+    for row in drawn:  # the source's own plan-following baseline over its bar
+        ax.plot([row["x"] - width * 0.45, row["x"] + width * 0.45], [row["baseline_successes"]] * 2, color="black", lw=1.2)
     ax.set_xticks(range(len(tasks)), tasks, fontsize=8)
     ax.set_ylabel("successes (force-limited; outline: task rule;\nblack: the source's plan-following baseline)",
                   fontsize=7)
-    ax.set_ylim(0, max(max(r["episodes"], r["baseline_episodes"]) for r in rows) + 1)
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
-    ax.set_title(title, fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_bars(fig, ax, path, title, max(max(r["episodes"], r["baseline_episodes"]) for r in rows))
 
 
 def main(argv: list[str] | None = None) -> None:
