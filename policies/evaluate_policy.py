@@ -46,9 +46,9 @@ from policies.common import TRAIN_SUMMARY as SUMMARY
 
 RESULT = "eval.json"
 # Policy config fields that change how trained weights act, not the weights (load_policy's `inference`).
-INFERENCE_FIELDS = {"act": {"n_action_steps", "temporal_ensemble_coeff"},
-                    "egoman_act": {"n_action_steps", "temporal_ensemble_coeff"},
-                    "diffusion": {"n_action_steps", "num_inference_steps"}}
+_ACT_INFERENCE = frozenset({"n_action_steps", "temporal_ensemble_coeff"})  # lerobot's ACT and egoman_act alike
+INFERENCE_FIELDS = {"act": _ACT_INFERENCE, "egoman_act": _ACT_INFERENCE,
+                    "diffusion": frozenset({"n_action_steps", "num_inference_steps"})}
 
 
 @dataclass

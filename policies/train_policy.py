@@ -199,10 +199,10 @@ def loads_into(saved_type: str | None, saved_norm: str | None, cfg) -> bool:
     return saved_type == cfg.type
 
 
-def load_weights(policy, folder: Path, policy_type: str, cfg) -> None:
+def load_weights(policy, folder: Path, cfg) -> None:
     """Load into `policy` (configured by `cfg`) the weights of the policy saved in `folder` (by
-    train: config.json and model.safetensors); refused, naming the folder, unless it is a
-    `policy_type` policy with the same input and output features (names, types, shapes) whose
+    train: config.json and model.safetensors); refused, naming the folder, unless its
+    type and backbone norm load into cfg's (loads_into), with the same input and output features (names, types, shapes) whose
     every tensor has the same name and shape."""
     from safetensors import SafetensorError
     from safetensors.torch import load_file
@@ -216,7 +216,7 @@ def load_weights(policy, folder: Path, policy_type: str, cfg) -> None:
         saved_features = {side: _features(saved.get(side) or {}) for side in ("input_features", "output_features")}
     except (OSError, json.JSONDecodeError, UnicodeDecodeError, AttributeError, KeyError, TypeError, ValueError) as exc:
         raise EgomanError(f"{config_path}: not a policy configuration ({exc})") from None
-    saved_norm = saved.get("backbone_norm")
+    saved_norm, policy_type = saved.get("backbone_norm"), cfg.type
     if not loads_into(saved_type, saved_norm, cfg):
         from egoman_robot.lerobot_policies import EgomanACTConfig
 
@@ -293,7 +293,7 @@ def build(config: TrainConfig, log=print):
     cfg.input_features = {k: f for k, f in features.items() if k not in cfg.output_features}
     policy = policy_cls(cfg)  # before the frames are decoded: weights that do not fit are refused at once
     if config.init_from:
-        load_weights(policy, Path(config.init_from), cfg.type, cfg)
+        load_weights(policy, Path(config.init_from), cfg)
         log(f"weights from {config.init_from}")
 
     dataset = open_dataset(info, cameras, resolve_delta_timestamps(cfg, meta), episodes=config.episodes)

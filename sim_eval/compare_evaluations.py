@@ -52,21 +52,23 @@ def labelled(what: str) -> Callable[[str], tuple[str, Path]]:
     return parse
 
 
-def success_bars(ax, rows: list[dict], group_key: str, fontsize: float = 7) -> tuple[list[str], float]:
+def success_bars(ax, rows: list[dict], group_key: str, fontsize: float = 7) -> tuple[list[str], float, list[float]]:
     """One bar per row: its force-limited successes (filled, the label's colour) and its task-rule
-    successes (outline), grouped by row[group_key] along x, one colour per label; each row's bar
-    centre goes into row["x"]. Returns the groups in order and the bar width."""
+    successes (outline), grouped by row[group_key] along x, one colour per label. Returns the
+    groups in order, the bar width and each row's bar centre."""
     groups = list(dict.fromkeys(r[group_key] for r in rows))
     labels = list(dict.fromkeys(r["label"] for r in rows))
     width = 0.8 / len(labels)
+    xs, legend = [], set()
     for row in rows:
         k, g = labels.index(row["label"]), groups.index(row[group_key])
-        x = row["x"] = g + (k - (len(labels) - 1) / 2) * width
-        first = next(r for r in rows if r["label"] == row["label"]) is row
+        x = g + (k - (len(labels) - 1) / 2) * width
+        xs.append(x)
         ax.bar(x, row["task_successes"], width * 0.9, fill=False, edgecolor=f"C{k}")
-        ax.bar(x, row["successes"], width * 0.9, color=f"C{k}", label=row["label"] if first else None)
+        ax.bar(x, row["successes"], width * 0.9, color=f"C{k}", label=None if row["label"] in legend else row["label"])
+        legend.add(row["label"])
         ax.text(x, row["successes"] + 0.2, str(row["successes"]), ha="center", fontsize=fontsize)
-    return groups, width
+    return groups, width, xs
 
 
 def plot(rows: list[dict], path: Path, title: str) -> None:
@@ -77,7 +79,7 @@ def plot(rows: list[dict], path: Path, title: str) -> None:
 
     n_sets, n_labels = len({r["seeds"] for r in rows}), len({r["label"] for r in rows})
     fig, ax = plt.subplots(figsize=(max(5.0, 0.8 * n_sets * n_labels + 2), 3.6))
-    seed_sets, _ = success_bars(ax, [dict(r) for r in rows], "seeds")
+    seed_sets, _, _ = success_bars(ax, rows, "seeds")
     ax.set_xticks(range(len(seed_sets)), [f"seeds {s}" for s in seed_sets])
     ax.set_ylabel("successes (force-limited; outline: task rule)")
     save_bars(fig, ax, path, title, max(r["episodes"] for r in rows))

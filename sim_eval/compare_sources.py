@@ -59,10 +59,9 @@ def plot(rows: list[dict], path: Path, title: str) -> None:
 
     n_tasks, n_labels = len({r["task"] for r in rows}), len({r["label"] for r in rows})
     fig, ax = plt.subplots(figsize=(max(6.0, 0.3 * n_tasks * n_labels + 2.5), 3.6))
-    drawn = [dict(r) for r in rows]
-    tasks, width = success_bars(ax, drawn, "task", fontsize=6)
-    for row in drawn:  # the source's own plan-following baseline over its bar
-        ax.plot([row["x"] - width * 0.45, row["x"] + width * 0.45], [row["baseline_successes"]] * 2, color="black", lw=1.2)
+    tasks, width, xs = success_bars(ax, rows, "task", fontsize=6)
+    for row, x in zip(rows, xs):  # the source's own plan-following baseline over its bar
+        ax.plot([x - width * 0.45, x + width * 0.45], [row["baseline_successes"]] * 2, color="black", lw=1.2)
     ax.set_xticks(range(len(tasks)), tasks, fontsize=8)
     ax.set_ylabel("successes (force-limited; outline: task rule;\nblack: the source's plan-following baseline)",
                   fontsize=7)

@@ -1,5 +1,6 @@
-"""Our policy types for lerobot, found by its plugin discovery: importing this package registers
-them (`--policy.discover_packages_path=egoman_robot.lerobot_policies` for lerobot's scripts).
+"""Our policy types for lerobot: importing this package registers them with lerobot's config
+registry and factory. `lerobot-eval` finds them through the env's discovery path
+(`--env.discover_packages_path=egoman_robot.envs.lerobot` imports this package).
 
 - `egoman_act` (configuration_egoman_act.py, modeling_egoman_act.py): lerobot's ACT with the
   normalization of its vision backbone chosen (`backbone_norm`). lerobot's ACT freezes its

@@ -9,18 +9,15 @@ from torchvision.ops.misc import FrozenBatchNorm2d
 from egoman_robot.lerobot_policies.configuration_egoman_act import GROUP_CHANNELS, EgomanACTConfig
 
 
-def group_norms(module: nn.Module) -> int:
+def group_norms(module: nn.Module) -> None:
     """Replace every FrozenBatchNorm2d under `module` by a GroupNorm over the same channels
-    (GROUP_CHANNELS a group, affine, initialized to the identity); returns how many."""
-    replaced = 0
+    (GROUP_CHANNELS a group, affine, initialized to the identity)."""
     for name, child in module.named_children():
         if isinstance(child, FrozenBatchNorm2d):
             channels = child.weight.numel()
             setattr(module, name, nn.GroupNorm(max(1, channels // GROUP_CHANNELS), channels))
-            replaced += 1
         else:
-            replaced += group_norms(child)
-    return replaced
+            group_norms(child)
 
 
 class EgomanACTPolicy(ACTPolicy):
